@@ -1,0 +1,185 @@
+// Thin nanobind layer over the C++ core: arrays in, arrays out, no logic of its own beyond
+// shape checks and the loops of the batch forms (which run without the GIL).
+#include <nanobind/nanobind.h>
+#include <nanobind/eigen/dense.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+#include "servoarm/ik.hpp"
+#include "servoarm/kinematics.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using namespace servoarm;
+
+namespace {
+
+using RowMajor4d = Eigen::Matrix<double, 4, 4, Eigen::RowMajor>;
+using PoseArray = nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+using JointArray = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+template <std::size_t N>
+using OutArray = nb::ndarray<nb::numpy, double, nb::ndim<N>>;
+
+/// A new numpy array of the given shape, owning its buffer.
+template <typename T, std::size_t N>
+nb::ndarray<nb::numpy, T, nb::ndim<N>> new_array(const std::array<std::size_t, N>& shape) {
+    std::size_t count = 1;
+    for (auto s : shape) count *= s;
+    T* data = new T[count == 0 ? 1 : count]();
+    nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<T*>(p); });
+    return nb::ndarray<nb::numpy, T, nb::ndim<N>>(data, N, shape.data(), owner);
+}
+
+Eigen::Isometry3d to_isometry(const Eigen::Matrix4d& m, const char* what) {
+    if (!m.allFinite()) throw std::invalid_argument(std::string(what) + " has a non-finite entry");
+    Eigen::Isometry3d t;
+    t.matrix() = m;
+    return t;
+}
+
+Eigen::Isometry3d pose_at(const PoseArray& poses, std::size_t k) {
+    Eigen::Isometry3d t;
+    t.matrix() = Eigen::Map<const RowMajor4d>(poses.data() + 16 * k);
+    return t;
+}
+
+void check_poses(const PoseArray& poses) {
+    if (poses.shape(1) != 4 || poses.shape(2) != 4)
+        throw std::invalid_argument("poses must have shape (N, 4, 4), got (" + std::to_string(poses.shape(0)) +
+                                    ", " + std::to_string(poses.shape(1)) + ", " + std::to_string(poses.shape(2)) + ")");
+    for (std::size_t i = 0; i < poses.size(); ++i)
+        if (!std::isfinite(poses.data()[i]))
+            throw std::invalid_argument("pose " + std::to_string(i / 16) + " has a non-finite entry");
+}
+
+void check_joints(const JointArray& q, const char* what) {
+    if (q.shape(1) != kJoints)
+        throw std::invalid_argument(std::string(what) + " must have shape (N, 6), got (N, " +
+                                    std::to_string(q.shape(1)) + ")");
+    for (std::size_t i = 0; i < q.size(); ++i)
+        if (!std::isfinite(q.data()[i]))
+            throw std::invalid_argument(std::string(what) + " row " + std::to_string(i / kJoints) +
+                                        " has a non-finite entry");
+}
+
+Vector6d joints_at(const JointArray& q, std::size_t k) { return Eigen::Map<const Vector6d>(q.data() + kJoints * k); }
+
+DHChain make_chain(const Eigen::Matrix<double, 6, 4>& rows, const Eigen::Matrix4d& base, const Eigen::Matrix4d& tool) {
+    if (!rows.allFinite()) throw std::invalid_argument("DH rows have a non-finite entry");
+    std::array<DHRow, kJoints> r;
+    for (int i = 0; i < kJoints; ++i) r[i] = DHRow{rows(i, 0), rows(i, 1), rows(i, 2), rows(i, 3)};
+    return DHChain(r, to_isometry(base, "base"), to_isometry(tool, "tool"));
+}
+
+JointLimits make_limits(const Vector6d& lower, const Vector6d& upper) {
+    for (int j = 0; j < kJoints; ++j)
+        if (!(lower[j] <= upper[j]))
+            throw std::invalid_argument("joint " + std::to_string(j + 1) + ": lower limit " + std::to_string(lower[j]) +
+                                        " exceeds upper limit " + std::to_string(upper[j]));
+    return JointLimits{lower, upper};
+}
+
+Vector6d checked_vector(const Vector6d& q, const char* what) {
+    if (!q.allFinite()) throw std::invalid_argument(std::string(what) + " has a non-finite entry");
+    return q;
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+    m.doc() = "servoarm C++ core: DH kinematics and inverse kinematics (SI units, DH joint angles).";
+
+    nb::class_<DHChain>(m, "DHChain")
+        .def(nb::new_(&make_chain), "rows"_a, "base"_a, "tool"_a,
+             "rows: (6, 4) array of [a (m), d (m), alpha (rad), theta_offset (rad)];\n"
+             "base: world -> DH frame 0 and tool: flange -> TCP, as 4x4 transforms.")
+        .def("tcp", [](const DHChain& c, const Vector6d& q) -> Eigen::Matrix4d {
+                 return c.tcp(checked_vector(q, "q")).matrix();
+             }, "q"_a, "TCP pose (4x4) for DH joint angles q (rad).")
+        .def("frames", [](const DHChain& c, const Vector6d& q) {
+                 const auto f = c.frames(checked_vector(q, "q"));
+                 auto out = new_array<double, 3>({f.size(), 4, 4});
+                 for (std::size_t i = 0; i < f.size(); ++i)
+                     Eigen::Map<RowMajor4d>(out.data() + 16 * i) = f[i].matrix();
+                 return out;
+             }, "q"_a, "World poses (8, 4, 4) of DH frames 0..6 and the TCP.")
+        .def("jacobian", [](const DHChain& c, const Vector6d& q) -> Matrix6d {
+                 return c.jacobian(checked_vector(q, "q"));
+             }, "q"_a, "Geometric Jacobian (6, 6) at the TCP, world frame: rows [v (m/s); w (rad/s)].")
+        .def("tcp_batch", [](const DHChain& c, const JointArray& q) {
+                 check_joints(q, "q");
+                 const std::size_t n = q.shape(0);
+                 auto out = new_array<double, 3>({n, 4, 4});
+                 double* dst = out.data();
+                 {
+                     nb::gil_scoped_release release;
+                     for (std::size_t k = 0; k < n; ++k)
+                         Eigen::Map<RowMajor4d>(dst + 16 * k) = c.tcp(joints_at(q, k)).matrix();
+                 }
+                 return out;
+             }, "q"_a, "TCP poses (N, 4, 4) for joint vectors q (N, 6), rad.");
+
+    m.def("analytic_ik_incompatibility", &analytic_ik_incompatibility, "chain"_a,
+          "Empty string if the analytic IK handles the chain, else the reason.");
+
+    m.attr("WRIST_SINGULAR") = int(kWristSingular);
+    m.attr("SHOULDER_SINGULAR") = int(kShoulderSingular);
+    m.attr("ELBOW_SINGULAR") = int(kElbowSingular);
+    m.attr("OUT_OF_LIMITS") = int(kOutOfLimits);
+    m.attr("BRANCH_UNREACHABLE") = int(kBranchUnreachable);
+
+    nb::class_<AnalyticIK>(m, "AnalyticIK")
+        .def("__init__", [](AnalyticIK* self, const DHChain& chain, const Vector6d& lower, const Vector6d& upper,
+                            double singular_tol, double reach_tol, double limits_tol) {
+                 new (self) AnalyticIK(chain, make_limits(lower, upper), IKTolerances{singular_tol, reach_tol, limits_tol});
+             }, "chain"_a, "lower"_a, "upper"_a, "singular_tol"_a = 1e-9, "reach_tol"_a = 1e-10, "limits_tol"_a = 1e-9)
+        .def("solve_batch", [](const AnalyticIK& ik, const PoseArray& poses, const JointArray& reference) {
+                 check_poses(poses);
+                 check_joints(reference, "reference");
+                 const std::size_t n = poses.shape(0);
+                 const std::size_t nref = reference.shape(0);
+                 if (nref != 1 && nref != n)
+                     throw std::invalid_argument("reference must have 1 or N = " + std::to_string(n) + " rows, got " +
+                                                 std::to_string(nref));
+                 auto q = new_array<double, 3>({n, 8, kJoints});
+                 auto status = new_array<std::uint8_t, 2>({n, 8});
+                 auto reach = new_array<std::uint8_t, 1>({n});
+                 double* qd = q.data();
+                 std::uint8_t* sd = status.data();
+                 std::uint8_t* rd = reach.data();
+                 {
+                     nb::gil_scoped_release release;
+                     IKSolutions sols;
+                     for (std::size_t k = 0; k < n; ++k) {
+                         ik.solve(pose_at(poses, k), joints_at(reference, nref == 1 ? 0 : k), sols);
+                         rd[k] = static_cast<std::uint8_t>(sols.reach);
+                         if (sols.reach != Reach::kReachable) continue;  // arrays stay zero
+                         for (int b = 0; b < 8; ++b) {
+                             Eigen::Map<Vector6d>(qd + (8 * k + b) * kJoints) = sols.branch[b].q;
+                             sd[8 * k + b] = sols.branch[b].status;
+                         }
+                     }
+                 }
+                 return nb::make_tuple(q, status, reach);
+             }, "poses"_a, "reference"_a,
+             "All 8 branches for poses (N, 4, 4): returns q (N, 8, 6) rad, status (N, 8) bit flags and\n"
+             "reach (N,) (0 reachable, 1 beyond reach, 2 inside reach, 3 inside the shoulder offset).\n"
+             "Branch b has ARM = +1 if b & 4, ELBOW = +1 if b & 2, FLIP = +1 if b & 1, else -1.");
+
+    m.def("solve_numeric", [](const DHChain& chain, const Vector6d& lower, const Vector6d& upper,
+                              const Eigen::Matrix4d& pose, const Vector6d& q0, int max_iterations,
+                              double tolerance, double damping) {
+              const NumericIKResult r = solve_numeric(chain, make_limits(lower, upper), to_isometry(pose, "pose"),
+                                                      checked_vector(q0, "q0"),
+                                                      NumericIKOptions{max_iterations, tolerance, damping});
+              return nb::make_tuple(r.q, r.converged, r.iterations, r.position_error, r.rotation_error);
+          }, "chain"_a, "lower"_a, "upper"_a, "pose"_a, "q0"_a, "max_iterations"_a = 200, "tolerance"_a = 1e-12,
+          "damping"_a = 1e-3,
+          "Damped least squares IK from q0: returns (q, converged, iterations, position_error m, rotation_error rad).");
+}

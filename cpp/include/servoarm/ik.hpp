@@ -1,0 +1,121 @@
+// Inverse kinematics: analytic for ortho-parallel arms with a spherical wrist (the paper's class),
+// damped least squares for any other DH chain.
+//
+// Units: metres and radians; joint angles are DH angles (without the rows' theta offsets).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "servoarm/kinematics.hpp"
+
+namespace servoarm {
+
+/// Position limits per joint [rad].
+struct JointLimits {
+    Vector6d lower = Vector6d::Constant(-1e9);
+    Vector6d upper = Vector6d::Constant(1e9);
+};
+
+/// Bit flags of one IK solution.
+enum IKStatus : std::uint8_t {
+    kIKOk = 0,
+    kWristSingular = 1,     ///< sin(theta5) ~ 0: only theta4 + theta6 (or -) is determined
+    kShoulderSingular = 2,  ///< wrist centre on axis 1 (or on the shoulder-offset cylinder)
+    kElbowSingular = 4,     ///< elbow stretched or folded: both ELBOW branches coincide
+    kOutOfLimits = 8,       ///< no 2*pi turn of some joint lies inside its limits
+    kBranchUnreachable = 16,  ///< this ARM branch cannot reach the wrist centre (the other can)
+};
+
+/// True if the solution reaches the pose inside the joint limits.
+inline bool usable(std::uint8_t status) { return (status & (kOutOfLimits | kBranchUnreachable)) == 0; }
+
+/// Why a pose has no analytic solution at all.
+enum class Reach : std::uint8_t {
+    kReachable = 0,
+    kBeyondReach = 1,            ///< wrist centre farther from the shoulder than the arm reaches
+    kInsideReach = 2,            ///< wrist centre closer to the shoulder than the folded arm
+    kInsideShoulderOffset = 3,   ///< wrist centre closer to axis 1 than the lateral offset
+};
+
+/// One solution with the paper's configuration flags (each -1 or +1):
+/// ARM  -1: wrist centre in front of axis 1 (on the side of the shoulder offset a1), +1 behind;
+/// ELBOW -1: elbow above the line shoulder-wrist centre, +1 below it;
+/// FLIP +1: sin(theta5 + offset5) >= 0, -1: < 0.
+struct IKSolution {
+    Vector6d q = Vector6d::Zero();
+    int arm = 0;
+    int elbow = 0;
+    int flip = 0;
+    std::uint8_t status = kIKOk;
+};
+
+/// All eight branches of one pose, in the fixed order index = 4*(ARM>0) + 2*(ELBOW>0) + (FLIP>0).
+/// Branches are either all present or, when reach != kReachable, all absent.
+struct IKSolutions {
+    std::array<IKSolution, 8> branch;
+    Reach reach = Reach::kReachable;
+};
+
+/// Tolerances of the analytic solver.
+struct IKTolerances {
+    double singular = 1e-9;  ///< |sin| below which a wrist, elbow or shoulder counts as singular
+    double reach = 1e-10;    ///< [m] reach overshoot still clamped onto the workspace boundary
+    double limits = 1e-9;    ///< [rad] slack on joint limits
+};
+
+/// Empty if the analytic solver handles this chain; otherwise the reason, naming the DH row.
+std::string analytic_ik_incompatibility(const DHChain& chain);
+
+/// Closed-form IK (wrist centre, ARM/ELBOW geometry for joints 1-3, wrist angles 4-6).
+class AnalyticIK {
+public:
+    /// Throws std::invalid_argument if the chain is not of the analytic class.
+    AnalyticIK(const DHChain& chain, const JointLimits& limits, const IKTolerances& tol = {});
+
+    /// All eight branches for the TCP pose `tcp` (world frame). Each angle is the turn by a
+    /// multiple of 2*pi nearest to `reference` that lies inside the limits; at singularities
+    /// the free angle is taken from `reference`, so the result is continuous and never NaN.
+    void solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, IKSolutions& out) const;
+
+private:
+    DHChain chain_;
+    JointLimits limits_;
+    IKTolerances tol_;
+    Eigen::Isometry3d base_inv_, tool_inv_;
+    int s1_, s3_, s4_, s5_;           // signs of sin(alpha_i)
+    double lateral_;                  // wrist centre offset along z1 [m]
+    double upper_arm_, forearm_, forearm_angle_;  // planar two-link arm [m, m, rad]
+    double front_sign_;               // +1 if a1 >= 0: "front" is along +x1
+    Eigen::Vector3d wrist_axis_in_6_; // z5 in frame 6
+
+    double to_limits(int joint, double theta, double reference, bool& inside) const;
+};
+
+/// Index of the usable solution nearest to `reference` (sum of squared joint differences),
+/// or -1 if none is usable.
+int nearest_solution(const IKSolutions& sols, const Vector6d& reference);
+
+/// Options and result of the numerical solver.
+struct NumericIKOptions {
+    int max_iterations = 200;
+    double tolerance = 1e-12;   ///< on |position error| [m] and |rotation error| [rad]
+    double damping = 1e-3;      ///< initial Levenberg-Marquardt damping
+};
+
+struct NumericIKResult {
+    Vector6d q = Vector6d::Zero();
+    bool converged = false;
+    int iterations = 0;
+    double position_error = 0.0;  ///< [m]
+    double rotation_error = 0.0;  ///< [rad]
+};
+
+/// Damped least squares (Levenberg-Marquardt) from the start vector q0, for any DH chain.
+/// Joints are clamped to their limits in every step.
+NumericIKResult solve_numeric(const DHChain& chain, const JointLimits& limits,
+                              const Eigen::Isometry3d& tcp, const Vector6d& q0,
+                              const NumericIKOptions& options = {});
+
+}  // namespace servoarm

@@ -1,0 +1,239 @@
+#include "servoarm/ik.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace servoarm {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTwoPi = 2.0 * kPi;
+constexpr double kGeometryTol = 1e-12;  // exactness demanded of the DH rows that define the class
+
+bool is_zero(double v) { return std::abs(v) <= kGeometryTol; }
+bool is_quarter_turn(double alpha) { return std::abs(std::abs(std::sin(alpha)) - 1.0) <= kGeometryTol; }
+int sign_of_sin(double alpha) { return std::sin(alpha) > 0.0 ? 1 : -1; }
+
+Eigen::Matrix3d rot_z(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix(); }
+Eigen::Matrix3d rot_x(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
+
+std::string describe(int row, const char* field, double value, const char* needed) {
+    std::ostringstream s;
+    s << "DH row " << row << ": " << field << " = " << value << ", the analytic solver needs " << needed;
+    return s.str();
+}
+
+}  // namespace
+
+std::string analytic_ik_incompatibility(const DHChain& chain) {
+    const auto& r = chain.rows();
+    if (!is_quarter_turn(r[0].alpha)) return describe(1, "alpha", r[0].alpha, "+-pi/2 (axis 2 perpendicular to axis 1)");
+    if (!is_zero(std::sin(r[1].alpha)) || std::cos(r[1].alpha) < 0.0)
+        return describe(2, "alpha", r[1].alpha, "0 (axes 2 and 3 parallel)");
+    if (!is_quarter_turn(r[2].alpha)) return describe(3, "alpha", r[2].alpha, "+-pi/2 (axis 4 perpendicular to axis 3)");
+    if (!is_quarter_turn(r[3].alpha)) return describe(4, "alpha", r[3].alpha, "+-pi/2 (spherical wrist)");
+    if (!is_quarter_turn(r[4].alpha)) return describe(5, "alpha", r[4].alpha, "+-pi/2 (spherical wrist)");
+    if (!is_zero(r[3].a)) return describe(4, "a", r[3].a, "0 (spherical wrist)");
+    if (!is_zero(r[4].a)) return describe(5, "a", r[4].a, "0 (spherical wrist)");
+    if (!is_zero(r[4].d)) return describe(5, "d", r[4].d, "0 (spherical wrist)");
+    if (!is_zero(r[5].a)) return describe(6, "a", r[5].a, "0 (flange on axis 6)");
+    if (r[1].a <= kGeometryTol) return describe(2, "a", r[1].a, "a positive upper-arm length");
+    return {};
+}
+
+AnalyticIK::AnalyticIK(const DHChain& chain, const JointLimits& limits, const IKTolerances& tol)
+    : chain_(chain), limits_(limits), tol_(tol) {
+    const std::string why = analytic_ik_incompatibility(chain);
+    if (!why.empty()) throw std::invalid_argument(why);
+    const auto& r = chain.rows();
+    base_inv_ = chain.base().inverse();
+    tool_inv_ = chain.tool().inverse();
+    s1_ = sign_of_sin(r[0].alpha);
+    s3_ = sign_of_sin(r[2].alpha);
+    s4_ = sign_of_sin(r[3].alpha);
+    s5_ = sign_of_sin(r[4].alpha);
+    lateral_ = r[1].d + r[2].d;
+    upper_arm_ = r[1].a;
+    // Elbow to wrist centre, in frame 2 before the turn of joint 3: (a3, -sin(alpha3) d4).
+    forearm_ = std::hypot(r[2].a, r[3].d);
+    forearm_angle_ = std::atan2(-s3_ * r[3].d, r[2].a);
+    front_sign_ = r[0].a >= 0.0 ? 1.0 : -1.0;
+    wrist_axis_in_6_ = Eigen::Vector3d(0.0, std::sin(r[5].alpha), std::cos(r[5].alpha));
+}
+
+double AnalyticIK::to_limits(int j, double theta, double reference, bool& inside) const {
+    // The turn of theta by k*2*pi nearest to the reference, preferring those inside the limits.
+    const double lo = limits_.lower[j] - tol_.limits;
+    const double hi = limits_.upper[j] + tol_.limits;
+    double nearest = theta + kTwoPi * std::round((reference - theta) / kTwoPi);
+    if (nearest >= lo && nearest <= hi) { inside = true; return nearest; }
+    // The limit range may hold another turn: try the neighbours toward the range.
+    double best = nearest, best_dist = 1e300;
+    bool found = false;
+    const double k_lo = std::ceil((lo - theta) / kTwoPi), k_hi = std::floor((hi - theta) / kTwoPi);
+    for (double k = k_lo; k <= k_hi && k - k_lo < 8; k += 1.0) {
+        const double cand = theta + kTwoPi * k;
+        const double dist = std::abs(cand - reference);
+        if (dist < best_dist) { best = cand; best_dist = dist; found = true; }
+    }
+    inside = found;
+    return best;
+}
+
+void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, IKSolutions& out) const {
+    const auto& r = chain_.rows();
+    const Eigen::Isometry3d flange = base_inv_ * tcp * tool_inv_;  // DH frame 6 in DH frame 0
+    const Eigen::Matrix3d& r06 = flange.linear();
+    const Eigen::Vector3d wc = flange.translation() - r[5].d * (r06 * wrist_axis_in_6_);
+
+    // Joint 1: in the frame turned by phi1, the wrist centre lies at (x', y') with y' fixed by
+    // the lateral offset; x' = +-sqrt(rho^2 - y'^2) gives the front and back (ARM) solutions.
+    const double y1 = -s1_ * lateral_;
+    const double rho2 = wc.x() * wc.x() + wc.y() * wc.y();
+    double x1_sq = rho2 - y1 * y1;
+    if (x1_sq < -2.0 * std::abs(y1) * tol_.reach) { out.reach = Reach::kInsideShoulderOffset; return; }
+    x1_sq = std::max(x1_sq, 0.0);
+    const double x1_abs = std::sqrt(x1_sq);
+    const bool shoulder_singular = x1_abs < tol_.singular;
+    const double phi1_ref = reference[0] + r[0].theta_offset;
+
+    // Planar two-link problem in frame 1 for both ARM branches: the wrist centre relative to
+    // joint 2 at (u, v), links of lengths a2 and L with the forearm turned by forearm_angle_.
+    const double v = s1_ * (wc.z() - r[0].d);
+    double phi1[2], u[2], cos_gamma[2];
+    for (int a = 0; a < 2; ++a) {
+        const int arm = a == 0 ? -1 : 1;
+        const double x1 = -arm * front_sign_ * x1_abs;
+        phi1[a] = (shoulder_singular && rho2 < tol_.singular * tol_.singular)
+                      ? phi1_ref + (a == 0 ? 0.0 : kPi)  // on axis 1: keep the reference turn
+                      : std::atan2(wc.y(), wc.x()) - std::atan2(y1, x1);
+        u[a] = x1 - r[0].a;
+        cos_gamma[a] = (u[a] * u[a] + v * v - upper_arm_ * upper_arm_ - forearm_ * forearm_) /
+                       (2.0 * upper_arm_ * forearm_);
+    }
+    // The pose is unreachable only if neither ARM branch reaches the wrist centre.
+    const double reach_slack = tol_.reach / std::min(upper_arm_, forearm_);
+    if (cos_gamma[0] > 1.0 + reach_slack && cos_gamma[1] > 1.0 + reach_slack) { out.reach = Reach::kBeyondReach; return; }
+    if (cos_gamma[0] < -1.0 - reach_slack && cos_gamma[1] < -1.0 - reach_slack) { out.reach = Reach::kInsideReach; return; }
+    out.reach = Reach::kReachable;
+
+    for (int a = 0; a < 2; ++a) {
+        const int arm = a == 0 ? -1 : 1;
+        const bool branch_reaches = std::abs(cos_gamma[a]) <= 1.0 + reach_slack;
+        const double cg = std::clamp(cos_gamma[a], -1.0, 1.0);
+        const double sg_abs = std::sqrt(std::max(0.0, 1.0 - cg * cg));
+        const bool elbow_singular = sg_abs < tol_.singular;
+        for (int e = 0; e < 2; ++e) {
+            const int elbow = e == 0 ? -1 : 1;
+            // ELBOW = ARM * sign((u x w) . (z0 x front)), and (u x w).(z0 x x1) = -s1 a2 L sin(gamma).
+            const double sg = -s1_ * front_sign_ * arm * elbow * sg_abs;
+            const double gamma = std::atan2(sg, cg);
+            const double phi2 = std::atan2(v, u[a]) - std::atan2(forearm_ * sg, upper_arm_ + forearm_ * cg);
+            const double phi3 = gamma - forearm_angle_;
+
+            const Eigen::Matrix3d r03 = (dh_transform(r[0], phi1[a] - r[0].theta_offset) *
+                                         dh_transform(r[1], phi2 - r[1].theta_offset) *
+                                         dh_transform(r[2], phi3 - r[2].theta_offset)).linear();
+            // M = Rz(phi4) Rx(alpha4) Rz(phi5) Rx(alpha5) Rz(phi6).
+            const Eigen::Matrix3d m = r03.transpose() * r06 * rot_x(-r[5].alpha);
+            const Eigen::Vector3d z = m.col(2);
+            const double zxy = std::hypot(z.x(), z.y());
+            const bool wrist_singular = zxy < tol_.singular;
+            const double phi4_ref = reference[3] + r[3].theta_offset;
+            const bool ref_flip_positive = std::sin(reference[4] + r[4].theta_offset) >= 0.0;
+
+            for (int f = 0; f < 2; ++f) {
+                const int flip = f == 0 ? -1 : 1;
+                double phi4;
+                if (wrist_singular) {
+                    // Only phi4 +- phi6 is fixed: the FLIP matching the reference keeps its phi4.
+                    phi4 = phi4_ref + ((flip > 0) == ref_flip_positive ? 0.0 : kPi);
+                } else {
+                    // Rz(-phi4) z = (s5 sin(phi5), 0, -s4 s5 cos(phi5)) with sign(sin phi5) = FLIP.
+                    phi4 = std::atan2(flip * s5_ * z.y(), flip * s5_ * z.x());
+                }
+                const double c4 = std::cos(phi4), s4 = std::sin(phi4);
+                const double phi5 = std::atan2(s5_ * (c4 * z.x() + s4 * z.y()), -s4_ * s5_ * z.z());
+                const Eigen::Matrix3d rest =
+                    (rot_z(phi4) * rot_x(r[3].alpha) * rot_z(phi5) * rot_x(r[4].alpha)).transpose() * m;
+                const double phi6 = std::atan2(rest(1, 0), rest(0, 0));
+
+                IKSolution& sol = out.branch[4 * a + 2 * e + f];
+                sol.arm = arm;
+                sol.elbow = elbow;
+                sol.flip = flip;
+                sol.status = kIKOk;
+                if (wrist_singular) sol.status |= kWristSingular;
+                if (shoulder_singular) sol.status |= kShoulderSingular;
+                if (elbow_singular) sol.status |= kElbowSingular;
+                const double phi[kJoints] = {phi1[a], phi2, phi3, phi4, phi5, phi6};
+                if (!branch_reaches) sol.status |= kBranchUnreachable;
+                bool all_inside = true;
+                for (int j = 0; j < kJoints; ++j) {
+                    bool inside = false;
+                    sol.q[j] = to_limits(j, phi[j] - r[j].theta_offset, reference[j], inside);
+                    all_inside = all_inside && inside;
+                }
+                if (!all_inside) sol.status |= kOutOfLimits;
+            }
+        }
+    }
+}
+
+int nearest_solution(const IKSolutions& sols, const Vector6d& reference) {
+    if (sols.reach != Reach::kReachable) return -1;
+    int best = -1;
+    double best_dist = 1e300;
+    for (int i = 0; i < 8; ++i) {
+        if (!usable(sols.branch[i].status)) continue;
+        const double dist = (sols.branch[i].q - reference).squaredNorm();
+        if (dist < best_dist) { best_dist = dist; best = i; }
+    }
+    return best;
+}
+
+NumericIKResult solve_numeric(const DHChain& chain, const JointLimits& limits,
+                              const Eigen::Isometry3d& tcp, const Vector6d& q0,
+                              const NumericIKOptions& options) {
+    NumericIKResult res;
+    res.q = q0.cwiseMax(limits.lower).cwiseMin(limits.upper);
+    double lambda = options.damping;
+
+    auto error_of = [&](const Vector6d& q) {
+        const Eigen::Isometry3d t = chain.tcp(q);
+        Vector6d err;
+        err.head<3>() = tcp.translation() - t.translation();
+        const Eigen::AngleAxisd aa(tcp.linear() * t.linear().transpose());  // world-frame rotation error
+        err.tail<3>() = aa.angle() * aa.axis();
+        return err;
+    };
+
+    Vector6d err = error_of(res.q);
+    for (res.iterations = 0; res.iterations < options.max_iterations; ++res.iterations) {
+        res.position_error = err.head<3>().norm();
+        res.rotation_error = err.tail<3>().norm();
+        if (res.position_error <= options.tolerance && res.rotation_error <= options.tolerance) {
+            res.converged = true;
+            break;
+        }
+        const Matrix6d j = chain.jacobian(res.q);
+        const Matrix6d jjt = j * j.transpose() + lambda * lambda * Matrix6d::Identity();
+        const Vector6d step = j.transpose() * jjt.ldlt().solve(err);
+        const Vector6d q_new = (res.q + step).cwiseMax(limits.lower).cwiseMin(limits.upper);
+        const Vector6d err_new = error_of(q_new);
+        if (err_new.squaredNorm() < err.squaredNorm()) {
+            res.q = q_new;
+            err = err_new;
+            lambda = std::max(lambda * 0.3, 1e-9);
+        } else {
+            lambda = std::min(lambda * 10.0, 1e3);
+        }
+    }
+    res.position_error = err.head<3>().norm();
+    res.rotation_error = err.tail<3>().norm();
+    return res;
+}
+
+}  // namespace servoarm

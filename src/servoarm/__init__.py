@@ -1,0 +1,1 @@
+"""servoarm: digital twin of a six-axis industrial robot's motion chain."""
