@@ -142,17 +142,17 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
             const double zxy = std::hypot(z.x(), z.y());
             const bool wrist_singular = zxy < tol_.singular;
             const double phi4_ref = reference[3] + r[3].theta_offset;
-            const bool ref_flip_positive = std::sin(reference[4] + r[4].theta_offset) >= 0.0;
+            const int ref_flip = std::sin(reference[4] + r[4].theta_offset) <= 0.0 ? 1 : -1;
 
             for (int f = 0; f < 2; ++f) {
                 const int flip = f == 0 ? -1 : 1;
                 double phi4;
                 if (wrist_singular) {
                     // Only phi4 +- phi6 is fixed: the FLIP matching the reference keeps its phi4.
-                    phi4 = phi4_ref + ((flip > 0) == ref_flip_positive ? 0.0 : kPi);
+                    phi4 = phi4_ref + (flip == ref_flip ? 0.0 : kPi);
                 } else {
-                    // Rz(-phi4) z = (s5 sin(phi5), 0, -s4 s5 cos(phi5)) with sign(sin phi5) = FLIP.
-                    phi4 = std::atan2(flip * s5_ * z.y(), flip * s5_ * z.x());
+                    // Rz(-phi4) z = (s5 sin(phi5), 0, -s4 s5 cos(phi5)) with sign(sin phi5) = -FLIP.
+                    phi4 = std::atan2(-flip * s5_ * z.y(), -flip * s5_ * z.x());
                 }
                 const double c4 = std::cos(phi4), s4 = std::sin(phi4);
                 const double phi5 = std::atan2(s5_ * (c4 * z.x() + s4 * z.y()), -s4_ * s5_ * z.z());

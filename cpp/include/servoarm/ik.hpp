@@ -42,7 +42,8 @@ enum class Reach : std::uint8_t {
 /// One solution with the paper's configuration flags (each -1 or +1):
 /// ARM  -1: wrist centre in front of axis 1 (on the side of the shoulder offset a1), +1 behind;
 /// ELBOW -1: elbow above the line shoulder-wrist centre, +1 below it;
-/// FLIP +1: sin(theta5 + offset5) >= 0, -1: < 0.
+/// FLIP +1: sin(theta5 + offset5) <= 0, -1: > 0. (So the paper's zero pose and its P1-P2
+/// path share one configuration, ARM = ELBOW = -1, FLIP = +1, with DH theta5 = -20 deg on the path.)
 struct IKSolution {
     Vector6d q = Vector6d::Zero();
     int arm = 0;

@@ -1,0 +1,179 @@
+"""The servoarm command line. User errors print one message and exit 2; an IK without any
+usable solution exits 1."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from .errors import ServoarmError
+from .poses import ANGLE_SETS, Pose
+
+DEG = 180.0 / np.pi
+ANGLE_SET_TEXT = {"paper": "A,B,C with R = Rz(C) Ry(B) Rx(A)", "kuka": "A,B,C with R = Rz(A) Ry(B) Rx(C)",
+                  "zyz": "a,b,c with R = Rz(a) Ry(b) Rz(c)"}
+
+
+def _fmt(values, digits=6) -> str:
+    return "[" + ", ".join(f"{v:.{digits}f}" for v in values) + "]"
+
+
+def _print_json(data) -> None:
+    print(json.dumps(data, indent=2))
+
+
+def cmd_robots(args) -> int:
+    from .robot import Robot, bundled_robot_files
+    robots = [Robot.from_file(p) for _, p in sorted(bundled_robot_files().items())]
+    if args.json:
+        _print_json([{"name": r.name, "description": r.description, "analytic_ik": r.analytic} for r in robots])
+    else:
+        for r in robots:
+            print(f"{r.name:24} {r.description}")
+    return 0
+
+
+def cmd_show(args) -> int:
+    from .robot import Robot
+    print(Robot.load(args.robot))
+    return 0
+
+
+def cmd_fk(args) -> int:
+    from .robot import Robot
+    robot = Robot.load(args.robot)
+    q = np.array(args.q) / (DEG if args.deg else 1.0)
+    if args.controller:
+        q = robot.dh_from_controller(q)
+    pose = robot.fk(q)
+    angles = pose.angles(args.angles)
+    if args.json:
+        _print_json({"position": pose.position.tolist(), "rotation": pose.rotation.tolist(),
+                     "angle_set": args.angles, "angles": angles.tolist(), "joints": q.tolist(),
+                     "controller_joints": robot.controller_from_dh(q).tolist()})
+        return 0
+    print(f"robot {robot.name}, DH joints [deg] {_fmt(q * DEG, 4)}, controller joints [deg] "
+          f"{_fmt(robot.controller_from_dh(q) * DEG, 4)}")
+    print(f"position [m]    {_fmt(pose.position)}")
+    print(f"angles [rad]    {_fmt(angles)}   ({args.angles}: {ANGLE_SET_TEXT[args.angles]})")
+    print(f"angles [deg]    {_fmt(angles * DEG, 4)}")
+    print("rotation        " + "\n                ".join(_fmt(row) for row in pose.rotation))
+    return 0
+
+
+def cmd_ik(args) -> int:
+    from .robot import Robot
+    robot = Robot.load(args.robot)
+    values = np.array(args.pose, float)
+    if args.deg:
+        values[3:] /= DEG
+    pose = Pose.from_xyzabc(values, args.angles)
+    reference = None
+    if args.reference is not None:
+        reference = np.array(args.reference) / (DEG if args.deg else 1.0)
+    result = robot.ik(pose, reference=reference, include_unusable=args.all)
+    solutions = result.select(*args.config) if args.config else result.solutions
+    if args.json:
+        _print_json({"robot": robot.name, "angle_set": args.angles, "reach": result.reach,
+                     "solutions": [s.to_dict() for s in solutions]})
+    else:
+        print(f"robot {robot.name}, pose {_fmt(values[:3])} m, {_fmt(values[3:])} rad "
+              f"({args.angles}: {ANGLE_SET_TEXT[args.angles]}): {result.reach}")
+        if solutions:
+            print(" ARM ELBOW FLIP  DH joints [deg]" + " " * 50 + "controller joints [deg]" + " " * 42 + "status")
+        for s in solutions:
+            print(f" {s.arm if s.arm is not None else '-':>3} {s.elbow if s.elbow is not None else '-':>5} "
+                  f"{s.flip if s.flip is not None else '-':>4}  {_fmt(s.joints * DEG, 4):64} "
+                  f"{_fmt(s.controller_joints * DEG, 4):64} {','.join(s.flags) or 'ok'}")
+    if not any(s.usable for s in solutions):
+        if not args.json:
+            print("no solution reaches this pose inside the joint limits", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_paper(args) -> int:
+    from .paper import P0, P0_CONFIG, reproduce
+    r = reproduce()
+    if args.json:
+        _print_json(r)
+        return 0
+    print(f"servoarm reproduces: Schleinitz et al., 6DoF robot model, robot {r['robot']}")
+    print("poses [X Y Z (m), A B C (rad)] in the paper's angle set, R = Rz(C) Ry(B) Rx(A)\n")
+    print("Forward transformation of the zero joint vector")
+    print(f"  servoarm FK(0)  {_fmt(r['fk_zero'])}")
+    print(f"  paper    P0     {_fmt(P0, 5)}")
+    d = r["fk_zero_difference"]
+    print(f"  difference      {d['position_m'] * 1e3:.4f} mm, {d['rotation_rad'] * DEG:.5f} deg "
+          "(the paper prints P0 to 5 digits)\n")
+    arm, elbow, flip = P0_CONFIG
+    print(f"Inverse transformation, configuration ARM={arm} ELBOW={elbow} FLIP={flip}, DH joints [deg]")
+    paper_values = {"p0": "0, 0, 0, 0, 0, 0", "p1": "not printed", "p2": "not printed"}
+    for name in ("p0", "p1", "p2"):
+        q = r[f"ik_{name}"]
+        if q is None:
+            print(f"  IK({name.upper()})  no solution in this configuration")
+            continue
+        fkd = r[f"ik_{name}_fk_difference"]
+        print(f"  IK({name.upper()})  servoarm {_fmt(np.array(q) * DEG, 4)}   paper: {paper_values[name]}")
+        print(f"           controller joints {_fmt(np.array(r[f'ik_{name}_controller']) * DEG, 4)}, "
+              f"FK of it misses the pose by {fkd['position_m']:.1e} m, {fkd['rotation_rad']:.1e} rad")
+    print("\n  The paper: 'During this movement [P1 to P2], theta_1 must rotate by -90 deg' (controller count).")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="servoarm", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("robots", help="list the bundled robots")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_robots)
+
+    p = sub.add_parser("show", help="print a robot's DH table, limits and joint mapping")
+    p.add_argument("robot", help="bundled robot name or robot file")
+    p.set_defaults(func=cmd_show)
+
+    p = sub.add_parser("fk", help="forward kinematics: TCP pose of a joint vector")
+    p.add_argument("robot", help="bundled robot name or robot file")
+    p.add_argument("q", type=float, nargs=6, metavar="q", help="6 joint angles (rad, or deg with --deg)")
+    p.add_argument("--deg", action="store_true", help="joint angles are in degrees")
+    p.add_argument("--controller", action="store_true", help="joint angles are the controller's, not DH")
+    p.add_argument("--angles", choices=ANGLE_SETS, default="paper", help="angle set of the output (default paper)")
+    p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")
+    p.set_defaults(func=cmd_fk)
+
+    p = sub.add_parser("ik", help="inverse kinematics: joint vectors of a TCP pose")
+    p.add_argument("robot", help="bundled robot name or robot file")
+    p.add_argument("pose", type=float, nargs=6, metavar="x y z a b c",
+                   help="position (m) and three angles (rad, or deg with --deg) of the angle set")
+    p.add_argument("--angles", choices=ANGLE_SETS, default="paper", help="angle set of a b c (default paper)")
+    p.add_argument("--deg", action="store_true", help="a b c and --reference are in degrees")
+    p.add_argument("--all", action="store_true", help="also list branches outside the limits or unreachable")
+    p.add_argument("--config", type=int, nargs=3, metavar=("ARM", "ELBOW", "FLIP"), choices=(-1, 1),
+                   help="only the solution with these flags (each -1 or 1)")
+    p.add_argument("--reference", type=float, nargs=6, metavar="q",
+                   help="DH joint vector whose 2*pi turns and singular angles the solutions keep")
+    p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")
+    p.set_defaults(func=cmd_ik)
+
+    p = sub.add_parser("paper", help="reproduce the paper's results beside its own values")
+    p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")
+    p.set_defaults(func=cmd_paper)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ServoarmError as exc:
+        print(f"servoarm {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,215 @@
+"""Poses: position [m] plus rotation, and the angle sets users meet.
+
+Every function that takes or gives three angles names its angle set; none is implied:
+
+- ``paper``: the paper's (A, B, C) with R = Rz(C) Ry(B) Rx(A)
+- ``kuka``: KUKA's (A, B, C) with R = Rz(A) Ry(B) Rx(C)
+- ``zyz``: Euler angles (a, b, c) with R = Rz(a) Ry(b) Rz(c)
+
+Angles are radians. At gimbal lock (B = +-pi/2 for ``paper`` and ``kuka``, b = 0 or pi for
+``zyz``) only a sum or difference of two angles is defined; the angle applied first (the
+rightmost factor: A for ``paper``, C for ``kuka``, c for ``zyz``) is then set to 0. This is why
+the paper writes P2 as [0, 1.3975, 1.346, 0, pi/2, pi/2].
+
+Quaternions are (w, x, y, z), with w >= 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .errors import ServoarmError
+
+AngleSet = Literal["paper", "kuka", "zyz"]
+ANGLE_SETS: tuple[str, ...] = ("paper", "kuka", "zyz")
+
+# scipy's intrinsic sequence for each set, and whether the set's values are in reverse order.
+_SCIPY_SEQUENCE = {"paper": ("ZYX", True), "kuka": ("ZYX", False), "zyz": ("ZYZ", False)}
+
+ORTHONORMAL_TOLERANCE = 1e-6
+# Below this |cos| (|sin| for zyz) of the middle angle the inner angle is set to 0 (see the
+# module docstring); the round trip then stays within 1e-12 rad times |inner angle|.
+GIMBAL_LOCK_TOLERANCE = 1e-12
+
+
+def _sequence(angle_set: str) -> tuple[str, bool]:
+    try:
+        return _SCIPY_SEQUENCE[angle_set]
+    except (KeyError, TypeError):
+        raise ServoarmError(f"angle set {angle_set!r} is unknown; allowed: {', '.join(ANGLE_SETS)}") from None
+
+
+def _finite(values, name: str, last_shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ServoarmError(f"{name}: {values!r} is not an array of numbers") from None
+    if arr.shape[arr.ndim - len(last_shape):] != last_shape or arr.ndim < len(last_shape):
+        raise ServoarmError(f"{name}: shape {arr.shape} is not (..., {', '.join(map(str, last_shape))})")
+    if not np.all(np.isfinite(arr)):
+        raise ServoarmError(f"{name}: has a non-finite value (NaN or Inf)")
+    return arr
+
+
+def check_rotation(rotation, name: str = "rotation") -> np.ndarray:
+    """Return `rotation` (..., 3, 3) as an array after checking it is a proper rotation."""
+    r = _finite(rotation, name, (3, 3))
+    err = np.abs(np.swapaxes(r, -1, -2) @ r - np.eye(3)).max(initial=0.0)
+    if err > ORTHONORMAL_TOLERANCE or np.any(np.linalg.det(r) <= 0):
+        raise ServoarmError(f"{name}: not a rotation matrix (orthonormality error {err:.2e}, "
+                            f"allowed {ORTHONORMAL_TOLERANCE:g}, determinant must be +1)")
+    return r
+
+
+def rotation_from_angles(angles, angle_set: AngleSet) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) from angles (..., 3) [rad] of the named set."""
+    seq, reverse = _sequence(angle_set)
+    a = _finite(angles, "angles", (3,))
+    values = a[..., ::-1] if reverse else a
+    return Rotation.from_euler(seq, values.reshape(-1, 3)).as_matrix().reshape(a.shape[:-1] + (3, 3))
+
+
+def _rot_z(angle: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    r = np.zeros(angle.shape + (3, 3))
+    r[..., 0, 0], r[..., 0, 1], r[..., 1, 0], r[..., 1, 1], r[..., 2, 2] = c, -s, s, c, 1.0
+    return r
+
+
+def angles_from_rotation(rotation, angle_set: AngleSet) -> np.ndarray:
+    """Angles (..., 3) [rad] of the named set from rotation matrices (..., 3, 3).
+
+    The outer angle (about z, applied last) is taken first; the other two come from
+    Rz(outer)^T R, whose entries are well conditioned, so the angles always give back the
+    matrix to rounding, also next to gimbal lock where only their sum or difference matters.
+    """
+    seq, reverse = _sequence(angle_set)
+    r = check_rotation(rotation)
+    if seq == "ZYX":  # R = Rz(outer) Ry(mid) Rx(inner)
+        x, y = r[..., 0, 0], r[..., 1, 0]
+        locked_x, locked_y = r[..., 1, 1], -r[..., 0, 1]  # Rz(outer) Ry(+-pi/2): inner = 0
+    else:  # ZYZ: R = Rz(outer) Ry(mid) Rz(inner)
+        x, y = r[..., 0, 2], r[..., 1, 2]
+        locked_x, locked_y = r[..., 1, 1], -r[..., 0, 1]  # Rz(outer) Ry(0 or pi): inner = 0
+    locked = np.hypot(x, y) < GIMBAL_LOCK_TOLERANCE
+    outer = np.where(locked, np.arctan2(locked_y, locked_x), np.arctan2(y, x))
+    rest = np.swapaxes(_rot_z(outer), -1, -2) @ r
+    if seq == "ZYX":  # rest = Ry(mid) Rx(inner)
+        mid = np.arctan2(-rest[..., 2, 0], rest[..., 0, 0])
+        inner = np.arctan2(-rest[..., 1, 2], rest[..., 1, 1])
+    else:  # rest = Ry(mid) Rz(inner)
+        mid = np.arctan2(rest[..., 0, 2], rest[..., 2, 2])
+        inner = np.arctan2(rest[..., 1, 0], rest[..., 1, 1])
+    values = np.stack([outer, mid, inner], axis=-1)
+    # Named order: paper (A, B, C) = (inner, mid, outer); kuka (A, B, C) and zyz = (outer, mid, inner).
+    return values[..., ::-1] if reverse else values
+
+
+def quaternion_from_rotation(rotation) -> np.ndarray:
+    """Unit quaternions (..., 4) as (w, x, y, z) with w >= 0."""
+    r = check_rotation(rotation)
+    xyzw = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat(canonical=True)
+    return np.roll(xyzw, 1, axis=-1).reshape(r.shape[:-2] + (4,))
+
+
+def rotation_from_quaternion(quaternion) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) from quaternions (..., 4) given as (w, x, y, z)."""
+    q = _finite(quaternion, "quaternion", (4,))
+    norm = np.linalg.norm(q, axis=-1)
+    if np.any(norm < 1e-12):
+        raise ServoarmError("quaternion: has zero length")
+    xyzw = np.roll(q.reshape(-1, 4), -1, axis=-1)
+    return Rotation.from_quat(xyzw).as_matrix().reshape(q.shape[:-1] + (3, 3))
+
+
+def rotation_angle(r_a, r_b) -> np.ndarray:
+    """Angle [rad] of the rotation r_a^T r_b: how far orientation b is from a. Shapes (..., 3, 3)."""
+    rel = np.swapaxes(np.asarray(r_a, float), -1, -2) @ np.asarray(r_b, float)
+    # atan2 of |axis part| and trace part is accurate for small and large angles alike.
+    axis = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
+                     rel[..., 1, 0] - rel[..., 0, 1]], axis=-1)
+    return np.arctan2(np.linalg.norm(axis, axis=-1), np.trace(rel, axis1=-2, axis2=-1) - 1.0)
+
+
+def matrices_from_xyzabc(values, angle_set: AngleSet) -> np.ndarray:
+    """Homogeneous transforms (..., 4, 4) from rows [x, y, z (m), three angles (rad)]."""
+    v = _finite(values, "pose", (6,))
+    t = np.zeros(v.shape[:-1] + (4, 4))
+    t[..., :3, :3] = rotation_from_angles(v[..., 3:], angle_set)
+    t[..., :3, 3] = v[..., :3]
+    t[..., 3, 3] = 1.0
+    return t
+
+
+def xyzabc_from_matrices(transforms, angle_set: AngleSet) -> np.ndarray:
+    """Rows [x, y, z (m), three angles (rad)] from homogeneous transforms (..., 4, 4)."""
+    t = _finite(transforms, "transform", (4, 4))
+    return np.concatenate([t[..., :3, 3], angles_from_rotation(t[..., :3, :3], angle_set)], axis=-1)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A frame in space: position [m] and rotation matrix, both in the parent (world) frame."""
+
+    position: np.ndarray
+    rotation: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "position", _finite(self.position, "position", (3,)).reshape(3))
+        object.__setattr__(self, "rotation", check_rotation(self.rotation).reshape(3, 3))
+
+    @classmethod
+    def from_xyzabc(cls, values, angle_set: AngleSet) -> Pose:
+        """From [x, y, z (m), three angles (rad) of the named set]."""
+        t = matrices_from_xyzabc(np.reshape(values, 6), angle_set)
+        return cls(t[:3, 3], t[:3, :3])
+
+    @classmethod
+    def from_matrix(cls, transform) -> Pose:
+        t = _finite(transform, "transform", (4, 4))
+        if not np.allclose(t[3], [0.0, 0.0, 0.0, 1.0]):
+            raise ServoarmError(f"transform: last row {t[3].tolist()} must be [0, 0, 0, 1]")
+        return cls(t[:3, 3], t[:3, :3])
+
+    @classmethod
+    def from_quaternion(cls, position, quaternion_wxyz) -> Pose:
+        return cls(position, rotation_from_quaternion(quaternion_wxyz))
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The 4x4 homogeneous transform."""
+        t = np.eye(4)
+        t[:3, :3] = self.rotation
+        t[:3, 3] = self.position
+        return t
+
+    def angles(self, angle_set: AngleSet) -> np.ndarray:
+        """Three angles [rad] of the named set."""
+        return angles_from_rotation(self.rotation, angle_set)
+
+    def xyzabc(self, angle_set: AngleSet) -> np.ndarray:
+        """[x, y, z (m), three angles (rad) of the named set]."""
+        return np.concatenate([self.position, self.angles(angle_set)])
+
+    def quaternion(self) -> np.ndarray:
+        """(w, x, y, z) with w >= 0."""
+        return quaternion_from_rotation(self.rotation)
+
+    def __matmul__(self, other: Pose) -> Pose:
+        return Pose(self.rotation @ other.position + self.position, self.rotation @ other.rotation)
+
+    def inverse(self) -> Pose:
+        return Pose(-self.rotation.T @ self.position, self.rotation.T)
+
+    def distance(self, other: Pose) -> tuple[float, float]:
+        """(position distance [m], rotation angle [rad]) between two poses."""
+        return (float(np.linalg.norm(other.position - self.position)),
+                float(rotation_angle(self.rotation, other.rotation)))
+
+    def __str__(self) -> str:
+        x, y, z = self.position
+        return f"Pose(x={x:.6f} m, y={y:.6f} m, z={z:.6f} m, rotation={self.rotation.round(6).tolist()})"

@@ -1,0 +1,350 @@
+"""A robot: its DH chain, joint limits and controller joint mapping, with FK and IK.
+
+Units: metres, radians, seconds. Joint angles are DH angles unless a name says
+``controller``; q_controller = sign * q_dh + offset per joint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from . import _core
+from .errors import ServoarmError
+from .poses import Pose, check_rotation, rotation_from_angles, rotation_from_quaternion
+from .robotfile import FrameSpec, RobotSpec, read_robot_spec
+
+# The flag names of the C++ status bits, most severe first (the first present is `status`).
+_FLAGS = (
+    (_core.BRANCH_UNREACHABLE, "branch_unreachable"),
+    (_core.OUT_OF_LIMITS, "out_of_limits"),
+    (_core.SHOULDER_SINGULAR, "shoulder_singular"),
+    (_core.ELBOW_SINGULAR, "elbow_singular"),
+    (_core.WRIST_SINGULAR, "wrist_singular"),
+)
+_REACH = ("reachable", "beyond_reach", "inside_reach", "inside_shoulder_offset")
+_UNUSABLE = _core.BRANCH_UNREACHABLE | _core.OUT_OF_LIMITS
+# Branch b of the C++ solver: ARM = +1 if b & 4, ELBOW = +1 if b & 2, FLIP = +1 if b & 1.
+BRANCH_FLAGS = np.array([[1 if b & 4 else -1, 1 if b & 2 else -1, 1 if b & 1 else -1] for b in range(8)])
+
+
+def opw_to_dh(a1, a2, b, c1, c2, c3, c4) -> np.ndarray:
+    """DH rows [a, d, alpha, theta_offset] whose DH angles equal opw_kinematics' internal angles.
+
+    The axes point as in opw_kinematics (joints 2, 3 and 5 about +y, 1, 4 and 6 about +z of
+    the parent), so q_dh = q_opw and the DH flange frame 6 is the OPW tool frame.
+    """
+    h = np.pi / 2
+    return np.array([
+        [a1, c1, -h, 0.0],
+        [c2, b, 0.0, -h],
+        [a2, 0.0, h, h],
+        [0.0, c3, -h, 0.0],
+        [0.0, 0.0, h, 0.0],
+        [0.0, c4, 0.0, 0.0],
+    ])
+
+
+def _frame_matrix(frame: FrameSpec, length: float, angle: float) -> np.ndarray:
+    t = np.eye(4)
+    t[:3, 3] = np.asarray(frame.position) * length
+    if frame.rotation is not None:
+        r = frame.rotation
+        t[:3, :3] = (rotation_from_angles(np.asarray(r.angles) * angle, r.angle_set) if r.angles is not None
+                     else rotation_from_quaternion(r.quaternion_wxyz))
+    return t
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    """One IK solution. joints: DH angles [rad]; controller_joints: the controller's [rad].
+
+    arm, elbow, flip are the paper's configuration flags (-1 or +1; None for the numerical
+    solver). flags lists the conditions found (singularities, limits); status is the most
+    severe of them or "ok".
+    """
+
+    joints: np.ndarray
+    controller_joints: np.ndarray
+    arm: Optional[int]
+    elbow: Optional[int]
+    flip: Optional[int]
+    flags: tuple[str, ...]
+
+    @property
+    def status(self) -> str:
+        return self.flags[0] if self.flags else "ok"
+
+    @property
+    def usable(self) -> bool:
+        return not ({"branch_unreachable", "out_of_limits"} & set(self.flags))
+
+    def to_dict(self) -> dict:
+        return {"joints": self.joints.tolist(), "controller_joints": self.controller_joints.tolist(),
+                "arm": self.arm, "elbow": self.elbow, "flip": self.flip, "status": self.status,
+                "flags": list(self.flags)}
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """The IK of one pose. reach: "reachable", "beyond_reach", "inside_reach",
+    "inside_shoulder_offset", or "not_converged" (numerical solver)."""
+
+    reach: str
+    solutions: list[IKSolution]
+
+    def select(self, arm: Optional[int] = None, elbow: Optional[int] = None,
+               flip: Optional[int] = None) -> list[IKSolution]:
+        """The solutions whose flags match the given ones (None matches any)."""
+        return [s for s in self.solutions
+                if (arm is None or s.arm == arm) and (elbow is None or s.elbow == elbow)
+                and (flip is None or s.flip == flip)]
+
+    def nearest(self, reference) -> Optional[IKSolution]:
+        """The usable solution nearest to the DH joint vector `reference` [rad], or None."""
+        ref = np.asarray(reference, float)
+        usable = [s for s in self.solutions if s.usable]
+        return min(usable, key=lambda s: float(np.sum((s.joints - ref) ** 2)), default=None)
+
+
+@dataclass(frozen=True)
+class IKBatch:
+    """IK of N poses: q (N, 8, 6) DH angles [rad], status (N, 8) bit flags, reach (N,) codes.
+
+    Branch b carries the flags BRANCH_FLAGS[b] = (ARM, ELBOW, FLIP). Where reach != 0 or a
+    branch is not usable its q is 0, never NaN.
+    """
+
+    q: np.ndarray
+    status: np.ndarray
+    reach: np.ndarray
+
+    @property
+    def usable(self) -> np.ndarray:
+        """(N, 8) bool: the branch reaches the pose inside the joint limits."""
+        return (self.reach[:, None] == 0) & ((self.status & _UNUSABLE) == 0)
+
+    def nearest(self, reference) -> tuple[np.ndarray, np.ndarray]:
+        """Per pose the usable branch nearest to `reference` (6,) or (N, 6):
+        returns q (N, 6) [rad] and the branch index (N,), -1 (and q = 0) where none is usable."""
+        dist = np.sum((self.q - np.asarray(reference, float).reshape(-1, 1, 6)) ** 2, axis=2)
+        dist = np.where(self.usable, dist, np.inf)
+        index = np.argmin(dist, axis=1)
+        found = np.isfinite(dist[np.arange(len(index)), index])
+        q = np.where(found[:, None], self.q[np.arange(len(index)), index], 0.0)
+        return q, np.where(found, index, -1)
+
+
+class Robot:
+    """A six-axis robot loaded from a robot file.
+
+    Attributes (SI, DH angles): dh (6, 4) rows [a m, d m, alpha rad, theta_offset rad];
+    base, tool (4, 4); lower, upper [rad]; velocity [rad/s]; acceleration [rad/s^2];
+    jerk [rad/s^3] or None; controller_sign, controller_offset [rad].
+    """
+
+    def __init__(self, spec: RobotSpec, source: str = "<robot>"):
+        self.spec = spec
+        self.source = source
+        self.name = spec.name
+        self.description = spec.description
+        length = 1e-3 if spec.units.length == "mm" else 1.0
+        angle = np.pi / 180 if spec.units.angle == "deg" else 1.0
+        kin = spec.kinematics
+        if kin.dh is not None:
+            self.dh = np.array([[r.a * length, r.d * length, r.alpha * angle, r.theta_offset * angle] for r in kin.dh])
+            ctrl = spec.controller_joints
+            self.controller_sign = np.array(ctrl.sign if ctrl else [1] * 6, float)
+            self.controller_offset = np.array(ctrl.offset if ctrl else [0.0] * 6) * angle
+        else:
+            g = kin.opw.opw_kinematics_geometric_parameters
+            self.dh = opw_to_dh(*(length * np.array([g.a1, g.a2, g.b, g.c1, g.c2, g.c3, g.c4])))
+            sign = np.array(kin.opw.opw_kinematics_joint_sign_corrections, float)
+            offset = np.array([o.value * (np.pi / 180 if o.unit == "deg" else 1.0 if o.unit == "rad" else angle)
+                               for o in kin.opw.opw_kinematics_joint_offsets])
+            # q_opw = q_ctrl * sign - offset and q_dh = q_opw, so q_ctrl = sign * q_dh + sign * offset.
+            self.controller_sign, self.controller_offset = sign, sign * offset
+        self.base = _frame_matrix(spec.base, length, angle)
+        self.tool = _frame_matrix(spec.tool, length, angle)
+        self.joint_names = [j.name for j in spec.joints]
+        lower, upper = [], []
+        for i, j in enumerate(spec.joints):
+            if j.position_dh is not None:
+                lo, hi = np.array(j.position_dh) * angle
+            else:
+                lo, hi = sorted(self.dh_from_controller_joint(i, np.array(j.position_controller) * angle))
+            lower.append(lo)
+            upper.append(hi)
+        self.lower, self.upper = np.array(lower), np.array(upper)
+        self.velocity = np.array([j.velocity for j in spec.joints]) * angle
+        self.acceleration = np.array([j.acceleration for j in spec.joints]) * angle
+        self.jerk = None if any(j.jerk is None for j in spec.joints) else np.array([j.jerk for j in spec.joints]) * angle
+        self.sources = dict(spec.sources)
+
+        self.chain = _core.DHChain(self.dh, self.base, self.tool)
+        self.analytic_ik_reason = _core.analytic_ik_incompatibility(self.chain)
+        self._ik = _core.AnalyticIK(self.chain, self.lower, self.upper) if self.analytic else None
+
+    # -- construction -------------------------------------------------------------------------
+
+    @classmethod
+    def from_file(cls, path) -> Robot:
+        return cls(read_robot_spec(Path(path)), str(path))
+
+    @classmethod
+    def load(cls, name_or_path: str) -> Robot:
+        """A bundled robot by name (see `bundled_robots()`), or a robot file by path."""
+        bundled = bundled_robot_files()
+        if name_or_path in bundled:
+            return cls.from_file(bundled[name_or_path])
+        path = Path(name_or_path)
+        if path.suffix in (".yaml", ".yml") or path.exists():
+            return cls.from_file(path)
+        raise ServoarmError(f"robot {name_or_path!r} is neither a bundled robot ({', '.join(sorted(bundled))}) "
+                            "nor a robot file")
+
+    # -- joint angles -------------------------------------------------------------------------
+
+    @property
+    def analytic(self) -> bool:
+        """True if the closed-form IK applies (ortho-parallel arm with a spherical wrist)."""
+        return not self.analytic_ik_reason
+
+    def controller_from_dh(self, q) -> np.ndarray:
+        """Controller joint angles [rad] from DH angles (..., 6) [rad]."""
+        return self.controller_sign * np.asarray(q, float) + self.controller_offset
+
+    def dh_from_controller(self, q_controller) -> np.ndarray:
+        """DH joint angles [rad] from controller angles (..., 6) [rad]."""
+        return self.controller_sign * (np.asarray(q_controller, float) - self.controller_offset)
+
+    def dh_from_controller_joint(self, joint: int, value):
+        return self.controller_sign[joint] * (np.asarray(value, float) - self.controller_offset[joint])
+
+    def within_limits(self, q, tolerance: float = 1e-9) -> np.ndarray:
+        """(...,) bool: every DH angle of q (..., 6) inside its limits."""
+        q = np.asarray(q, float)
+        return np.all((q >= self.lower - tolerance) & (q <= self.upper + tolerance), axis=-1)
+
+    # -- forward kinematics -------------------------------------------------------------------
+
+    def _joints(self, q, name="q") -> np.ndarray:
+        try:
+            arr = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise ServoarmError(f"{name}: {q!r} is not a vector of 6 joint angles") from None
+        if arr.shape[-1:] != (6,):
+            raise ServoarmError(f"{name}: shape {arr.shape} must end in 6 joint angles")
+        if not np.all(np.isfinite(arr)):
+            raise ServoarmError(f"{name}: has a non-finite value (NaN or Inf)")
+        return arr
+
+    def fk(self, q) -> Pose:
+        """TCP pose in the world frame for DH joint angles q (6,) [rad]."""
+        t = self.chain.tcp(self._joints(q).reshape(6))
+        return Pose(t[:3, 3], t[:3, :3])
+
+    def fk_batch(self, q) -> np.ndarray:
+        """TCP transforms (N, 4, 4) for DH joint angles (N, 6) [rad]."""
+        return self.chain.tcp_batch(np.ascontiguousarray(self._joints(q).reshape(-1, 6)))
+
+    def frames(self, q) -> np.ndarray:
+        """World transforms (8, 4, 4): base (DH frame 0), DH frames 1..6 (6 = flange), TCP."""
+        return self.chain.frames(self._joints(q).reshape(6))
+
+    def jacobian(self, q) -> np.ndarray:
+        """Geometric TCP Jacobian (6, 6), world frame: [v (m/s); omega (rad/s)] per joint rate [rad/s]."""
+        return self.chain.jacobian(self._joints(q).reshape(6))
+
+    # -- inverse kinematics -------------------------------------------------------------------
+
+    def _poses(self, poses) -> np.ndarray:
+        if isinstance(poses, Pose):
+            return poses.matrix[None]
+        t = np.asarray(poses, dtype=float)
+        if t.shape == (4, 4):
+            t = t[None]
+        if t.ndim != 3 or t.shape[1:] != (4, 4):
+            raise ServoarmError(f"poses: shape {t.shape} is not (N, 4, 4)")
+        if not np.all(np.isfinite(t)):
+            raise ServoarmError("poses: has a non-finite value (NaN or Inf)")
+        check_rotation(t[:, :3, :3], "poses (rotation part)")
+        return np.ascontiguousarray(t)
+
+    def ik_batch(self, poses, reference=None) -> IKBatch:
+        """All 8 analytic IK branches of poses (N, 4, 4). Each angle is the 2*pi turn nearest to
+        `reference` (6,) or (N, 6) [rad] (default 0) inside the limits."""
+        if not self.analytic:
+            raise ServoarmError(f"robot {self.name}: no analytic IK ({self.analytic_ik_reason}); use ik()")
+        t = self._poses(poses)
+        ref = np.zeros((1, 6)) if reference is None else self._joints(reference, "reference").reshape(-1, 6)
+        q, status, reach = self._ik.solve_batch(t, np.ascontiguousarray(ref))
+        return IKBatch(q, status, reach)
+
+    def ik(self, pose, reference=None, include_unusable: bool = False) -> IKResult:
+        """IK of one pose (Pose or 4x4): every solution that reaches it inside the joint limits
+        (all 8 branches with include_unusable), in branch order. `reference` [rad] picks the
+        2*pi turns and, at singularities, the free angle; default 0."""
+        if not self.analytic:
+            return self._ik_numeric(pose, reference)
+        batch = self.ik_batch(pose, reference)
+        reach = _REACH[int(batch.reach[0])]
+        if reach != "reachable":
+            return IKResult(reach, [])
+        solutions = []
+        for b in range(8):
+            status = int(batch.status[0, b])
+            if status & _UNUSABLE and not include_unusable:
+                continue
+            q = batch.q[0, b]
+            arm, elbow, flip = (int(v) for v in BRANCH_FLAGS[b])
+            flags = tuple(name for bit, name in _FLAGS if status & bit)
+            solutions.append(IKSolution(q, self.controller_from_dh(q), arm, elbow, flip, flags))
+        return IKResult(reach, solutions)
+
+    def ik_numeric(self, pose, q0, max_iterations: int = 200, tolerance: float = 1e-12):
+        """Damped least squares IK from q0 [rad], for any DH chain: returns (q [rad], converged,
+        iterations, position error [m], rotation error [rad])."""
+        t = self._poses(pose)[0]
+        return _core.solve_numeric(self.chain, self.lower, self.upper, t, self._joints(q0, "q0").reshape(6),
+                                   max_iterations, tolerance)
+
+    def _ik_numeric(self, pose, reference) -> IKResult:
+        # Start from the reference, then from fixed pseudo-random joint vectors (deterministic).
+        starts = [np.zeros(6) if reference is None else self._joints(reference, "reference").reshape(6)]
+        rng = np.random.default_rng(0)
+        starts += list(rng.uniform(self.lower, self.upper, (20, 6)))
+        for q0 in starts:
+            q, converged, _, _, _ = self.ik_numeric(pose, q0)
+            if converged:
+                return IKResult("reachable", [IKSolution(q, self.controller_from_dh(q), None, None, None, ())])
+        return IKResult("not_converged", [])
+
+    # -- printing -----------------------------------------------------------------------------
+
+    def __str__(self) -> str:
+        deg = 180 / np.pi
+        lines = [f"{self.name}: {self.description}".rstrip(": "),
+                 f"IK: {'analytic' if self.analytic else 'numerical (' + self.analytic_ik_reason + ')'}",
+                 "DH (standard)  a [m]     d [m]   alpha [deg] theta_off [deg]",
+                 *(f"  {i + 1}      {r[0]:9.5f} {r[1]:9.5f} {r[2] * deg:10.3f} {r[3] * deg:12.3f}"
+                   for i, r in enumerate(self.dh)),
+                 "joint  DH range [deg]       controller = sign*DH + offset [deg]  vel [deg/s]  acc [deg/s^2]"]
+        for i, name in enumerate(self.joint_names):
+            lines.append(f"  {name:4} [{self.lower[i] * deg:8.2f}, {self.upper[i] * deg:8.2f}]   "
+                         f"sign {int(self.controller_sign[i]):+d}  offset {self.controller_offset[i] * deg:8.2f}"
+                         f"          {self.velocity[i] * deg:7.1f}  {self.acceleration[i] * deg:10.1f}")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, source={self.source!r})"
+
+
+def bundled_robot_files() -> dict[str, Path]:
+    """Name -> path of the robot files shipped with servoarm."""
+    folder = resources.files("servoarm") / "robots"
+    return {p.name.removesuffix(".yaml"): Path(str(p)) for p in folder.iterdir() if p.name.endswith(".yaml")}
