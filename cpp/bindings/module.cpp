@@ -138,7 +138,7 @@ NB_MODULE(_core, m) {
         .def("__init__", [](AnalyticIK* self, const DHChain& chain, const Vector6d& lower, const Vector6d& upper,
                             double singular_tol, double reach_tol, double limits_tol) {
                  new (self) AnalyticIK(chain, make_limits(lower, upper), IKTolerances{singular_tol, reach_tol, limits_tol});
-             }, "chain"_a, "lower"_a, "upper"_a, "singular_tol"_a = 1e-9, "reach_tol"_a = 1e-10, "limits_tol"_a = 1e-9)
+             }, "chain"_a, "lower"_a, "upper"_a, "singular_tol"_a = 1e-6, "reach_tol"_a = 1e-10, "limits_tol"_a = 1e-9)
         .def("solve_batch", [](const AnalyticIK& ik, const PoseArray& poses, const JointArray& reference) {
                  check_poses(poses);
                  check_joints(reference, "reference");

@@ -11,6 +11,9 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kTwoPi = 2.0 * kPi;
 constexpr double kGeometryTol = 1e-12;  // exactness demanded of the DH rows that define the class
+// Below this |sin theta5| (or distance [m] of the wrist centre from axis 1) the free angle is
+// taken from the reference. It must be tiny: the choice costs a pose error of up to this much.
+constexpr double kDegenerate = 1e-10;
 
 bool is_zero(double v) { return std::abs(v) <= kGeometryTol; }
 bool is_quarter_turn(double alpha) { return std::abs(std::abs(std::sin(alpha)) - 1.0) <= kGeometryTol; }
@@ -106,7 +109,7 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
     for (int a = 0; a < 2; ++a) {
         const int arm = a == 0 ? -1 : 1;
         const double x1 = -arm * front_sign_ * x1_abs;
-        phi1[a] = (shoulder_singular && rho2 < tol_.singular * tol_.singular)
+        phi1[a] = rho2 < kDegenerate * kDegenerate
                       ? phi1_ref + (a == 0 ? 0.0 : kPi)  // on axis 1: keep the reference turn
                       : std::atan2(wc.y(), wc.x()) - std::atan2(y1, x1);
         u[a] = x1 - r[0].a;
@@ -141,13 +144,14 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
             const Eigen::Vector3d z = m.col(2);
             const double zxy = std::hypot(z.x(), z.y());
             const bool wrist_singular = zxy < tol_.singular;
+            const bool wrist_degenerate = zxy < kDegenerate;
             const double phi4_ref = reference[3] + r[3].theta_offset;
             const int ref_flip = std::sin(reference[4] + r[4].theta_offset) <= 0.0 ? 1 : -1;
 
             for (int f = 0; f < 2; ++f) {
                 const int flip = f == 0 ? -1 : 1;
                 double phi4;
-                if (wrist_singular) {
+                if (wrist_degenerate) {
                     // Only phi4 +- phi6 is fixed: the FLIP matching the reference keeps its phi4.
                     phi4 = phi4_ref + (flip == ref_flip ? 0.0 : kPi);
                 } else {

@@ -20,7 +20,6 @@ from .errors import ServoarmError
 
 FORMAT = "servoarm-robot/1"
 
-Six = Annotated[list, Field(min_length=6, max_length=6)]
 Sign = Literal[-1, 1]
 Positive = Annotated[FiniteFloat, Field(gt=0)]
 _ANGLE_EXPRESSION = re.compile(r"^\s*(deg|rad)\(\s*([-+]?[0-9.]+(?:[eE][-+]?[0-9]+)?)\s*\)\s*$")
@@ -78,7 +77,8 @@ class OPWSpec(_Strict):
     """ROS-Industrial opw_kinematics parameters: q_opw = q_controller * sign - offset."""
 
     opw_kinematics_geometric_parameters: OPWGeometrySpec
-    opw_kinematics_joint_offsets: Six = Field(default_factory=lambda: [0.0] * 6)
+    opw_kinematics_joint_offsets: Annotated[list[AngleExpression], Field(min_length=6, max_length=6)] = Field(
+        default_factory=lambda: [AngleExpression(value=0.0)] * 6)
     opw_kinematics_joint_sign_corrections: Annotated[list[Sign], Field(min_length=6, max_length=6)] = Field(
         default_factory=lambda: [1] * 6)
 

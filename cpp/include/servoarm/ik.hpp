@@ -61,7 +61,10 @@ struct IKSolutions {
 
 /// Tolerances of the analytic solver.
 struct IKTolerances {
-    double singular = 1e-9;  ///< |sin| below which a wrist, elbow or shoulder counts as singular
+    /// |sin theta5|, |sin| of the elbow angle, and the distance [m] of the wrist centre from
+    /// axis 1 (beyond the lateral offset) below which a solution is flagged singular: joint
+    /// errors are amplified by more than 1/singular there.
+    double singular = 1e-6;
     double reach = 1e-10;    ///< [m] reach overshoot still clamped onto the workspace boundary
     double limits = 1e-9;    ///< [rad] slack on joint limits
 };
