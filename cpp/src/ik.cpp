@@ -19,7 +19,12 @@ bool is_zero(double v) { return std::abs(v) <= kGeometryTol; }
 bool is_quarter_turn(double alpha) { return std::abs(std::abs(std::sin(alpha)) - 1.0) <= kGeometryTol; }
 int sign_of_sin(double alpha) { return std::sin(alpha) > 0.0 ? 1 : -1; }
 
-Eigen::Matrix3d rot_z(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix(); }
+Eigen::Matrix3d rot_z(double c, double s) {
+    Eigen::Matrix3d r;
+    r << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+    return r;
+}
+Eigen::Matrix3d rot_z(double a) { return rot_z(std::cos(a), std::sin(a)); }
 Eigen::Matrix3d rot_x(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
 
 std::string describe(int row, const char* field, double value, const char* needed) {
@@ -62,15 +67,25 @@ AnalyticIK::AnalyticIK(const DHChain& chain, const JointLimits& limits, const IK
     // Elbow to wrist centre, in frame 2 before the turn of joint 3: (a3, -sin(alpha3) d4).
     forearm_ = std::hypot(r[2].a, r[3].d);
     forearm_angle_ = std::atan2(-s3_ * r[3].d, r[2].a);
+    cos_forearm_ = std::cos(forearm_angle_);
+    sin_forearm_ = std::sin(forearm_angle_);
     front_sign_ = r[0].a >= 0.0 ? 1.0 : -1.0;
     wrist_axis_in_6_ = Eigen::Vector3d(0.0, std::sin(r[5].alpha), std::cos(r[5].alpha));
+    rx1_ = rot_x(r[0].alpha);
+    rx3_ = rot_x(r[2].alpha);
+    rx4_ = rot_x(r[3].alpha);
+    rx5_ = rot_x(r[4].alpha);
+    rx6_inv_ = rot_x(-r[5].alpha);
 }
 
 double AnalyticIK::to_limits(int j, double theta, double reference, bool& inside) const {
     // The turn of theta by k*2*pi nearest to the reference, preferring those inside the limits.
     const double lo = limits_.lower[j] - tol_.limits;
     const double hi = limits_.upper[j] + tol_.limits;
-    double nearest = theta + kTwoPi * std::round((reference - theta) / kTwoPi);
+    // Fast path (the common case): theta is already the turn nearest the reference.
+    const double nearest = std::abs(reference - theta) <= kPi
+                               ? theta
+                               : theta + kTwoPi * std::nearbyint((reference - theta) * (1.0 / kTwoPi));
     if (nearest >= lo && nearest <= hi) { inside = true; return nearest; }
     // The limit range may hold another turn: try the neighbours toward the range.
     double best = nearest, best_dist = 1e300;
@@ -105,13 +120,21 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
     // Planar two-link problem in frame 1 for both ARM branches: the wrist centre relative to
     // joint 2 at (u, v), links of lengths a2 and L with the forearm turned by forearm_angle_.
     const double v = s1_ * (wc.z() - r[0].d);
-    double phi1[2], u[2], cos_gamma[2];
+    double phi1[2], cos1[2], sin1[2], u[2], cos_gamma[2];
+    const double phi_wc = std::atan2(wc.y(), wc.x());
     for (int a = 0; a < 2; ++a) {
         const int arm = a == 0 ? -1 : 1;
         const double x1 = -arm * front_sign_ * x1_abs;
-        phi1[a] = rho2 < kDegenerate * kDegenerate
-                      ? phi1_ref + (a == 0 ? 0.0 : kPi)  // on axis 1: keep the reference turn
-                      : std::atan2(wc.y(), wc.x()) - std::atan2(y1, x1);
+        if (rho2 < kDegenerate * kDegenerate) {  // on axis 1: keep the reference turn
+            phi1[a] = phi1_ref + (a == 0 ? 0.0 : kPi);
+            cos1[a] = std::cos(phi1[a]);
+            sin1[a] = std::sin(phi1[a]);
+        } else {  // phi1 = phi_wc - atan2(y1, x1), with |(x1, y1)| = rho up to the clamping above
+            phi1[a] = phi_wc - std::atan2(y1, x1);
+            const double norm = std::sqrt(rho2 * (x1 * x1 + y1 * y1));
+            cos1[a] = (wc.x() * x1 + wc.y() * y1) / norm;
+            sin1[a] = (wc.y() * x1 - wc.x() * y1) / norm;
+        }
         u[a] = x1 - r[0].a;
         cos_gamma[a] = (u[a] * u[a] + v * v - upper_arm_ * upper_arm_ - forearm_ * forearm_) /
                        (2.0 * upper_arm_ * forearm_);
@@ -122,47 +145,76 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
     if (cos_gamma[0] < -1.0 - reach_slack && cos_gamma[1] < -1.0 - reach_slack) { out.reach = Reach::kInsideReach; return; }
     out.reach = Reach::kReachable;
 
+    const Eigen::Matrix3d r06x = r06 * rx6_inv_;  // = R03 M, M = Rz(phi4) Rx4 Rz(phi5) Rx5 Rz(phi6)
+    const double phi4_ref = reference[3] + r[3].theta_offset;
+    const int ref_flip = std::sin(reference[4] + r[4].theta_offset) <= 0.0 ? 1 : -1;
     for (int a = 0; a < 2; ++a) {
         const int arm = a == 0 ? -1 : 1;
         const bool branch_reaches = std::abs(cos_gamma[a]) <= 1.0 + reach_slack;
         const double cg = std::clamp(cos_gamma[a], -1.0, 1.0);
         const double sg_abs = std::sqrt(std::max(0.0, 1.0 - cg * cg));
         const bool elbow_singular = sg_abs < tol_.singular;
+        const Eigen::Matrix3d r01 = rot_z(cos1[a], sin1[a]) * rx1_;
+        const double phi2_wc = std::atan2(v, u[a]);  // direction of the wrist centre from joint 2
+        const double dist = std::sqrt(u[a] * u[a] + v * v);
+        // The two ELBOW branches mirror the triangle: gamma and the shoulder angle beta change sign.
+        const double gamma_abs = std::atan2(sg_abs, cg);
+        const double beta_abs = std::atan2(forearm_ * sg_abs, upper_arm_ + forearm_ * cg);
         for (int e = 0; e < 2; ++e) {
             const int elbow = e == 0 ? -1 : 1;
             // ELBOW = ARM * sign((u x w) . (z0 x front)), and (u x w).(z0 x x1) = -s1 a2 L sin(gamma).
-            const double sg = -s1_ * front_sign_ * arm * elbow * sg_abs;
-            const double gamma = std::atan2(sg, cg);
-            const double phi2 = std::atan2(v, u[a]) - std::atan2(forearm_ * sg, upper_arm_ + forearm_ * cg);
-            const double phi3 = gamma - forearm_angle_;
-
-            const Eigen::Matrix3d r03 = (dh_transform(r[0], phi1[a] - r[0].theta_offset) *
-                                         dh_transform(r[1], phi2 - r[1].theta_offset) *
-                                         dh_transform(r[2], phi3 - r[2].theta_offset)).linear();
-            // M = Rz(phi4) Rx(alpha4) Rz(phi5) Rx(alpha5) Rz(phi6).
-            const Eigen::Matrix3d m = r03.transpose() * r06 * rot_x(-r[5].alpha);
+            const double side = -s1_ * front_sign_ * arm * elbow;
+            const double phi2 = phi2_wc - side * beta_abs;
+            const double phi3 = side * gamma_abs - forearm_angle_;
+            // alpha2 = 0, so R03 = Rz(phi1) Rx1 Rz(phi2 + phi3) Rx3, where
+            // phi2 + phi3 = phi2_wc + side * (gamma - beta) - forearm_angle and, from the triangle,
+            // cos(gamma - beta) = (a2 cos(gamma) + L) / dist, sin(gamma - beta) = a2 sin(gamma) / dist.
+            double c23, s23;
+            if (dist <= kDegenerate) {  // wrist centre on joint 2 (only reachable if a2 = L)
+                c23 = std::cos(phi2 + phi3);
+                s23 = std::sin(phi2 + phi3);
+            } else {
+                const double cw = u[a] / dist, sw = v / dist;
+                const double cd = (upper_arm_ * cg + forearm_) / dist, sd = side * upper_arm_ * sg_abs / dist;
+                const double c = cw * cd - sw * sd, s = sw * cd + cw * sd;
+                const double n = std::sqrt(c * c + s * s);  // 1 but for unreachable (clamped) branches
+                c23 = (c * cos_forearm_ + s * sin_forearm_) / n;
+                s23 = (s * cos_forearm_ - c * sin_forearm_) / n;
+            }
+            const Eigen::Matrix3d m = (r01 * rot_z(c23, s23) * rx3_).transpose() * r06x;
             const Eigen::Vector3d z = m.col(2);
-            const double zxy = std::hypot(z.x(), z.y());
+            const double zxy = std::sqrt(z.x() * z.x() + z.y() * z.y());
             const bool wrist_singular = zxy < tol_.singular;
             const bool wrist_degenerate = zxy < kDegenerate;
-            const double phi4_ref = reference[3] + r[3].theta_offset;
-            const int ref_flip = std::sin(reference[4] + r[4].theta_offset) <= 0.0 ? 1 : -1;
 
+            // FLIP -1 first; FLIP +1 turns phi4 by pi, which negates sin(phi4), cos(phi4), phi5.
+            // Rz(-phi4) z = (s5 sin(phi5), 0, -s4 s5 cos(phi5)) with sign(sin phi5) = -FLIP.
+            double phi4_first, c4_first, s4_first;
+            if (wrist_degenerate) {  // only phi4 +- phi6 is fixed: keep phi4 of the reference
+                phi4_first = phi4_ref + (ref_flip == -1 ? 0.0 : kPi);
+                c4_first = std::cos(phi4_first);
+                s4_first = std::sin(phi4_first);
+            } else {
+                phi4_first = std::atan2(s5_ * z.y(), s5_ * z.x());
+                c4_first = s5_ * z.x() / zxy;
+                s4_first = s5_ * z.y() / zxy;
+            }
+            const double sin5_first = s5_ * (c4_first * z.x() + s4_first * z.y());
+            const double cos5 = -s4_ * s5_ * z.z();
+            const double phi5_first = std::atan2(sin5_first, cos5);
+            // Rz(phi6) e_x = Rx5^T Rz(-phi5) Rx4^T Rz(-phi4) M e_x; (sin5, cos5) are unit to rounding.
+            const Eigen::Vector3d x4(c4_first * m(0, 0) + s4_first * m(1, 0),
+                                     -s4_first * m(0, 0) + c4_first * m(1, 0), m(2, 0));
+            const Eigen::Vector3d x5 = rx4_.transpose() * x4;
+            const Eigen::Vector3d x6 = rx5_.transpose() * Eigen::Vector3d(cos5 * x5.x() + sin5_first * x5.y(),
+                                                                         -sin5_first * x5.x() + cos5 * x5.y(), x5.z());
+            const double phi6_first = std::atan2(x6.y(), x6.x());
             for (int f = 0; f < 2; ++f) {
+                // With alpha4, alpha5 = +-pi/2: Rz(phi4 + pi) Rx4 Rz(-phi5) Rx5 Rz(phi6 - pi) = the same M.
                 const int flip = f == 0 ? -1 : 1;
-                double phi4;
-                if (wrist_degenerate) {
-                    // Only phi4 +- phi6 is fixed: the FLIP matching the reference keeps its phi4.
-                    phi4 = phi4_ref + (flip == ref_flip ? 0.0 : kPi);
-                } else {
-                    // Rz(-phi4) z = (s5 sin(phi5), 0, -s4 s5 cos(phi5)) with sign(sin phi5) = -FLIP.
-                    phi4 = std::atan2(-flip * s5_ * z.y(), -flip * s5_ * z.x());
-                }
-                const double c4 = std::cos(phi4), s4 = std::sin(phi4);
-                const double phi5 = std::atan2(s5_ * (c4 * z.x() + s4 * z.y()), -s4_ * s5_ * z.z());
-                const Eigen::Matrix3d rest =
-                    (rot_z(phi4) * rot_x(r[3].alpha) * rot_z(phi5) * rot_x(r[4].alpha)).transpose() * m;
-                const double phi6 = std::atan2(rest(1, 0), rest(0, 0));
+                const double phi4 = f == 0 ? phi4_first : phi4_first + kPi;
+                const double phi5 = f == 0 ? phi5_first : -phi5_first;
+                const double phi6 = f == 0 ? phi6_first : phi6_first - kPi;
 
                 IKSolution& sol = out.branch[4 * a + 2 * e + f];
                 sol.arm = arm;
@@ -172,8 +224,8 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
                 if (wrist_singular) sol.status |= kWristSingular;
                 if (shoulder_singular) sol.status |= kShoulderSingular;
                 if (elbow_singular) sol.status |= kElbowSingular;
-                const double phi[kJoints] = {phi1[a], phi2, phi3, phi4, phi5, phi6};
                 if (!branch_reaches) sol.status |= kBranchUnreachable;
+                const double phi[kJoints] = {phi1[a], phi2, phi3, phi4, phi5, phi6};
                 bool all_inside = true;
                 for (int j = 0; j < kJoints; ++j) {
                     bool inside = false;

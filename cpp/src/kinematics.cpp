@@ -4,11 +4,11 @@
 
 namespace servoarm {
 
-Eigen::Isometry3d dh_transform(const DHRow& row, double theta) {
+namespace {
+
+Eigen::Isometry3d dh_transform(const DHRow& row, double theta, double ca, double sa) {
     const double ct = std::cos(theta + row.theta_offset);
     const double st = std::sin(theta + row.theta_offset);
-    const double ca = std::cos(row.alpha);
-    const double sa = std::sin(row.alpha);
     Eigen::Isometry3d t;
     t.matrix() << ct, -st * ca, st * sa, row.a * ct,
                   st, ct * ca, -ct * sa, row.a * st,
@@ -17,20 +17,31 @@ Eigen::Isometry3d dh_transform(const DHRow& row, double theta) {
     return t;
 }
 
+}  // namespace
+
 DHChain::DHChain(const std::array<DHRow, kJoints>& rows, const Eigen::Isometry3d& base,
                  const Eigen::Isometry3d& tool)
-    : rows_(rows), base_(base), tool_(tool) {}
+    : rows_(rows), base_(base), tool_(tool) {
+    for (int i = 0; i < kJoints; ++i) {
+        cos_alpha_[i] = std::cos(rows[i].alpha);
+        sin_alpha_[i] = std::sin(rows[i].alpha);
+    }
+}
+
+Eigen::Isometry3d DHChain::link(int i, double theta) const {
+    return dh_transform(rows_[i], theta, cos_alpha_[i], sin_alpha_[i]);
+}
 
 Eigen::Isometry3d DHChain::tcp(const Vector6d& q) const {
     Eigen::Isometry3d t = base_;
-    for (int i = 0; i < kJoints; ++i) t = t * dh_transform(rows_[i], q[i]);
+    for (int i = 0; i < kJoints; ++i) t = t * link(i, q[i]);
     return t * tool_;
 }
 
 std::array<Eigen::Isometry3d, kJoints + 2> DHChain::frames(const Vector6d& q) const {
     std::array<Eigen::Isometry3d, kJoints + 2> out;
     out[0] = base_;
-    for (int i = 0; i < kJoints; ++i) out[i + 1] = out[i] * dh_transform(rows_[i], q[i]);
+    for (int i = 0; i < kJoints; ++i) out[i + 1] = out[i] * link(i, q[i]);
     out[kJoints + 1] = out[kJoints] * tool_;
     return out;
 }

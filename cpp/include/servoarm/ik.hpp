@@ -91,8 +91,10 @@ private:
     int s1_, s3_, s4_, s5_;           // signs of sin(alpha_i)
     double lateral_;                  // wrist centre offset along z1 [m]
     double upper_arm_, forearm_, forearm_angle_;  // planar two-link arm [m, m, rad]
+    double cos_forearm_, sin_forearm_;
     double front_sign_;               // +1 if a1 >= 0: "front" is along +x1
     Eigen::Vector3d wrist_axis_in_6_; // z5 in frame 6
+    Eigen::Matrix3d rx1_, rx3_, rx4_, rx5_, rx6_inv_;  // Rx(alpha_i), Rx(-alpha6)
 
     double to_limits(int joint, double theta, double reference, bool& inside) const;
 };

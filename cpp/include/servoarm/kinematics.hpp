@@ -22,9 +22,6 @@ struct DHRow {
     double theta_offset = 0.0;  ///< constant added to the joint angle [rad]
 };
 
-/// The homogeneous transform of one DH row at joint angle theta [rad].
-Eigen::Isometry3d dh_transform(const DHRow& row, double theta);
-
 /// A six-joint DH chain between a base frame and a tool (TCP) frame.
 ///
 /// base: world -> DH frame 0.  tool: DH frame 6 (flange) -> TCP.
@@ -47,8 +44,12 @@ public:
     /// to the linear TCP velocity [m/s], rows 3-5 to the angular velocity [rad/s].
     Matrix6d jacobian(const Vector6d& q) const;
 
+    /// The transform of DH row i (0-based) at joint angle theta [rad].
+    Eigen::Isometry3d link(int i, double theta) const;
+
 private:
     std::array<DHRow, kJoints> rows_;
+    std::array<double, kJoints> cos_alpha_, sin_alpha_;
     Eigen::Isometry3d base_;
     Eigen::Isometry3d tool_;
 };

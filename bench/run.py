@@ -1,0 +1,185 @@
+"""Kinematics benchmarks: servoarm against the analytic OPW solver on PyPI (py-opw-kinematics),
+measured in the same run, on the comau-nj130 (paper Table 3) and random joint vectors.
+
+    python bench/run.py             # full run, writes bench/RESULTS.md
+    python bench/run.py --smoke     # a few seconds, checks that everything runs; writes nothing
+                                    # unless --output is given
+
+Each figure is the median of the repeats with the spread as [min, max]. Every solver's answers
+are checked (FK of each returned branch against the target pose), so that none looks fast by
+being wrong.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+POSE_TOL_M = 1e-9
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
+
+
+def summary(values: list[float]) -> dict:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values), "n": len(values)}
+
+
+def time_repeats(fn, repeats: int) -> list[float]:
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def cpp_benchmark(n: int, repeats: int) -> dict:
+    """Build and run bench_kinematics.cpp (Release, same flags as the module)."""
+    build = ROOT / "build" / "bench"
+    subprocess.run(["cmake", "-S", str(ROOT), "-B", str(build), "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release",
+                    "-DSERVOARM_BUILD_BENCH=ON", f"-DPython_EXECUTABLE={sys.executable}"],
+                   check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(build), "--target", "bench_kinematics"], check=True, capture_output=True)
+    out = subprocess.run([str(build / "bench_kinematics"), str(n), str(repeats)], check=True, capture_output=True,
+                         text=True).stdout
+    data = json.loads(out)
+    return {"fk_ns": summary(data["fk_ns"]), "ik8_ns": summary(data["ik8_ns"])}
+
+
+def pose_error(fk_batch, q: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Position error [m] of FK(q) (N, 8, 6) against targets (N, 4, 4), per branch."""
+    t = fk_batch(q.reshape(-1, 6)).reshape(q.shape[0], q.shape[1], 4, 4)
+    return np.linalg.norm(t[..., :3, 3] - targets[:, None, :3, 3], axis=-1)
+
+
+def python_benchmarks(n: int, repeats: int) -> dict:
+    from servoarm.robot import Robot
+
+    robot = Robot.load("comau-nj130")
+    rng = np.random.default_rng(0)
+    q = rng.uniform(robot.lower, robot.upper, (n, 6))
+    poses = robot.fk_batch(q)
+    results = {}
+
+    fk_times = time_repeats(lambda: robot.fk_batch(q), repeats)
+    results["servoarm_fk_batch"] = summary([n / t for t in fk_times])
+    batch = robot.ik_batch(poses)
+    ik_times = time_repeats(lambda: robot.ik_batch(poses), repeats)
+    results["servoarm_ik_batch"] = summary([n / t for t in ik_times])
+    err = pose_error(robot.fk_batch, batch.q, poses)
+    reaching = (batch.status & 16) == 0
+    results["servoarm_failures"] = int(np.sum(np.where(reaching, err, 0) > POSE_TOL_M))
+    results["servoarm_branches"] = int(reaching.sum())
+
+    try:
+        from py_opw_kinematics import _internal as opw
+    except ImportError:
+        results["peer"] = None
+        return results
+    # The same robot as the OPW set of comau-nj130-data.md 2.2, in radians and metres.
+    model = opw.KinematicModel(a1=0.4, a2=-0.21, b=0.0, c1=0.55, c2=0.86, c3=0.7615773, c4=0.21,
+                               offsets=(0, 0, 0, 0, 0, 0), flip_axes=(True, False, True, True, False, True))
+    peer = opw.Robot(model, degrees=False)
+    flat = np.ascontiguousarray(poses.reshape(n, 16))
+    peer_q = peer.reach(flat, threads=1)[0]
+    peer_times = time_repeats(lambda: peer.reach(flat, threads=1), repeats)
+    results["peer"] = "py-opw-kinematics " + _version("py-opw-kinematics")
+    results["peer_ik_batch"] = summary([n / t for t in peer_times])
+    # The peer's joints are controller angles of the OPW model: map them to DH and check them.
+    finite = np.all(np.isfinite(peer_q), axis=2)
+    dh = robot.dh_from_controller(np.where(finite[..., None], peer_q, 0.0))
+    err = pose_error(robot.fk_batch, dh, poses)
+    results["peer_failures"] = int(np.sum(finite & (err > POSE_TOL_M)))
+    results["peer_branches"] = int(finite.sum())
+    return results
+
+
+def _version(dist: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "?"
+
+
+def fmt(s: dict, scale: float = 1.0, digits: int = 0) -> str:
+    return f"{s['median'] * scale:,.{digits}f} [{s['min'] * scale:,.{digits}f}, {s['max'] * scale:,.{digits}f}]"
+
+
+def report(cpp: dict, py: dict, n: int, repeats: int, command: str) -> str:
+    lines = [
+        "# servoarm benchmarks",
+        "",
+        f"- machine: {machine()}",
+        f"- date: {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}",
+        f"- command: `{command}`",
+        f"- workload: comau-nj130 (paper Table 3), {n:,} random joint vectors inside the limits, "
+        f"{repeats} repeats; median [min, max]",
+        "",
+        "## Kinematics (issue 2)",
+        "",
+        "| measure | servoarm | peer | servoarm / peer |",
+        "|---|---|---|---|",
+        f"| FK per pose, C++ loop [ns] | {fmt(cpp['fk_ns'], digits=1)} | | |",
+        f"| IK, all 8 branches per pose, C++ loop [ns] (aim: at most 1000) | {fmt(cpp['ik8_ns'], digits=1)} | | |",
+        f"| FK, Python batch [poses/s] | {fmt(py['servoarm_fk_batch'])} | | |",
+    ]
+    if py.get("peer"):
+        ratio = py["servoarm_ik_batch"]["median"] / py["peer_ik_batch"]["median"]
+        lines.append(f"| IK, all 8 branches, Python batch [poses/s] (aim: at least 500,000) | "
+                     f"{fmt(py['servoarm_ik_batch'])} | {fmt(py['peer_ik_batch'])} | {ratio:.2f} |")
+    else:
+        lines.append(f"| IK, all 8 branches, Python batch [poses/s] (aim: at least 500,000) | "
+                     f"{fmt(py['servoarm_ik_batch'])} | not installed | |")
+    lines += [
+        "",
+        f"Answers checked: servoarm returned {py['servoarm_branches']:,} branches that reach the pose, "
+        f"{py['servoarm_failures']} of them off by more than {POSE_TOL_M:g} m.",
+    ]
+    if py.get("peer"):
+        lines.append(f"Peer: {py['peer']} (Rust, `Robot.reach`, all 8 branches, threads=1), "
+                     f"{py['peer_branches']:,} finite branches, {py['peer_failures']} of them off by more than "
+                     f"{POSE_TOL_M:g} m.")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--smoke", action="store_true", help="tiny sizes: checks that the suite runs")
+    parser.add_argument("--output", type=Path, help="where to write the report (default bench/RESULTS.md, "
+                                                    "none with --smoke)")
+    args = parser.parse_args()
+    n, repeats = (2_000, 3) if args.smoke else (200_000, 15)
+    cpp = cpp_benchmark(n, repeats)
+    py = python_benchmarks(n, repeats)
+    command = "python bench/run.py" + (" --smoke" if args.smoke else "")
+    text = report(cpp, py, n, repeats, command)
+    print(text)
+    output = args.output or (None if args.smoke else ROOT / "bench" / "RESULTS.md")
+    if output is not None:
+        tmp = output.with_name(output.name + ".tmp")
+        tmp.write_text(text)
+        tmp.replace(output)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

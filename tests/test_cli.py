@@ -1,0 +1,86 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from servoarm.cli import main
+from servoarm.paper import P0, P1
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_robots_lists_the_bundled_robots(capsys):
+    code, out, _ = run(capsys, "robots", "--json")
+    names = {r["name"] for r in json.loads(out)}
+    assert code == 0 and {"comau-nj130", "kuka-kr6-r700-sixx", "abb-irb2400"} <= names
+
+
+def test_fk_json(capsys):
+    code, out, _ = run(capsys, "fk", "comau-nj130", "0", "0", "0", "0", "0", "0", "--json")
+    data = json.loads(out)
+    assert code == 0
+    assert np.allclose(data["position"], P0[:3], atol=1e-5)
+    assert np.array(data["rotation"]).shape == (3, 3)
+    assert data["angle_set"] == "paper" and np.allclose(data["angles"], P0[3:], atol=1e-4)
+
+
+def test_fk_degrees_and_controller_angles(capsys):
+    # Controller J3 = -90 deg is the DH zero pose.
+    code, out, _ = run(capsys, "fk", "comau-nj130", "0", "0", "-90", "0", "0", "0", "--deg", "--controller", "--json")
+    assert code == 0 and np.allclose(json.loads(out)["joints"], 0, atol=1e-15)
+
+
+def test_ik_json(capsys):
+    code, out, _ = run(capsys, "ik", "comau-nj130", *map(str, P1), "--json", "--config", "-1", "-1", "1")
+    data = json.loads(out)
+    assert code == 0 and data["reach"] == "reachable" and len(data["solutions"]) == 1
+    sol = data["solutions"][0]
+    assert set(sol) >= {"joints", "controller_joints", "arm", "elbow", "flip", "status"}
+    assert np.allclose(np.degrees(sol["joints"]), [0, 0, 20, 0, -20, 0], atol=0.005)
+    assert (sol["arm"], sol["elbow"], sol["flip"], sol["status"]) == (-1, -1, 1, "ok")
+
+
+def test_ik_all_and_angle_sets(capsys):
+    # P1 in KUKA's angles: R = Ry(pi/2) is (A, B, C) = (0, pi/2, 0) in both sets.
+    code, out, _ = run(capsys, "ik", "comau-nj130", "1.3975", "0", "1.3469", "0", "90", "0", "--deg",
+                       "--angles", "kuka", "--all", "--json")
+    data = json.loads(out)
+    assert code == 0 and len(data["solutions"]) == 8 and data["angle_set"] == "kuka"
+
+
+def test_ik_of_an_unreachable_pose_exits_1(capsys):
+    code, out, err = run(capsys, "ik", "comau-nj130", "9", "0", "1", "0", "0", "0", "--json")
+    assert code == 1 and json.loads(out) == {"robot": "comau-nj130", "angle_set": "paper",
+                                              "reach": "beyond_reach", "solutions": []}
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["fk", "no-such-robot", "0", "0", "0", "0", "0", "0"], "neither a bundled robot"),
+    (["fk", "/nonexistent/robot.yaml", "0", "0", "0", "0", "0", "0"], "cannot read robot file"),
+    (["fk", "comau-nj130", "0", "0", "0", "0", "0", "nan"], "non-finite"),
+])
+def test_user_errors_exit_2_with_one_message(capsys, argv, needle):
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and needle in err and "Traceback" not in err
+
+
+def test_the_console_script_and_bad_arguments():
+    proc = subprocess.run([sys.executable, "-m", "servoarm.cli", "ik", "comau-nj130", "1", "2", "3",
+                           "--angles", "euler"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "servoarm.cli", "paper"], capture_output=True, text=True)
+    assert proc.returncode == 0 and "FK(0)" in proc.stdout and "IK(P0)" in proc.stdout
+
+
+def test_paper_json(capsys):
+    code, out, _ = run(capsys, "paper", "--json")
+    data = json.loads(out)
+    assert code == 0
+    assert np.allclose(data["fk_zero"][:3], P0[:3], atol=1e-5)
+    assert np.abs(data["ik_p0"]).max() < 1e-9
