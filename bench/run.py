@@ -102,6 +102,9 @@ def python_benchmarks(n: int, repeats: int) -> dict:
     peer_q = peer.reach(flat, threads=1)[0]
     peer_times = time_repeats(lambda: peer.reach(flat, threads=1), repeats)
     results["peer"] = "py-opw-kinematics " + _version("py-opw-kinematics")
+    q_controller = np.ascontiguousarray(robot.controller_from_dh(q))
+    results["peer_fk_batch"] = summary([n / t for t in time_repeats(lambda: peer.batch_forward(q_controller),
+                                                                    repeats)])
     results["peer_ik_batch"] = summary([n / t for t in peer_times])
     # The peer's joints are controller angles of the OPW model: map them to DH and check them.
     finite = np.all(np.isfinite(peer_q), axis=2)
@@ -140,13 +143,16 @@ def report(cpp: dict, py: dict, n: int, repeats: int, command: str) -> str:
         "|---|---|---|---|",
         f"| FK per pose, C++ loop [ns] | {fmt(cpp['fk_ns'], digits=1)} | | |",
         f"| IK, all 8 branches per pose, C++ loop [ns] (aim: at most 1000) | {fmt(cpp['ik8_ns'], digits=1)} | | |",
-        f"| FK, Python batch [poses/s] | {fmt(py['servoarm_fk_batch'])} | | |",
     ]
     if py.get("peer"):
+        ratio = py["servoarm_fk_batch"]["median"] / py["peer_fk_batch"]["median"]
+        lines.append(f"| FK, Python batch [poses/s] | {fmt(py['servoarm_fk_batch'])} | {fmt(py['peer_fk_batch'])} | "
+                     f"{ratio:.2f} |")
         ratio = py["servoarm_ik_batch"]["median"] / py["peer_ik_batch"]["median"]
         lines.append(f"| IK, all 8 branches, Python batch [poses/s] (aim: at least 500,000) | "
                      f"{fmt(py['servoarm_ik_batch'])} | {fmt(py['peer_ik_batch'])} | {ratio:.2f} |")
     else:
+        lines.append(f"| FK, Python batch [poses/s] | {fmt(py['servoarm_fk_batch'])} | not installed | |")
         lines.append(f"| IK, all 8 branches, Python batch [poses/s] (aim: at least 500,000) | "
                      f"{fmt(py['servoarm_ik_batch'])} | not installed | |")
     lines += [

@@ -176,7 +176,7 @@ class Robot:
             if j.position_dh is not None:
                 lo, hi = np.array(j.position_dh) * angle
             else:
-                lo, hi = sorted(self.dh_from_controller_joint(i, np.array(j.position_controller) * angle))
+                lo, hi = sorted(self._dh_from_controller_joint(i, np.array(j.position_controller) * angle))
             lower.append(lo)
             upper.append(hi)
         self.lower, self.upper = np.array(lower), np.array(upper)
@@ -222,7 +222,7 @@ class Robot:
         """DH joint angles [rad] from controller angles (..., 6) [rad]."""
         return self.controller_sign * (np.asarray(q_controller, float) - self.controller_offset)
 
-    def dh_from_controller_joint(self, joint: int, value):
+    def _dh_from_controller_joint(self, joint: int, value):
         return self.controller_sign[joint] * (np.asarray(value, float) - self.controller_offset[joint])
 
     def within_limits(self, q, tolerance: float = 1e-9) -> np.ndarray:
