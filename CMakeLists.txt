@@ -15,26 +15,34 @@ execute_process(
   OUTPUT_VARIABLE CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
 list(APPEND CMAKE_PREFIX_PATH "${CMEEL_PREFIX}")
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(pinocchio REQUIRED CONFIG)
 
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
   OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
 find_package(nanobind CONFIG REQUIRED)
 
-# The core: plain C++ without Python, usable on its own.
-add_library(servoarm_core STATIC cpp/src/kinematics.cpp cpp/src/ik.cpp)
-target_include_directories(servoarm_core PUBLIC cpp/include)
-target_link_libraries(servoarm_core PUBLIC Eigen3::Eigen)
-set_target_properties(servoarm_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_compile_options(servoarm_core PRIVATE -Wall -Wextra)
+# The core: plain C++ without Python, usable on its own. Kinematics need only Eigen; the
+# dynamics are the one slow translation unit that includes Pinocchio.
+add_library(servoarm_kinematics STATIC cpp/src/kinematics.cpp cpp/src/ik.cpp)
+target_include_directories(servoarm_kinematics PUBLIC cpp/include)
+target_link_libraries(servoarm_kinematics PUBLIC Eigen3::Eigen)
+add_library(servoarm_dynamics STATIC cpp/src/dynamics.cpp)
+target_link_libraries(servoarm_dynamics PUBLIC servoarm_kinematics PRIVATE pinocchio::pinocchio)
+foreach(lib servoarm_kinematics servoarm_dynamics)
+  set_target_properties(${lib} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(${lib} PRIVATE -Wall -Wextra)
+endforeach()
 
 nanobind_add_module(_core NB_STATIC cpp/bindings/module.cpp)
-target_link_libraries(_core PRIVATE servoarm_core)
+target_link_libraries(_core PRIVATE servoarm_dynamics pinocchio::pinocchio)
+# The module lies in site-packages/servoarm; Pinocchio's libraries in site-packages/cmeel.prefix/lib.
+set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
 install(TARGETS _core LIBRARY DESTINATION servoarm)
 
 # C++ benchmarks and tests, built only on request (bench/ and the sanitizer run use them).
 option(SERVOARM_BUILD_BENCH "Build the C++ benchmark programs" OFF)
 if(SERVOARM_BUILD_BENCH)
   add_executable(bench_kinematics bench/bench_kinematics.cpp)
-  target_link_libraries(bench_kinematics PRIVATE servoarm_core)
+  target_link_libraries(bench_kinematics PRIVATE servoarm_kinematics)
 endif()

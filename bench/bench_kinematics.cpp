@@ -1,6 +1,9 @@
-// C++ benchmark of the kinematics core on the comau-nj130 chain (paper Table 3):
-// forward kinematics per pose and analytic IK with all 8 branches per pose.
-// Prints one JSON object: per measure the per-pose times [ns] of each repeat.
+// C++ benchmark of the kinematics core: forward kinematics per pose and analytic IK with all
+// 8 branches per pose, on random joint vectors inside the limits.
+// Usage: bench_kinematics N REPEATS <24 DH values a d alpha theta_offset per row>
+//        <16 tool matrix values, row-major> <6 lower limits> <6 upper limits>   (SI units)
+// bench/run.py passes the robot it loaded. Prints one JSON object: per measure the per-pose
+// times [ns] of each repeat.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,17 +17,26 @@
 using namespace servoarm;
 
 int main(int argc, char** argv) {
-    const int n = argc > 1 ? std::atoi(argv[1]) : 100000;
-    const int repeats = argc > 2 ? std::atoi(argv[2]) : 15;
-    const double h = M_PI / 2;
-    const std::array<DHRow, kJoints> rows{{{0.40, 0.55, -h, 0}, {0.86, 0, 0, -h}, {0.21, 0, -h, 0},
-                                           {0, 0.7615773, h, 0}, {0, 0, -h, 0}, {0, 0.21, 0, 0}}};
-    Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();
-    tool.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    constexpr int kValues = 24 + 16 + 12;
+    if (argc != 3 + kValues) {
+        std::fprintf(stderr, "usage: bench_kinematics N REPEATS <%d robot values> (see bench/run.py)\n", kValues);
+        return 2;
+    }
+    const int n = std::atoi(argv[1]);
+    const int repeats = std::atoi(argv[2]);
+    std::vector<double> v;
+    for (int i = 3; i < argc; ++i) v.push_back(std::atof(argv[i]));
+    std::array<DHRow, kJoints> rows;
+    for (int i = 0; i < kJoints; ++i) rows[i] = DHRow{v[4 * i], v[4 * i + 1], v[4 * i + 2], v[4 * i + 3]};
+    Eigen::Isometry3d tool;
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) tool.matrix()(r, c) = v[24 + 4 * r + c];
     const DHChain chain(rows, Eigen::Isometry3d::Identity(), tool);
     JointLimits limits;
-    limits.lower << -M_PI, -1.047, -1.301, -3.49, -2.094, -12.566;
-    limits.upper << M_PI, 2.181, 1.309, 3.49, 2.094, 12.566;
+    for (int j = 0; j < kJoints; ++j) {
+        limits.lower[j] = v[40 + j];
+        limits.upper[j] = v[46 + j];
+    }
     const AnalyticIK ik(chain, limits);
 
     std::mt19937_64 rng(42);

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-POSE_TOL_M = 1e-9
+POSE_TOL_M = 1e-9  # and rad
 
 
 def machine() -> str:
@@ -51,29 +51,30 @@ def time_repeats(fn, repeats: int) -> list[float]:
     return out
 
 
-def cpp_benchmark(n: int, repeats: int) -> dict:
-    """Build and run bench_kinematics.cpp (Release, same flags as the module)."""
+def cpp_benchmark(robot, n: int, repeats: int) -> dict:
+    """Build and run bench_kinematics.cpp (Release, same flags as the module) on `robot`."""
     build = ROOT / "build" / "bench"
     subprocess.run(["cmake", "-S", str(ROOT), "-B", str(build), "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release",
                     "-DSERVOARM_BUILD_BENCH=ON", f"-DPython_EXECUTABLE={sys.executable}"],
                    check=True, capture_output=True)
     subprocess.run(["cmake", "--build", str(build), "--target", "bench_kinematics"], check=True, capture_output=True)
-    out = subprocess.run([str(build / "bench_kinematics"), str(n), str(repeats)], check=True, capture_output=True,
-                         text=True).stdout
+    values = np.concatenate([robot.dh.ravel(), robot.tool.ravel(), robot.lower, robot.upper])
+    out = subprocess.run([str(build / "bench_kinematics"), str(n), str(repeats), *map(repr, values.tolist())],
+                         check=True, capture_output=True, text=True).stdout
     data = json.loads(out)
     return {"fk_ns": summary(data["fk_ns"]), "ik8_ns": summary(data["ik8_ns"])}
 
 
 def pose_error(fk_batch, q: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """Position error [m] of FK(q) (N, 8, 6) against targets (N, 4, 4), per branch."""
+    """The larger of position error [m] and rotation angle [rad] of FK(q) (N, 8, 6) against
+    targets (N, 4, 4), per branch."""
+    from servoarm.poses import rotation_angle
     t = fk_batch(q.reshape(-1, 6)).reshape(q.shape[0], q.shape[1], 4, 4)
-    return np.linalg.norm(t[..., :3, 3] - targets[:, None, :3, 3], axis=-1)
+    position = np.linalg.norm(t[..., :3, 3] - targets[:, None, :3, 3], axis=-1)
+    return np.maximum(position, rotation_angle(targets[:, None, :3, :3], t[..., :3, :3]))
 
 
-def python_benchmarks(n: int, repeats: int) -> dict:
-    from servoarm.robot import Robot
-
-    robot = Robot.load("comau-nj130")
+def python_benchmarks(robot, n: int, repeats: int) -> dict:
     rng = np.random.default_rng(0)
     q = rng.uniform(robot.lower, robot.upper, (n, 6))
     poses = robot.fk_batch(q)
@@ -94,7 +95,7 @@ def python_benchmarks(n: int, repeats: int) -> dict:
     except ImportError:
         results["peer"] = None
         return results
-    # The same robot as the OPW set of comau-nj130-data.md 2.2, in radians and metres.
+    # comau-nj130 as the OPW set of comau-nj130-data.md 2.2 (c3 = d4 of Table 3), radians and metres.
     model = opw.KinematicModel(a1=0.4, a2=-0.21, b=0.0, c1=0.55, c2=0.86, c3=0.7615773, c4=0.21,
                                offsets=(0, 0, 0, 0, 0, 0), flip_axes=(True, False, True, True, False, True))
     peer = opw.Robot(model, degrees=False)
@@ -163,7 +164,7 @@ def report(cpp: dict, py: dict, n: int, repeats: int, command: str) -> str:
     if py.get("peer"):
         lines.append(f"Peer: {py['peer']} (Rust, `Robot.reach`, all 8 branches, threads=1), "
                      f"{py['peer_branches']:,} finite branches, {py['peer_failures']} of them off by more than "
-                     f"{POSE_TOL_M:g} m.")
+                     f"{POSE_TOL_M:g} m or rad.")
     return "\n".join(lines) + "\n"
 
 
@@ -174,8 +175,10 @@ def main() -> int:
                                                     "none with --smoke)")
     args = parser.parse_args()
     n, repeats = (2_000, 3) if args.smoke else (200_000, 15)
-    cpp = cpp_benchmark(n, repeats)
-    py = python_benchmarks(n, repeats)
+    from servoarm.robot import Robot
+    robot = Robot.load("comau-nj130")
+    cpp = cpp_benchmark(robot, n, repeats)
+    py = python_benchmarks(robot, n, repeats)
     command = "python bench/run.py" + (" --smoke" if args.smoke else "")
     text = report(cpp, py, n, repeats, command)
     print(text)

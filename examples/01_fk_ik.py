@@ -21,5 +21,5 @@ for s in result.solutions:
     print(f"  ARM {s.arm:+d} ELBOW {s.elbow:+d} FLIP {s.flip:+d}  DH [deg] {np.degrees(s.joints).round(3)}  {s.status}")
 
 # The solution nearest to the zero pose, in the controller's joint angles:
-nearest = result.nearest(np.zeros(6))
+nearest = result.nearest()
 print("nearest to 0, controller joints [deg]:", np.degrees(nearest.controller_joints).round(3))

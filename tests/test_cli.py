@@ -1,6 +1,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -70,12 +71,22 @@ def test_user_errors_exit_2_with_one_message(capsys, argv, needle):
     assert code == 2 and needle in err and "Traceback" not in err
 
 
+SCRIPT = str(Path(sys.executable).parent / "servoarm")  # the installed console script
+
+
 def test_the_console_script_and_bad_arguments():
-    proc = subprocess.run([sys.executable, "-m", "servoarm.cli", "ik", "comau-nj130", "1", "2", "3",
-                           "--angles", "euler"], capture_output=True, text=True)
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr
-    proc = subprocess.run([sys.executable, "-m", "servoarm.cli", "paper"], capture_output=True, text=True)
+    proc = subprocess.run([SCRIPT, "ik", "comau-nj130", "1", "2", "3", "--angles", "euler"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "invalid choice: 'euler'" in proc.stderr and "Traceback" not in proc.stderr
+    proc = subprocess.run([SCRIPT, "paper"], capture_output=True, text=True)
     assert proc.returncode == 0 and "FK(0)" in proc.stdout and "IK(P0)" in proc.stdout
+
+
+def test_ik_nearest(capsys):
+    code, out, _ = run(capsys, "ik", "comau-nj130", *map(str, P1), "--json", "--nearest",
+                       "--reference", "0", "0", "0", "3", "0", "3")
+    sols = json.loads(out)["solutions"]
+    assert code == 0 and len(sols) == 1 and sols[0]["flip"] == -1  # theta4, theta6 = 180 deg are nearer to 3 rad
 
 
 def test_paper_json(capsys):

@@ -23,4 +23,4 @@ def test_benchmark_smoke(tmp_path):
     assert proc.returncode == 0, proc.stderr
     text = out.read_text()
     assert "IK, all 8 branches per pose, C++ loop" in text
-    assert " 0 of them off by more than 1e-09 m" in text  # servoarm's answers are all right
+    assert " 0 of them off by more than 1e-09 m or rad" in text  # servoarm's answers are all right

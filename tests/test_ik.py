@@ -4,6 +4,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import BUNDLED, make_robot, pose_errors, wrap
+from servoarm import _core
+from servoarm.errors import ServoarmError
 from servoarm.paper import P0_CONFIG, P1, P2
 from servoarm.poses import Pose
 from servoarm.robot import BRANCH_FLAGS
@@ -21,7 +23,7 @@ def check_round_trips(robot, q, joint_tol=JOINT_TOL, reference=None):
     batch = robot.ik_batch(t, reference)
     assert np.all(np.isfinite(batch.q))
     assert np.all(batch.reach == 0)
-    reaching = (batch.status & 16) == 0  # every branch but the ones that cannot reach
+    reaching = (batch.status & _core.BRANCH_UNREACHABLE) == 0
     pos_err, rot_err = pose_errors(robot.fk_batch(batch.q.reshape(-1, 6)).reshape(-1, 8, 4, 4), t[:, None])
     assert pos_err[reaching].max() < POSE_TOL_M
     assert rot_err[reaching].max() < POSE_TOL_RAD
@@ -40,7 +42,7 @@ def test_random_round_trips(robots, name):
 
 
 def test_ik_of_p0_in_its_configuration_is_zero(nj130):
-    sols = nj130.ik(nj130.fk(np.zeros(6))).select(*P0_CONFIG)
+    sols = nj130.ik(nj130.fk(np.zeros(6))).select(*P0_CONFIG).solutions
     assert len(sols) == 1
     assert np.abs(sols[0].joints).max() < 1e-9
     assert "wrist_singular" in sols[0].flags  # theta5 = 0 at P0
@@ -49,29 +51,37 @@ def test_ik_of_p0_in_its_configuration_is_zero(nj130):
 def test_ik_of_the_paper_path_ends(nj130):
     # DESIGN.md: IK(P1) ~ (0, 0, 20.00, 0, -20.00, 0) deg, IK(P2) ~ (90, 0.006, 20.06, 0, -20.06, 0) deg.
     for pose, expected in ((P1, [0, 0, 20.00, 0, -20.00, 0]), (P2, [90, 0.006, 20.06, 0, -20.06, 0])):
-        sol = nj130.ik(Pose.from_xyzabc(pose, "paper")).select(*P0_CONFIG)[0]
+        sol = nj130.ik(Pose.from_xyzabc(pose, "paper")).select(*P0_CONFIG).solutions[0]
         assert np.allclose(np.degrees(sol.joints), expected, atol=0.005)
-    p2 = nj130.ik(Pose.from_xyzabc(P2, "paper")).select(*P0_CONFIG)[0]
+    p2 = nj130.ik(Pose.from_xyzabc(P2, "paper")).select(*P0_CONFIG).solutions[0]
     # The controller counts -90 deg (to the rounding of the printed C = 1.5708: 2e-4 deg).
     assert np.degrees(p2.controller_joints[0]) == pytest.approx(-90.0, abs=5e-4)
 
 
-def test_configuration_flags_mean_what_the_paper_says(nj130):
-    # At P1: ARM = -1 puts the wrist centre in front of axis 1; ELBOW = -1 is the elbow above
-    # the line shoulder - wrist centre; FLIP = +1 has theta5 <= 0.
-    result = nj130.ik(Pose.from_xyzabc(P1, "paper"), include_unusable=True)
-    assert len(result.solutions) == 8
-    for sol in result.solutions:
-        if "branch_unreachable" in sol.flags:
-            continue
-        f = nj130.frames(sol.joints)
-        shoulder, elbow, wrist = f[1][:3, 3], f[2][:3, 3], f[4][:3, 3]
-        forward = f[1][:3, 0]  # x1: the direction of the shoulder offset a1
-        assert np.sign(forward @ wrist) == -sol.arm
-        line_height = np.interp(elbow @ forward, sorted([shoulder @ forward, wrist @ forward]),
-                                [shoulder[2], wrist[2]] if shoulder @ forward < wrist @ forward else [wrist[2], shoulder[2]])
-        assert np.sign(elbow[2] - line_height) == -sol.elbow
-        assert np.sign(np.sin(sol.joints[4])) == -sol.flip
+def test_configuration_flags_mean_what_the_paper_says():
+    # ARM = -1 puts the wrist centre in front of axis 1 (on the side of the shoulder offset);
+    # FLIP = +1 has sin(theta5) <= 0. Checked on every branch of random poses.
+    robot = _wide_nj130()
+    rng = np.random.default_rng(21)
+    checked = 0
+    for q in rng.uniform(robot.lower, robot.upper, (300, 6)):
+        for sol in robot.ik(robot.fk(q), include_unusable=True).solutions:
+            if "branch_unreachable" in sol.flags or sol.flags:
+                continue  # flags are undefined at singularities
+            f = robot.frames(sol.joints)
+            shoulder, elbow, wrist = f[1][:3, 3], f[2][:3, 3], f[4][:3, 3]
+            forward = f[1][:3, 0]  # x1: the direction of the shoulder offset a1
+            assert np.sign(forward @ wrist) == -sol.arm
+            # Side view of the arm plane, the wrist centre's side of axis 1 to the right: ELBOW = -1
+            # has the elbow left of the line from shoulder to wrist centre (above it when the
+            # line runs to the right).
+            toward = np.sign(forward @ wrist) * forward
+            line, offset = wrist - shoulder, elbow - shoulder
+            left = (line @ toward) * offset[2] - line[2] * (offset @ toward)
+            assert np.sign(left) == -sol.elbow
+            assert np.sign(np.sin(sol.joints[4])) == -sol.flip
+            checked += 1
+    assert checked > 1000
 
 
 def test_wrist_singularity_gives_a_continuous_choice(nj130):
@@ -81,10 +91,10 @@ def test_wrist_singularity_gives_a_continuous_choice(nj130):
         q[:, 4] = theta5
         batch = check_round_trips(nj130, q, joint_tol=np.inf, reference=q)
         # The free angle theta4 is kept from the reference, so the reference comes back.
-        got, index = batch.nearest(q)
+        got, index = batch.nearest()
         assert np.all(index >= 0)
         assert np.abs(got - q).max() < 1e-8
-        assert np.all(batch.status[np.arange(len(q)), index] & 1)
+        assert np.all(batch.status[np.arange(len(q)), index] & _core.WRIST_SINGULAR)
 
 
 @pytest.mark.parametrize("theta5", [1e-9, -1e-9, 1e-6, -1e-6, 1e-4])
@@ -116,10 +126,10 @@ def test_stretched_elbow(delta, tol):
     q[:, 4] = rng.choice([-1, 1], 2000) * rng.uniform(0.3, 2.8, 2000)  # away from the wrist singularity
     # The wrist centre fixes the elbow angle gamma only to ~sqrt(2 eps) = 2e-8 rad at gamma = 0
     # (its distance from the shoulder changes with gamma^2), and to ~eps / |gamma| beside it.
-    batch = check_round_trips(robot, q, joint_tol=tol)
+    batch = check_round_trips(robot, q, joint_tol=tol, reference=q)
     if delta == 0.0:
-        _, index = batch.nearest(q)
-        assert np.all(batch.status[np.arange(len(q)), index] & 4)  # flagged elbow singular
+        _, index = batch.nearest()
+        assert np.all(batch.status[np.arange(len(q)), index] & _core.ELBOW_SINGULAR)
         # The two ELBOW branches of the stretched ARM branch coincide.
         arm_plus = index >= 4
         pairs = np.where(arm_plus[:, None], [[4, 5, 6, 7]], [[0, 1, 2, 3]])
@@ -154,9 +164,65 @@ def test_unreachable_poses_give_a_status_not_nan(nj130):
     inside = short.ik(Pose([0, 0, 0.5 - 0.1], np.diag([1.0, -1.0, -1.0])))
     assert inside.reach == "inside_reach" and inside.solutions == []
     batch = nj130.ik_batch(np.stack([Pose.from_xyzabc([5, 0, 1, 0, 0, 0], "paper").matrix] * 3))
-    assert np.all(batch.reach == 1) and np.all(batch.q == 0)
-    q, index = batch.nearest(np.zeros(6))
+    assert np.all(batch.reach == 1) and np.all(batch.q == 0) and np.all(batch.status == _core.BRANCH_UNREACHABLE)
+    q, index = batch.nearest()
     assert np.all(index == -1) and np.all(q == 0)
+
+
+def test_no_branch_reaches_though_each_fails_differently():
+    # The front shoulder is too close to the wrist centre, the back one too far from it.
+    robot = make_robot({"opw": {"opw_kinematics_geometric_parameters":
+                                {"a1": 0.5, "a2": 0, "b": 0, "c1": 0.6, "c2": 0.8, "c3": 0.3, "c4": 0.1}}})
+    result = robot.ik(Pose([0.7, 0.0, 0.7], np.eye(3)))
+    assert result.reach == "inside_reach" and result.solutions == []
+
+
+def test_alpha_must_be_a_quarter_turn_exactly():
+    # Table 3 as printed: alpha in radians to 6 decimals, 3.3e-7 rad off pi/2. The closed form
+    # would miss poses by ~1e-6 m, so the numerical solver takes over.
+    rows = [{"a": 0.40, "d": 0.55, "alpha": -1.570796}, {"a": 0.86, "d": 0, "alpha": 0, "theta_offset": -np.pi / 2},
+            {"a": 0.21, "d": 0, "alpha": -1.570796}, {"a": 0, "d": 0.7615773, "alpha": 1.570796},
+            {"a": 0, "d": 0, "alpha": -1.570796}, {"a": 0, "d": 0.21, "alpha": 0}]
+    robot = make_robot({"dh": rows})
+    assert not robot.analytic and robot.analytic_ik_reason.startswith("DH row 1: alpha")
+    target = robot.fk([0.1, 0.2, 0.3, 0.4, -0.5, 0.6])
+    sol = robot.ik(target).solutions[0]
+    err = robot.fk(sol.joints).distance(target)
+    assert err[0] < 1e-10 and err[1] < 1e-10
+
+
+def test_zero_length_forearm_is_not_analytic():
+    robot = make_robot({"dh": [{"a": 0.4, "d": 0.5, "alpha": -np.pi / 2}, {"a": 0.8, "d": 0, "alpha": 0},
+                               {"a": 0, "d": 0, "alpha": -np.pi / 2}, {"a": 0, "d": 0, "alpha": np.pi / 2},
+                               {"a": 0, "d": 0, "alpha": -np.pi / 2}, {"a": 0, "d": 0.2, "alpha": 0}]})
+    assert not robot.analytic and "forearm" in robot.analytic_ik_reason
+
+
+def test_turns_of_joints_with_many_turns():
+    h = np.pi / 2
+    robot = make_robot({"dh": [{"a": 0.4, "d": 0.5, "alpha": -h}, {"a": 0.8, "d": 0, "alpha": 0},
+                               {"a": 0.1, "d": 0, "alpha": -h}, {"a": 0, "d": 0.7, "alpha": h},
+                               {"a": 0, "d": 0, "alpha": -h}, {"a": 0, "d": 0.2, "alpha": 0}]},
+                       lower=[-np.pi] * 5 + [-100.0], upper=[np.pi] * 5 + [100.0])
+    q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 95.0])
+    for reference, expected in ((q, 95.0), (np.r_[q[:5], 1e6], 95.0 + 2 * np.pi * np.floor((100 - 95) / (2 * np.pi))),
+                                (np.r_[q[:5], -1e6], 95.0 - 2 * np.pi * np.floor((95 + 100) / (2 * np.pi)))):
+        sol = robot.ik(robot.fk(q), reference=reference).select(arm=-1, elbow=-1, flip=-1).solutions[0]
+        assert abs(sol.joints[5] - expected) < 1e-9
+
+
+def test_ik_takes_one_pose_and_checks_it(nj130):
+    t = nj130.fk(np.zeros(6)).matrix
+    with pytest.raises(ServoarmError, match=r"shape \(2, 4, 4\) is not \(4, 4\)"):
+        nj130.ik(np.stack([t, t]))
+    bad = t.copy()
+    bad[3] = [5, 5, 5, 7]
+    with pytest.raises(ServoarmError, match="last row"):
+        nj130.ik(bad)
+    with pytest.raises(ServoarmError, match="reference: 3 rows for 2 poses"):
+        nj130.ik_batch(np.stack([t, t]), np.zeros((3, 6)))
+    with pytest.raises(ServoarmError, match=r"shape \(2, 6\) is not \(6,\)"):
+        nj130.fk(np.zeros((2, 6)))
 
 
 def test_inside_the_shoulder_offset():
@@ -169,10 +235,11 @@ def test_inside_the_shoulder_offset():
 def test_joint_limits_filter_and_full_turns(nj130):
     # J6 ranges over +-720 deg: the solution keeps the turn nearest the reference.
     q = np.array([0.3, 0.2, 0.1, 0.4, -0.5, np.radians(500)])
-    sol = nj130.ik(nj130.fk(q), reference=q).nearest(q)
+    sol = nj130.ik(nj130.fk(q), reference=q).nearest()
     assert np.abs(sol.joints - q).max() < 1e-9
     # Without a reference the turn nearest 0 comes back.
-    assert np.abs(nj130.ik(nj130.fk(q)).nearest(q).joints[5] - (np.radians(500) - 2 * np.pi)) < 1e-9
+    same_branch = nj130.ik(nj130.fk(q)).select(arm=sol.arm, elbow=sol.elbow, flip=sol.flip).solutions[0]
+    assert np.abs(same_branch.joints[5] - (np.radians(500) - 2 * np.pi)) < 1e-9
     # A pose whose only solutions break a joint limit has no usable solution.
     robot = _wide_nj130()
     tight = make_robot({"dh": robot.spec.kinematics.model_dump()["dh"]},
@@ -194,7 +261,7 @@ length = st.floats(0.05, 1.5)
 
 
 @settings(max_examples=60, deadline=None)
-@given(a1=st.floats(0.0, 0.5), a2=st.floats(-0.3, 0.3), b=st.floats(-0.3, 0.3), c1=length, c2=length, c3=length,
+@given(a1=st.floats(-0.5, 0.5), a2=st.floats(-0.3, 0.3), b=st.floats(-0.3, 0.3), c1=length, c2=length, c3=length,
        c4=st.floats(0.0, 0.3), signs=st.lists(sign, min_size=6, max_size=6),
        offsets=st.lists(st.floats(-np.pi, np.pi), min_size=6, max_size=6))
 def test_round_trips_for_random_ortho_parallel_robots(a1, a2, b, c1, c2, c3, c4, signs, offsets):

@@ -80,8 +80,7 @@ def test_bundled_robots_are_complete(robots, name):
     assert np.all(robot.lower < robot.upper) and np.all(robot.velocity > 0) and np.all(robot.acceleration > 0)
     for key in ("kinematics", "joints.position", "joints.velocity", "joints.acceleration"):
         assert robot.sources.get(key), f"{name}: no source for {key}"
-    text = str(robot)
-    assert "[deg]" in text and "[m]" in text
+    assert all(f"{np.degrees(v):.2f}" in str(robot) for v in robot.upper)  # the printed table shows the limits
 
 
 GOOD = textwrap.dedent("""\
@@ -103,7 +102,7 @@ GOOD = textwrap.dedent("""\
       - {name: J3, position_dh: [-75, 75], velocity: 100, acceleration: 500}
       - {name: J4, position_dh: [-200, 200], velocity: 100, acceleration: 500}
       - {name: J5, position_dh: [-120, 120], velocity: 100, acceleration: 500}
-      - {name: J6, position_dh: [-360, 360], velocity: 100, acceleration: 500, jerk: 1000}
+      - {name: J6, position_dh: [-360, 360], velocity: 100, acceleration: 500}
     """)
 
 
@@ -135,6 +134,13 @@ def test_units_of_the_file_apply_to_every_value(nj130):
      ["controller_joints.sign[2]", "= 2"]),
     (lambda t: t.replace("kinematics:\n  dh:", "kinematics:\n  opw: {}\n  dh:"), ["kinematics.opw"]),
     (lambda t: "format: [unclosed\n", ["good.yaml:2", "not valid YAML"]),
+    (lambda t: t.replace("d: 550", "d: yes"), ["kinematics.dh[0].d", "'yes'"]),
+    (lambda t: t.replace("name: good", "name: good\nname: twice"), ["good.yaml:3", "duplicate key 'name'"]),
+    (lambda t: t.replace("velocity: 100, acceleration: 500}\n  - {name: J2",
+                         "velocity: 100, acceleration: 500, jerk: 5}\n  - {name: J2"),
+     ["'jerk' is given for joints ['J1'] only"]),
+    (lambda t: t.replace("rotation: {angle_set: paper, angles: [0, 0, 180]}", "rotation: {quaternion_wxyz: [0, 0, 0, 0]}"),
+     ["tool.rotation", "zero length"]),
     (lambda t: "- just\n- a list\n", ["good.yaml", "must be a YAML mapping"]),
 ])
 def test_malformed_files_name_the_field(edit, needles):

@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "servoarm/dynamics.hpp"
 #include "servoarm/ik.hpp"
 #include "servoarm/kinematics.hpp"
 
@@ -90,6 +91,50 @@ Vector6d checked_vector(const Vector6d& q, const char* what) {
     return q;
 }
 
+RigidBodyInertia body_from_row(const double* r) {
+    RigidBodyInertia b;
+    b.mass = r[0];
+    b.com = Eigen::Vector3d(r[1], r[2], r[3]);
+    b.inertia << r[4], r[7], r[8], r[7], r[5], r[9], r[8], r[9], r[6];
+    return b;
+}
+
+// Column layouts of the arrays that the Python layer (servoarm.dynamics) passes in.
+// links: (6, 10) [mass, com x, y, z, Ixx, Iyy, Izz, Ixy, Ixz, Iyz]
+// drives: (6, 11) [gear_ratio, rotor_inertia, torque_constant, max_current, max_torque, max_speed,
+//                  viscous, coulomb, stribeck, stribeck_speed, smoothing_speed]
+// balancer: (9,) [enabled, point on link 1 (3), point on link 2 (3), stiffness, free_length]
+using Rows = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using Values = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+void check_table(const Rows& a, std::size_t rows, std::size_t cols, const char* what) {
+    if (a.shape(0) != rows || a.shape(1) != cols)
+        throw std::invalid_argument(std::string(what) + " must have shape (" + std::to_string(rows) + ", " +
+                                    std::to_string(cols) + ")");
+    for (std::size_t i = 0; i < a.size(); ++i)
+        if (!std::isfinite(a.data()[i])) throw std::invalid_argument(std::string(what) + " has a non-finite entry");
+}
+
+void make_dynamics(Dynamics* self, const DHChain& chain, const Rows& links, const Eigen::Vector3d& gravity,
+                   const Rows& drives, const Values& balancer) {
+    check_table(links, kJoints, 10, "links");
+    check_table(drives, kJoints, 11, "drives");
+    if (balancer.shape(0) != 9) throw std::invalid_argument("balancer must have 9 values");
+    std::array<RigidBodyInertia, kJoints> bodies;
+    std::array<Drive, kJoints> d;
+    for (int i = 0; i < kJoints; ++i) {
+        bodies[i] = body_from_row(links.data() + 10 * i);
+        const double* r = drives.data() + 11 * i;
+        d[i] = Drive{r[0], r[1], r[2], r[3], r[4], r[5], GearFriction{r[6], r[7], r[8], r[9], r[10]}};
+    }
+    const double* b = balancer.data();
+    SpringBalancer spring{b[0] != 0.0, Eigen::Vector3d(b[1], b[2], b[3]), Eigen::Vector3d(b[4], b[5], b[6]), b[7], b[8]};
+    for (std::size_t i = 0; i < 9; ++i)
+        if (!std::isfinite(b[i])) throw std::invalid_argument("balancer has a non-finite entry");
+    if (!gravity.allFinite()) throw std::invalid_argument("gravity has a non-finite entry");
+    new (self) Dynamics(chain, bodies, gravity, d, spring);
+}
+
 }  // namespace
 
 NB_MODULE(_core, m) {
@@ -159,7 +204,10 @@ NB_MODULE(_core, m) {
                      for (std::size_t k = 0; k < n; ++k) {
                          ik.solve(pose_at(poses, k), joints_at(reference, nref == 1 ? 0 : k), sols);
                          rd[k] = static_cast<std::uint8_t>(sols.reach);
-                         if (sols.reach != Reach::kReachable) continue;  // arrays stay zero
+                         if (sols.reach != Reach::kReachable) {  // q stays zero
+                             for (int b = 0; b < 8; ++b) sd[8 * k + b] = kBranchUnreachable;
+                             continue;
+                         }
                          for (int b = 0; b < 8; ++b) {
                              Eigen::Map<Vector6d>(qd + (8 * k + b) * kJoints) = sols.branch[b].q;
                              sd[8 * k + b] = sols.branch[b].status;
@@ -171,6 +219,40 @@ NB_MODULE(_core, m) {
              "All 8 branches for poses (N, 4, 4): returns q (N, 8, 6) rad, status (N, 8) bit flags and\n"
              "reach (N,) (0 reachable, 1 beyond reach, 2 inside reach, 3 inside the shoulder offset).\n"
              "Branch b has ARM = +1 if b & 4, ELBOW = +1 if b & 2, FLIP = +1 if b & 1, else -1.");
+
+    nb::class_<Dynamics>(m, "Dynamics")
+        .def("__init__", &make_dynamics, "chain"_a, "links"_a, "gravity"_a, "drives"_a, "balancer"_a,
+             "Rigid-body dynamics on Pinocchio with drives; see servoarm.dynamics for the array layouts.")
+        .def("set_payload", [](Dynamics& d, const Values& row) {
+                 if (row.shape(0) != 10) throw std::invalid_argument("payload must have 10 values");
+                 d.set_payload(body_from_row(row.data()));
+             }, "payload"_a, "Payload [mass, com (3), Ixx, Iyy, Izz, Ixy, Ixz, Iyz] in the flange frame.")
+        .def("inverse_dynamics", [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& a) -> Vector6d {
+                 return d.inverse_dynamics(checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(a, "a"));
+             }, "q"_a, "v"_a, "a"_a, "Joint torques [Nm] for (q rad, v rad/s, a rad/s^2), link side.")
+        .def("forward_dynamics", [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& tau) -> Vector6d {
+                 return d.forward_dynamics(checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(tau, "tau"));
+             }, "q"_a, "v"_a, "tau"_a, "Joint accelerations [rad/s^2] under joint torques [Nm], link side.")
+        .def("mass_matrix", [](Dynamics& d, const Vector6d& q) -> Matrix6d { return d.mass_matrix(checked_vector(q, "q")); },
+             "q"_a, "Joint-space mass matrix [kg m^2], link side.")
+        .def("holding_torque", [](Dynamics& d, const Vector6d& q) -> Vector6d {
+                 return d.holding_torque(checked_vector(q, "q"));
+             }, "q"_a, "Joint torques [Nm] that hold the robot at q (gravity less balancer).")
+        .def("balancer_torque", [](const Dynamics& d, const Vector6d& q) -> Vector6d {
+                 return d.balancer_torque(checked_vector(q, "q"));
+             }, "q"_a)
+        .def("kinetic_energy", [](Dynamics& d, const Vector6d& q, const Vector6d& v) {
+                 return d.kinetic_energy(checked_vector(q, "q"), checked_vector(v, "v"));
+             }, "q"_a, "v"_a, "Kinetic energy [J] of the links (without rotors).")
+        .def("potential_energy", [](Dynamics& d, const Vector6d& q) { return d.potential_energy(checked_vector(q, "q")); },
+             "q"_a, "Gravity and spring potential energy [J].")
+        .def("motor_torque", [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& a) -> Vector6d {
+                 return d.motor_torque(checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(a, "a"));
+             }, "q"_a, "v"_a, "a"_a, "Motor torques [Nm] at the gearbox inputs for joint motion (q, v, a).")
+        .def("forward_dynamics_motor", [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& tau) -> Vector6d {
+                 return d.forward_dynamics_motor(checked_vector(q, "q"), checked_vector(v, "v"),
+                                                 checked_vector(tau, "tau_motor"));
+             }, "q"_a, "v"_a, "tau_motor"_a, "Joint accelerations [rad/s^2] under motor torques [Nm].");
 
     m.def("solve_numeric", [](const DHChain& chain, const Vector6d& lower, const Vector6d& upper,
                               const Eigen::Matrix4d& pose, const Vector6d& q0, int max_iterations,

@@ -16,7 +16,8 @@ constexpr double kGeometryTol = 1e-12;  // exactness demanded of the DH rows tha
 constexpr double kDegenerate = 1e-10;
 
 bool is_zero(double v) { return std::abs(v) <= kGeometryTol; }
-bool is_quarter_turn(double alpha) { return std::abs(std::abs(std::sin(alpha)) - 1.0) <= kGeometryTol; }
+// |cos| is linear in the error of alpha near +-pi/2 (1 - |sin| would let 1e-6 rad through).
+bool is_quarter_turn(double alpha) { return std::abs(std::cos(alpha)) <= kGeometryTol; }
 int sign_of_sin(double alpha) { return std::sin(alpha) > 0.0 ? 1 : -1; }
 
 Eigen::Matrix3d rot_z(double c, double s) {
@@ -48,6 +49,8 @@ std::string analytic_ik_incompatibility(const DHChain& chain) {
     if (!is_zero(r[4].d)) return describe(5, "d", r[4].d, "0 (spherical wrist)");
     if (!is_zero(r[5].a)) return describe(6, "a", r[5].a, "0 (flange on axis 6)");
     if (r[1].a <= kGeometryTol) return describe(2, "a", r[1].a, "a positive upper-arm length");
+    if (std::hypot(r[2].a, r[3].d) <= kGeometryTol)
+        return describe(4, "d", r[3].d, "a forearm of non-zero length (a3, d4 not both 0)");
     return {};
 }
 
@@ -79,25 +82,20 @@ AnalyticIK::AnalyticIK(const DHChain& chain, const JointLimits& limits, const IK
 }
 
 double AnalyticIK::to_limits(int j, double theta, double reference, bool& inside) const {
-    // The turn of theta by k*2*pi nearest to the reference, preferring those inside the limits.
+    // The turn theta + 2*pi*k nearest to the reference among those inside the limits: the
+    // distance is convex in k, so the best k is the unconstrained one clamped into the range.
     const double lo = limits_.lower[j] - tol_.limits;
     const double hi = limits_.upper[j] + tol_.limits;
-    // Fast path (the common case): theta is already the turn nearest the reference.
-    const double nearest = std::abs(reference - theta) <= kPi
-                               ? theta
-                               : theta + kTwoPi * std::nearbyint((reference - theta) * (1.0 / kTwoPi));
-    if (nearest >= lo && nearest <= hi) { inside = true; return nearest; }
-    // The limit range may hold another turn: try the neighbours toward the range.
-    double best = nearest, best_dist = 1e300;
-    bool found = false;
-    const double k_lo = std::ceil((lo - theta) / kTwoPi), k_hi = std::floor((hi - theta) / kTwoPi);
-    for (double k = k_lo; k <= k_hi && k - k_lo < 8; k += 1.0) {
-        const double cand = theta + kTwoPi * k;
-        const double dist = std::abs(cand - reference);
-        if (dist < best_dist) { best = cand; best_dist = dist; found = true; }
+    if (std::abs(reference - theta) <= kPi && theta >= lo && theta <= hi) {  // the common case
+        inside = true;
+        return theta;
     }
-    inside = found;
-    return best;
+    const double k_nearest = std::nearbyint((reference - theta) * (1.0 / kTwoPi));
+    const double k_lo = std::ceil((lo - theta) * (1.0 / kTwoPi));
+    const double k_hi = std::floor((hi - theta) * (1.0 / kTwoPi));
+    inside = k_lo <= k_hi;
+    const double k = inside ? std::clamp(k_nearest, k_lo, k_hi) : k_nearest;
+    return theta + kTwoPi * k;
 }
 
 void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, IKSolutions& out) const {
@@ -139,10 +137,13 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
         cos_gamma[a] = (u[a] * u[a] + v * v - upper_arm_ * upper_arm_ - forearm_ * forearm_) /
                        (2.0 * upper_arm_ * forearm_);
     }
-    // The pose is unreachable only if neither ARM branch reaches the wrist centre.
+    // The pose is unreachable only if neither ARM branch reaches the wrist centre; the reason
+    // given is the front branch's.
     const double reach_slack = tol_.reach / std::min(upper_arm_, forearm_);
-    if (cos_gamma[0] > 1.0 + reach_slack && cos_gamma[1] > 1.0 + reach_slack) { out.reach = Reach::kBeyondReach; return; }
-    if (cos_gamma[0] < -1.0 - reach_slack && cos_gamma[1] < -1.0 - reach_slack) { out.reach = Reach::kInsideReach; return; }
+    if (std::abs(cos_gamma[0]) > 1.0 + reach_slack && std::abs(cos_gamma[1]) > 1.0 + reach_slack) {
+        out.reach = cos_gamma[0] > 0.0 ? Reach::kBeyondReach : Reach::kInsideReach;
+        return;
+    }
     out.reach = Reach::kReachable;
 
     const Eigen::Matrix3d r06x = r06 * rx6_inv_;  // = R03 M, M = Rz(phi4) Rx4 Rz(phi5) Rx5 Rz(phi6)
@@ -236,18 +237,6 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
             }
         }
     }
-}
-
-int nearest_solution(const IKSolutions& sols, const Vector6d& reference) {
-    if (sols.reach != Reach::kReachable) return -1;
-    int best = -1;
-    double best_dist = 1e300;
-    for (int i = 0; i < 8; ++i) {
-        if (!usable(sols.branch[i].status)) continue;
-        const double dist = (sols.branch[i].q - reference).squaredNorm();
-        if (dist < best_dist) { best_dist = dist; best = i; }
-    }
-    return best;
 }
 
 NumericIKResult solve_numeric(const DHChain& chain, const JointLimits& limits,

@@ -75,7 +75,11 @@ def cmd_ik(args) -> int:
     if args.reference is not None:
         reference = np.array(args.reference) / (DEG if args.deg else 1.0)
     result = robot.ik(pose, reference=reference, include_unusable=args.all)
-    solutions = result.select(*args.config) if args.config else result.solutions
+    if args.config:
+        result = result.select(*args.config)
+    solutions = result.solutions
+    if args.nearest:
+        solutions = [s for s in [result.nearest()] if s is not None]
     if args.json:
         _print_json({"robot": robot.name, "angle_set": args.angles, "reach": result.reach,
                      "solutions": [s.to_dict() for s in solutions]})
@@ -156,7 +160,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=int, nargs=3, metavar=("ARM", "ELBOW", "FLIP"), choices=(-1, 1),
                    help="only the solution with these flags (each -1 or 1)")
     p.add_argument("--reference", type=float, nargs=6, metavar="q",
-                   help="DH joint vector whose 2*pi turns and singular angles the solutions keep")
+                   help="DH joint vector whose 2*pi turns and singular angles the solutions keep (default 0)")
+    p.add_argument("--nearest", action="store_true",
+                   help="only the usable solution nearest to the reference (after --config)")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")
     p.set_defaults(func=cmd_ik)
 
@@ -173,6 +179,9 @@ def main(argv=None) -> int:
     except ServoarmError as exc:
         print(f"servoarm {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader (e.g. `head`) went away: not an error of ours
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

@@ -40,7 +40,7 @@ def reproduce(robot: Robot | None = None) -> dict:
     }
     # P0 is printed to 5 digits; its exact value is FK(0), so IK(P0) is taken of that.
     for name, pose in (("p0", fk0.xyzabc("paper")), ("p1", P1), ("p2", P2)):
-        found = robot.ik(Pose.from_xyzabc(pose, "paper")).select(*P0_CONFIG)
+        found = robot.ik(Pose.from_xyzabc(pose, "paper")).select(*P0_CONFIG).solutions
         if not found:
             result[f"ik_{name}"] = None
             continue

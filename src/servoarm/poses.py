@@ -165,7 +165,10 @@ class Pose:
     @classmethod
     def from_xyzabc(cls, values, angle_set: AngleSet) -> Pose:
         """From [x, y, z (m), three angles (rad) of the named set]."""
-        t = matrices_from_xyzabc(np.reshape(values, 6), angle_set)
+        v = _finite(values, "pose", (6,))
+        if v.shape != (6,):
+            raise ServoarmError(f"pose: shape {v.shape} is not (6,): [x, y, z, three angles] expected")
+        t = matrices_from_xyzabc(v, angle_set)
         return cls(t[:3, 3], t[:3, :3])
 
     @classmethod

@@ -14,6 +14,7 @@ from typing import Optional
 import numpy as np
 
 from . import _core
+from .dynamics import Dynamics
 from .errors import ServoarmError
 from .poses import Pose, check_rotation, rotation_from_angles, rotation_from_quaternion
 from .robotfile import FrameSpec, RobotSpec, read_robot_spec
@@ -92,46 +93,51 @@ class IKSolution:
 @dataclass(frozen=True)
 class IKResult:
     """The IK of one pose. reach: "reachable", "beyond_reach", "inside_reach",
-    "inside_shoulder_offset", or "not_converged" (numerical solver)."""
+    "inside_shoulder_offset", or "not_converged" (numerical solver). reference: the DH joint
+    vector [rad] whose 2*pi turns the solutions keep."""
 
     reach: str
     solutions: list[IKSolution]
+    reference: np.ndarray
 
     def select(self, arm: Optional[int] = None, elbow: Optional[int] = None,
-               flip: Optional[int] = None) -> list[IKSolution]:
-        """The solutions whose flags match the given ones (None matches any)."""
-        return [s for s in self.solutions
-                if (arm is None or s.arm == arm) and (elbow is None or s.elbow == elbow)
-                and (flip is None or s.flip == flip)]
+               flip: Optional[int] = None) -> IKResult:
+        """The result with only the solutions whose flags match the given ones (None matches any)."""
+        return IKResult(self.reach, [s for s in self.solutions
+                                     if (arm is None or s.arm == arm) and (elbow is None or s.elbow == elbow)
+                                     and (flip is None or s.flip == flip)], self.reference)
 
-    def nearest(self, reference) -> Optional[IKSolution]:
-        """The usable solution nearest to the DH joint vector `reference` [rad], or None."""
-        ref = np.asarray(reference, float)
+    def nearest(self) -> Optional[IKSolution]:
+        """The usable solution nearest to the reference (sum of squared joint differences), or None.
+        To be near another joint vector, solve with it as the reference."""
         usable = [s for s in self.solutions if s.usable]
-        return min(usable, key=lambda s: float(np.sum((s.joints - ref) ** 2)), default=None)
+        return min(usable, key=lambda s: float(np.sum((s.joints - self.reference) ** 2)), default=None)
 
 
 @dataclass(frozen=True)
 class IKBatch:
-    """IK of N poses: q (N, 8, 6) DH angles [rad], status (N, 8) bit flags, reach (N,) codes.
+    """IK of N poses: q (N, 8, 6) DH angles [rad], status (N, 8) bit flags (servoarm._core's
+    WRIST_SINGULAR, ...), reach (N,) codes (0 reachable, 1 beyond reach, 2 inside reach, 3 inside
+    the shoulder offset), and the reference (N, 6) or (1, 6) [rad] the angles were turned to.
 
-    Branch b carries the flags BRANCH_FLAGS[b] = (ARM, ELBOW, FLIP). Where reach != 0 or a
-    branch is not usable its q is 0, never NaN.
+    Branch b carries the flags BRANCH_FLAGS[b] = (ARM, ELBOW, FLIP). Every value is finite; where
+    a pose is unreachable q is 0 and every branch is flagged BRANCH_UNREACHABLE.
     """
 
     q: np.ndarray
     status: np.ndarray
     reach: np.ndarray
+    reference: np.ndarray
 
     @property
     def usable(self) -> np.ndarray:
         """(N, 8) bool: the branch reaches the pose inside the joint limits."""
         return (self.reach[:, None] == 0) & ((self.status & _UNUSABLE) == 0)
 
-    def nearest(self, reference) -> tuple[np.ndarray, np.ndarray]:
-        """Per pose the usable branch nearest to `reference` (6,) or (N, 6):
-        returns q (N, 6) [rad] and the branch index (N,), -1 (and q = 0) where none is usable."""
-        dist = np.sum((self.q - np.asarray(reference, float).reshape(-1, 1, 6)) ** 2, axis=2)
+    def nearest(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per pose the usable branch nearest to the reference: returns q (N, 6) [rad] and the
+        branch index (N,), -1 (and q = 0) where none is usable."""
+        dist = np.sum((self.q - self.reference[:, None, :]) ** 2, axis=2)
         dist = np.where(self.usable, dist, np.inf)
         index = np.argmin(dist, axis=1)
         found = np.isfinite(dist[np.arange(len(index)), index])
@@ -188,6 +194,7 @@ class Robot:
         self.chain = _core.DHChain(self.dh, self.base, self.tool)
         self.analytic_ik_reason = _core.analytic_ik_incompatibility(self.chain)
         self._ik = _core.AnalyticIK(self.chain, self.lower, self.upper) if self.analytic else None
+        self.dynamics = Dynamics(self.chain, spec.dynamics) if spec.dynamics is not None else None
 
     # -- construction -------------------------------------------------------------------------
 
@@ -225,6 +232,13 @@ class Robot:
     def _dh_from_controller_joint(self, joint: int, value):
         return self.controller_sign[joint] * (np.asarray(value, float) - self.controller_offset[joint])
 
+    def require_dynamics(self) -> Dynamics:
+        """The robot's dynamics, or a clear error if its file has no 'dynamics' block."""
+        if self.dynamics is None:
+            raise ServoarmError(f"robot {self.name} ({self.source}) has no 'dynamics' block: masses, inertias "
+                                "and drives are needed here")
+        return self.dynamics
+
     def within_limits(self, q, tolerance: float = 1e-9) -> np.ndarray:
         """(...,) bool: every DH angle of q (..., 6) inside its limits."""
         q = np.asarray(q, float)
@@ -232,11 +246,13 @@ class Robot:
 
     # -- forward kinematics -------------------------------------------------------------------
 
-    def _joints(self, q, name="q") -> np.ndarray:
+    def _joints(self, q, name="q", single=False) -> np.ndarray:
         try:
             arr = np.asarray(q, dtype=float)
         except (TypeError, ValueError):
             raise ServoarmError(f"{name}: {q!r} is not a vector of 6 joint angles") from None
+        if single and arr.shape != (6,):
+            raise ServoarmError(f"{name}: shape {arr.shape} is not (6,): one joint vector is expected")
         if arr.shape[-1:] != (6,):
             raise ServoarmError(f"{name}: shape {arr.shape} must end in 6 joint angles")
         if not np.all(np.isfinite(arr)):
@@ -245,7 +261,7 @@ class Robot:
 
     def fk(self, q) -> Pose:
         """TCP pose in the world frame for DH joint angles q (6,) [rad]."""
-        t = self.chain.tcp(self._joints(q).reshape(6))
+        t = self.chain.tcp(self._joints(q, single=True))
         return Pose(t[:3, 3], t[:3, :3])
 
     def fk_batch(self, q) -> np.ndarray:
@@ -254,24 +270,30 @@ class Robot:
 
     def frames(self, q) -> np.ndarray:
         """World transforms (8, 4, 4): base (DH frame 0), DH frames 1..6 (6 = flange), TCP."""
-        return self.chain.frames(self._joints(q).reshape(6))
+        return self.chain.frames(self._joints(q, single=True))
 
     def jacobian(self, q) -> np.ndarray:
         """Geometric TCP Jacobian (6, 6), world frame: [v (m/s); omega (rad/s)] per joint rate [rad/s]."""
-        return self.chain.jacobian(self._joints(q).reshape(6))
+        return self.chain.jacobian(self._joints(q, single=True))
 
     # -- inverse kinematics -------------------------------------------------------------------
 
-    def _poses(self, poses) -> np.ndarray:
+    def _poses(self, poses, single=False) -> np.ndarray:
         if isinstance(poses, Pose):
             return poses.matrix[None]
-        t = np.asarray(poses, dtype=float)
+        try:
+            t = np.asarray(poses, dtype=float)
+        except (TypeError, ValueError):
+            raise ServoarmError(f"poses: {poses!r} is not an array of 4x4 transforms") from None
         if t.shape == (4, 4):
             t = t[None]
-        if t.ndim != 3 or t.shape[1:] != (4, 4):
-            raise ServoarmError(f"poses: shape {t.shape} is not (N, 4, 4)")
+        if t.ndim != 3 or t.shape[1:] != (4, 4) or (single and len(t) != 1):
+            raise ServoarmError(f"poses: shape {t.shape} is not {'(4, 4)' if single else '(N, 4, 4)'}")
         if not np.all(np.isfinite(t)):
             raise ServoarmError("poses: has a non-finite value (NaN or Inf)")
+        bad = np.flatnonzero(np.abs(t[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) > 1e-12)
+        if len(bad):
+            raise ServoarmError(f"poses: pose {bad[0]} has the last row {t[bad[0], 3].tolist()}, not [0, 0, 0, 1]")
         check_rotation(t[:, :3, :3], "poses (rotation part)")
         return np.ascontiguousarray(t)
 
@@ -282,19 +304,23 @@ class Robot:
             raise ServoarmError(f"robot {self.name}: no analytic IK ({self.analytic_ik_reason}); use ik()")
         t = self._poses(poses)
         ref = np.zeros((1, 6)) if reference is None else self._joints(reference, "reference").reshape(-1, 6)
+        if len(ref) not in (1, len(t)):
+            raise ServoarmError(f"reference: {len(ref)} rows for {len(t)} poses; give 1 or {len(t)}")
         q, status, reach = self._ik.solve_batch(t, np.ascontiguousarray(ref))
-        return IKBatch(q, status, reach)
+        return IKBatch(q, status, reach, np.broadcast_to(ref, (len(t), 6)))
 
     def ik(self, pose, reference=None, include_unusable: bool = False) -> IKResult:
         """IK of one pose (Pose or 4x4): every solution that reaches it inside the joint limits
         (all 8 branches with include_unusable), in branch order. `reference` [rad] picks the
         2*pi turns and, at singularities, the free angle; default 0."""
+        pose = self._poses(pose, single=True)
+        reference = np.zeros(6) if reference is None else self._joints(reference, "reference", single=True)
         if not self.analytic:
             return self._ik_numeric(pose, reference)
         batch = self.ik_batch(pose, reference)
         reach = _REACH[int(batch.reach[0])]
         if reach != "reachable":
-            return IKResult(reach, [])
+            return IKResult(reach, [], reference)
         solutions = []
         for b in range(8):
             status = int(batch.status[0, b])
@@ -304,25 +330,26 @@ class Robot:
             arm, elbow, flip = (int(v) for v in BRANCH_FLAGS[b])
             flags = tuple(name for bit, name in _FLAGS if status & bit)
             solutions.append(IKSolution(q, self.controller_from_dh(q), arm, elbow, flip, flags))
-        return IKResult(reach, solutions)
+        return IKResult(reach, solutions, reference)
 
     def ik_numeric(self, pose, q0, max_iterations: int = 200, tolerance: float = 1e-12):
         """Damped least squares IK from q0 [rad], for any DH chain: returns (q [rad], converged,
         iterations, position error [m], rotation error [rad])."""
-        t = self._poses(pose)[0]
-        return _core.solve_numeric(self.chain, self.lower, self.upper, t, self._joints(q0, "q0").reshape(6),
+        t = self._poses(pose, single=True)[0]
+        return _core.solve_numeric(self.chain, self.lower, self.upper, t, self._joints(q0, "q0", single=True),
                                    max_iterations, tolerance)
 
     def _ik_numeric(self, pose, reference) -> IKResult:
         # Start from the reference, then from fixed pseudo-random joint vectors (deterministic).
-        starts = [np.zeros(6) if reference is None else self._joints(reference, "reference").reshape(6)]
+        starts = [reference]
         rng = np.random.default_rng(0)
         starts += list(rng.uniform(self.lower, self.upper, (20, 6)))
         for q0 in starts:
             q, converged, _, _, _ = self.ik_numeric(pose, q0)
             if converged:
-                return IKResult("reachable", [IKSolution(q, self.controller_from_dh(q), None, None, None, ())])
-        return IKResult("not_converged", [])
+                return IKResult("reachable", [IKSolution(q, self.controller_from_dh(q), None, None, None, ())],
+                                reference)
+        return IKResult("not_converged", [], reference)
 
     # -- printing -----------------------------------------------------------------------------
 

@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 from typing import Annotated, Literal, Optional
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError, field_validator, model_validator
 
@@ -111,6 +112,8 @@ class RotationSpec(_Strict):
         by_angles = self.angle_set is not None and self.angles is not None
         if by_angles == (self.quaternion_wxyz is not None) or (self.angle_set is None) != (self.angles is None):
             raise ValueError("give either 'angle_set' with 'angles', or 'quaternion_wxyz'")
+        if self.quaternion_wxyz is not None and np.linalg.norm(self.quaternion_wxyz) < 1e-12:
+            raise ValueError(f"quaternion_wxyz {self.quaternion_wxyz} has zero length")
         return self
 
 
@@ -148,6 +151,86 @@ class JointSpec(_Strict):
         return self
 
 
+Vec3 = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
+NonNegative = Annotated[FiniteFloat, Field(ge=0)]
+
+
+class InertiaTensorSpec(_Strict):
+    """About the centre of mass [kg m^2]."""
+
+    ixx: NonNegative
+    iyy: NonNegative
+    izz: NonNegative
+    ixy: FiniteFloat = 0.0
+    ixz: FiniteFloat = 0.0
+    iyz: FiniteFloat = 0.0
+
+    @model_validator(mode="after")
+    def _physical(self):
+        t = np.array([[self.ixx, self.ixy, self.ixz], [self.ixy, self.iyy, self.iyz], [self.ixz, self.iyz, self.izz]])
+        # Positive semi-definite. The triangle inequality is not demanded: textbook data such as
+        # the Puma 560's break it, and rigid-body algorithms do not need it.
+        eig = np.linalg.eigvalsh(t)
+        if eig.min() < -1e-9 * max(1.0, float(np.abs(eig).max())):
+            raise ValueError(f"principal moments {np.round(eig, 9).tolist()} must not be negative")
+        return self
+
+
+class BodySpec(_Strict):
+    """A rigid body: mass [kg], centre of mass [m] and inertia about it, in the stated frame."""
+
+    mass: NonNegative
+    com: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    inertia: InertiaTensorSpec = InertiaTensorSpec(ixx=0, iyy=0, izz=0)
+
+
+class FrictionSpec(_Strict):
+    """Gear friction at the motor side: viscous [Nm s/rad], coulomb and stribeck [Nm], speeds [rad/s]."""
+
+    viscous: NonNegative = 0.0
+    coulomb: NonNegative = 0.0
+    stribeck: NonNegative = 0.0
+    stribeck_speed: Positive = 1.0
+    smoothing_speed: Positive = 0.01
+
+
+class DriveSpec(_Strict):
+    gear_ratio: FiniteFloat
+    rotor_inertia: NonNegative
+    torque_constant: Positive
+    max_current: Positive
+    max_torque: Positive
+    max_speed: Positive
+    friction: FrictionSpec = FrictionSpec()
+
+    @field_validator("gear_ratio")
+    @classmethod
+    def _nonzero(cls, v):
+        if v == 0:
+            raise ValueError("must not be 0")
+        return v
+
+
+class BalancerSpec(_Strict):
+    """A spring from a point of link 1 (DH frame 1) to a point of link 2 (DH frame 2), in m, N/m."""
+
+    point_on_link1: Vec3
+    point_on_link2: Vec3
+    stiffness: NonNegative
+    free_length: NonNegative
+
+
+class DynamicsSpec(_Strict):
+    """SI throughout (kg, m, s, rad, N, Nm, A), whatever `units` says. Link i's body is given in
+    DH frame i, the payload in the flange frame (DH frame 6)."""
+
+    gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81])
+    links: Annotated[list[BodySpec], Field(min_length=6, max_length=6)]
+    payload: Optional[BodySpec] = None
+    drives: Annotated[list[DriveSpec], Field(min_length=6, max_length=6)]
+    balancer: Optional[BalancerSpec] = None
+
+
 class RobotSpec(_Strict):
     format: Literal["servoarm-robot/1"]
     name: Annotated[str, Field(min_length=1)]
@@ -158,7 +241,16 @@ class RobotSpec(_Strict):
     tool: FrameSpec = FrameSpec()
     controller_joints: Optional[ControllerJointsSpec] = None
     joints: Annotated[list[JointSpec], Field(min_length=6, max_length=6)]
+    dynamics: Optional[DynamicsSpec] = None
     sources: dict[str, str] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _jerk_for_all_or_none(self):
+        given = [j.jerk is not None for j in self.joints]
+        if any(given) and not all(given):
+            raise ValueError(f"'jerk' is given for joints {[j.name for j in self.joints if j.jerk is not None]} "
+                             "only: give it for all six joints or for none")
+        return self
 
     @model_validator(mode="after")
     def _controller_map_once(self):
@@ -166,6 +258,35 @@ class RobotSpec(_Strict):
             raise ValueError("'controller_joints' must be left out with 'opw' kinematics: the opw sign "
                              "corrections and joint offsets already map controller angles")
         return self
+
+
+class _Loader(yaml.SafeLoader):
+    """Safe YAML without implicit booleans (so `yes` or `true` is no number) and without
+    duplicate keys (which YAML would let the last one win)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:bool"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+
+
+def load_yaml(text: str, source: str):
+    """Parse YAML text safely; errors name `source` and the line."""
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{source}:{mark.line + 1}" if mark else source
+        raise ServoarmError(f"{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
 
 
 def _line_numbers(text: str) -> dict[tuple, int]:
@@ -183,7 +304,7 @@ def _line_numbers(text: str) -> dict[tuple, int]:
                 walk(item, path + (i,))
 
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = yaml.compose(text, Loader=_Loader)
     except yaml.YAMLError:
         return lines
     if root is not None:
@@ -208,12 +329,7 @@ def _describe(error: dict, source: str, lines: dict[tuple, int]) -> str:
 
 def parse_robot_spec(text: str, source: str) -> RobotSpec:
     """Validate the YAML text of a robot file; `source` names it in error messages."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"{source}:{mark.line + 1}" if mark else source
-        raise ServoarmError(f"{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    data = load_yaml(text, source)
     if not isinstance(data, dict):
         raise ServoarmError(f"{source}: a robot file must be a YAML mapping with 'format: {FORMAT}'")
     try:

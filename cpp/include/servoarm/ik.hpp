@@ -28,8 +28,6 @@ enum IKStatus : std::uint8_t {
     kBranchUnreachable = 16,  ///< this ARM branch cannot reach the wrist centre (the other can)
 };
 
-/// True if the solution reaches the pose inside the joint limits.
-inline bool usable(std::uint8_t status) { return (status & (kOutOfLimits | kBranchUnreachable)) == 0; }
 
 /// Why a pose has no analytic solution at all.
 enum class Reach : std::uint8_t {
@@ -41,7 +39,8 @@ enum class Reach : std::uint8_t {
 
 /// One solution with the paper's configuration flags (each -1 or +1):
 /// ARM  -1: wrist centre in front of axis 1 (on the side of the shoulder offset a1), +1 behind;
-/// ELBOW -1: elbow above the line shoulder-wrist centre, +1 below it;
+/// ELBOW -1: elbow above the line from shoulder to wrist centre (precisely: to its left, seen
+///   from the side with the wrist centre's side of axis 1 to the right), +1 below it;
 /// FLIP +1: sin(theta5 + offset5) <= 0, -1: > 0. (So the paper's zero pose and its P1-P2
 /// path share one configuration, ARM = ELBOW = -1, FLIP = +1, with DH theta5 = -20 deg on the path.)
 struct IKSolution {
@@ -61,9 +60,9 @@ struct IKSolutions {
 
 /// Tolerances of the analytic solver.
 struct IKTolerances {
-    /// |sin theta5|, |sin| of the elbow angle, and the distance [m] of the wrist centre from
-    /// axis 1 (beyond the lateral offset) below which a solution is flagged singular: joint
-    /// errors are amplified by more than 1/singular there.
+    /// |sin(theta5 + offset5)|, |sin| of the elbow angle, and the forward distance [m] of the
+    /// wrist centre from axis 1 (sqrt(rho^2 - lateral offset^2)) below which a solution is
+    /// flagged singular: joint errors are amplified by more than 1/singular there.
     double singular = 1e-6;
     double reach = 1e-10;    ///< [m] reach overshoot still clamped onto the workspace boundary
     double limits = 1e-9;    ///< [rad] slack on joint limits
@@ -98,10 +97,6 @@ private:
 
     double to_limits(int joint, double theta, double reference, bool& inside) const;
 };
-
-/// Index of the usable solution nearest to `reference` (sum of squared joint differences),
-/// or -1 if none is usable.
-int nearest_solution(const IKSolutions& sols, const Vector6d& reference);
 
 /// Options and result of the numerical solver.
 struct NumericIKOptions {

@@ -37,8 +37,8 @@ controller_joints:
 
 # Ranges: RoboDK library (controller degrees) J1 [-180, 180], J2 [-60, 125],
 # J3 [-165, -15.42], J4 [-200, 200], J5 [-120, 120], J6 [-720, 720], mapped to DH angles with
-# the map above (theta = sign * (J - offset); a sign of -1 swaps the ends). The upper J3 limit
-# is the stretched elbow (DH theta3 = -74.584 deg).
+# the map above (theta = sign * (J - offset); a sign of -1 swaps the ends). The upper controller
+# J3 limit, the lower DH theta3 limit, is just short of the stretched elbow (DH theta3 = -74.584 deg).
 joints:
   - {name: J1, position_dh: [-180, 180],    velocity: 110, acceleration: 600,  jerk: 10000}
   - {name: J2, position_dh: [-60, 125],     velocity: 110, acceleration: 500,  jerk: 10000}

@@ -1,0 +1,101 @@
+// Rigid-body dynamics of the six-joint chain on Pinocchio, with drives (motor, gear, friction)
+// and an optional spring balancer on axis 2.
+//
+// Units: kg, m, s, rad, N, Nm. Joint quantities are DH joint angles and their derivatives;
+// motor quantities are at the gearbox input: q_motor = gear_ratio * q_joint.
+// Pinocchio is included by dynamics.cpp only (one slow translation unit).
+#pragma once
+
+#include <array>
+#include <memory>
+
+#include "servoarm/kinematics.hpp"
+
+namespace servoarm {
+
+/// Mass properties of a rigid body: mass [kg], centre of mass [m] and the inertia tensor about
+/// the centre of mass [kg m^2], both in the body's reference frame.
+struct RigidBodyInertia {
+    double mass = 0.0;
+    Eigen::Vector3d com = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
+};
+
+/// Friction of a gear stage, as a torque at the motor side [Nm] against the motor speed w [rad/s]:
+/// viscous * w + (coulomb + stribeck * exp(-(w / stribeck_speed)^2)) * tanh(w / smoothing_speed).
+struct GearFriction {
+    double viscous = 0.0;          ///< [Nm s/rad]
+    double coulomb = 0.0;          ///< [Nm]
+    double stribeck = 0.0;         ///< extra breakaway torque [Nm]
+    double stribeck_speed = 1.0;   ///< [rad/s]
+    double smoothing_speed = 0.01; ///< width of the smooth zero crossing [rad/s]
+
+    /// Friction torque [Nm] at motor speed w [rad/s].
+    double torque(double w) const;
+};
+
+/// One axis drive: motor and gear.
+struct Drive {
+    double gear_ratio = 1.0;        ///< q_motor / q_joint
+    double rotor_inertia = 0.0;     ///< motor rotor (and gear input) inertia [kg m^2]
+    double torque_constant = 1.0;   ///< K_m [Nm/A]
+    double max_current = 0.0;       ///< [A]
+    double max_torque = 0.0;        ///< motor side [Nm]
+    double max_speed = 0.0;         ///< motor side [rad/s]
+    GearFriction friction;
+};
+
+/// A spring between a point fixed to link 1 and a point fixed to link 2, balancing axis 2.
+struct SpringBalancer {
+    bool enabled = false;
+    Eigen::Vector3d point_on_link1 = Eigen::Vector3d::Zero();  ///< in DH frame 1 [m]
+    Eigen::Vector3d point_on_link2 = Eigen::Vector3d::Zero();  ///< in DH frame 2 [m]
+    double stiffness = 0.0;    ///< [N/m]
+    double free_length = 0.0;  ///< length at zero force [m]; below it the spring pushes
+};
+
+class Dynamics {
+public:
+    /// links[i]: inertia of DH link i+1 in DH frame i+1; gravity [m/s^2] in the world frame.
+    Dynamics(const DHChain& chain, const std::array<RigidBodyInertia, kJoints>& links,
+             const Eigen::Vector3d& gravity, const std::array<Drive, kJoints>& drives,
+             const SpringBalancer& balancer);
+    ~Dynamics();
+    Dynamics(const Dynamics&) = delete;
+    Dynamics& operator=(const Dynamics&) = delete;
+
+    /// Replace the payload, given in the flange frame (DH frame 6); mass 0 removes it.
+    void set_payload(const RigidBodyInertia& payload);
+
+    // -- link side: joint torques [Nm], without drives --------------------------------------
+    /// Joint torques for motion (q, v, a): M(q) a + C(q, v) v + g(q) - balancer(q).
+    Vector6d inverse_dynamics(const Vector6d& q, const Vector6d& v, const Vector6d& a);
+    /// Joint accelerations [rad/s^2] under joint torques tau [Nm] (and the balancer).
+    Vector6d forward_dynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau);
+    Matrix6d mass_matrix(const Vector6d& q);
+    /// Joint torques that hold the robot still at q: g(q) - balancer(q).
+    Vector6d holding_torque(const Vector6d& q);
+    /// Torque of the spring balancer on the joints (only axis 2 is non-zero).
+    Vector6d balancer_torque(const Vector6d& q) const;
+    double kinetic_energy(const Vector6d& q, const Vector6d& v);
+    /// Gravity potential (zero at the world origin height) plus spring energy [J].
+    double potential_energy(const Vector6d& q);
+
+    // -- motor side: torques at the gearbox input [Nm] ---------------------------------------
+    /// Motor torques for motion (q, v, a): the joint torque through the gear, the rotor
+    /// inertia and the gear friction.
+    Vector6d motor_torque(const Vector6d& q, const Vector6d& v, const Vector6d& a);
+    /// Joint accelerations under motor torques, with rotor inertia and gear friction.
+    Vector6d forward_dynamics_motor(const Vector6d& q, const Vector6d& v, const Vector6d& tau_motor);
+
+    const std::array<Drive, kJoints>& drives() const { return drives_; }
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    DHChain chain_;
+    std::array<Drive, kJoints> drives_;
+    SpringBalancer balancer_;
+};
+
+}  // namespace servoarm

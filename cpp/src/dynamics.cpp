@@ -1,0 +1,157 @@
+// The only translation unit that includes Pinocchio.
+#include "servoarm/dynamics.hpp"
+
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/energy.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace servoarm {
+namespace {
+
+/// The fixed part of DH row i: Rz(theta_offset) Tz(d) Tx(a) Rx(alpha), i.e. the row at theta = 0.
+pinocchio::SE3 fixed_part(const DHChain& chain, int i) {
+    const Eigen::Isometry3d t = chain.link(i, 0.0);
+    return pinocchio::SE3(t.linear(), t.translation());
+}
+
+pinocchio::Inertia to_pinocchio(const RigidBodyInertia& b) {
+    return pinocchio::Inertia(b.mass, b.com, pinocchio::Symmetric3(b.inertia));
+}
+
+}  // namespace
+
+double GearFriction::torque(double w) const {
+    const double breakaway = coulomb + stribeck * std::exp(-(w / stribeck_speed) * (w / stribeck_speed));
+    return viscous * w + breakaway * std::tanh(w / smoothing_speed);
+}
+
+// Two copies of the model: the link side without rotors, and the motor side whose armature
+// holds the reflected rotor inertias G^2 J_rotor (Pinocchio's RNEA, CRBA and ABA all add it).
+struct Dynamics::Impl {
+    pinocchio::Model model, motor_model;
+    pinocchio::Data data, motor_data;
+    std::array<pinocchio::Inertia, kJoints> links;  // in the joint frames
+    pinocchio::SE3 flange;                          // joint-6 frame -> DH frame 6
+
+    Impl(const pinocchio::Model& link_side, const pinocchio::Model& motor_side)
+        : model(link_side), motor_model(motor_side), data(model), motor_data(motor_model) {}
+};
+
+// Joint i of the model turns about z of the frame L_i = DH frame (i-1) * Rz(theta_i); DH frame i
+// is then L_i * fixed_part(i). So joint i sits at fixed_part(i-1) in its parent (the base
+// transform for joint 1), and the inertia of DH link i, given in DH frame i, is carried into
+// L_i by fixed_part(i).
+Dynamics::Dynamics(const DHChain& chain, const std::array<RigidBodyInertia, kJoints>& links,
+                   const Eigen::Vector3d& gravity, const std::array<Drive, kJoints>& drives,
+                   const SpringBalancer& balancer)
+    : chain_(chain), drives_(drives), balancer_(balancer) {
+    pinocchio::Model model;
+    pinocchio::JointIndex parent = 0;
+    pinocchio::SE3 placement(chain.base().linear(), chain.base().translation());
+    std::array<pinocchio::Inertia, kJoints> in_joint_frames;
+    for (int i = 0; i < kJoints; ++i) {
+        parent = model.addJoint(parent, pinocchio::JointModelRZ(), placement, "joint_" + std::to_string(i + 1));
+        placement = fixed_part(chain, i);
+        in_joint_frames[i] = placement.act(to_pinocchio(links[i]));
+        model.appendBodyToJoint(parent, in_joint_frames[i], pinocchio::SE3::Identity());
+    }
+    model.gravity = pinocchio::Motion(gravity, Eigen::Vector3d::Zero());
+    model.armature.setZero();
+    pinocchio::Model motor_model = model;
+    for (int i = 0; i < kJoints; ++i) {
+        const Drive& d = drives[i];
+        if (!(d.gear_ratio != 0.0) || !(d.rotor_inertia >= 0.0))
+            throw std::invalid_argument("drive " + std::to_string(i + 1) + ": gear ratio must be non-zero and rotor "
+                                        "inertia non-negative");
+        motor_model.armature[i] = d.gear_ratio * d.gear_ratio * d.rotor_inertia;
+    }
+    impl_ = std::make_unique<Impl>(model, motor_model);
+    impl_->links = in_joint_frames;
+    impl_->flange = placement;
+}
+
+Dynamics::~Dynamics() = default;
+
+void Dynamics::set_payload(const RigidBodyInertia& payload) {
+    Impl& m = *impl_;
+    m.model.inertias[kJoints] = m.links[kJoints - 1];
+    if (payload.mass > 0.0) m.model.inertias[kJoints] += m.flange.act(to_pinocchio(payload));
+    m.motor_model.inertias[kJoints] = m.model.inertias[kJoints];
+}
+
+Vector6d Dynamics::balancer_torque(const Vector6d& q) const {
+    Vector6d tau = Vector6d::Zero();
+    if (!balancer_.enabled) return tau;
+    // Positions in DH frame 1, whose origin lies on axis 2 and whose z is axis 2.
+    const Eigen::Vector3d b = chain_.link(1, q[1]) * balancer_.point_on_link2;
+    const Eigen::Vector3d d = b - balancer_.point_on_link1;
+    const double length = d.norm();
+    if (length <= 0.0) return tau;
+    const Eigen::Vector3d force_on_b = -balancer_.stiffness * (length - balancer_.free_length) * d / length;
+    tau[1] = b.cross(force_on_b).z();
+    return tau;
+}
+
+Vector6d Dynamics::inverse_dynamics(const Vector6d& q, const Vector6d& v, const Vector6d& a) {
+    return pinocchio::rnea(impl_->model, impl_->data, q, v, a) - balancer_torque(q);
+}
+
+Vector6d Dynamics::forward_dynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau) {
+    return pinocchio::aba(impl_->model, impl_->data, q, v, tau + balancer_torque(q));
+}
+
+Matrix6d Dynamics::mass_matrix(const Vector6d& q) {
+    Impl& m = *impl_;
+    pinocchio::crba(m.model, m.data, q);
+    Matrix6d mass = m.data.M;
+    mass.triangularView<Eigen::StrictlyLower>() = mass.transpose().triangularView<Eigen::StrictlyLower>();
+    return mass;
+}
+
+Vector6d Dynamics::holding_torque(const Vector6d& q) {
+    return pinocchio::computeGeneralizedGravity(impl_->model, impl_->data, q) - balancer_torque(q);
+}
+
+double Dynamics::kinetic_energy(const Vector6d& q, const Vector6d& v) {
+    return pinocchio::computeKineticEnergy(impl_->model, impl_->data, q, v);
+}
+
+double Dynamics::potential_energy(const Vector6d& q) {
+    double spring = 0.0;
+    if (balancer_.enabled) {
+        const Eigen::Vector3d b = chain_.link(1, q[1]) * balancer_.point_on_link2;
+        const double stretch = (b - balancer_.point_on_link1).norm() - balancer_.free_length;
+        spring = 0.5 * balancer_.stiffness * stretch * stretch;
+    }
+    return pinocchio::computePotentialEnergy(impl_->model, impl_->data, q) + spring;
+}
+
+Vector6d Dynamics::motor_torque(const Vector6d& q, const Vector6d& v, const Vector6d& a) {
+    const Vector6d tau_joint = inverse_dynamics(q, v, a);
+    Vector6d tau;
+    for (int i = 0; i < kJoints; ++i) {
+        const Drive& d = drives_[i];
+        const double w = d.gear_ratio * v[i];
+        tau[i] = tau_joint[i] / d.gear_ratio + d.rotor_inertia * d.gear_ratio * a[i] + d.friction.torque(w);
+    }
+    return tau;
+}
+
+Vector6d Dynamics::forward_dynamics_motor(const Vector6d& q, const Vector6d& v, const Vector6d& tau_motor) {
+    // (M + diag(G^2 J_rotor)) a + h(q, v) = G (tau_motor - friction): ABA with armature.
+    Vector6d tau = balancer_torque(q);
+    for (int i = 0; i < kJoints; ++i) {
+        const Drive& d = drives_[i];
+        tau[i] += d.gear_ratio * (tau_motor[i] - d.friction.torque(d.gear_ratio * v[i]));
+    }
+    return pinocchio::aba(impl_->motor_model, impl_->motor_data, q, v, tau);
+}
+
+}  // namespace servoarm

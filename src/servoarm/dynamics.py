@@ -1,0 +1,129 @@
+"""Dynamics of a robot on Pinocchio (C++): links, payload, gravity, drives and balancer.
+
+Units: kg, m, s, rad, N, Nm, A. Joint quantities use DH joint angles; motor quantities are at
+the gearbox input, q_motor = gear_ratio * q_joint, so a holding torque tau_joint needs the motor
+torque tau_joint / gear_ratio and the current tau_motor / K_m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+from .errors import ServoarmError
+from .robotfile import BodySpec, DynamicsSpec
+
+
+@dataclass(frozen=True)
+class Body:
+    """Mass [kg], centre of mass (3,) [m] and inertia (3, 3) about it [kg m^2], in one frame."""
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+    @classmethod
+    def from_spec(cls, spec: BodySpec) -> Body:
+        i = spec.inertia
+        tensor = np.array([[i.ixx, i.ixy, i.ixz], [i.ixy, i.iyy, i.iyz], [i.ixz, i.iyz, i.izz]])
+        return cls(float(spec.mass), np.array(spec.com, float), tensor)
+
+    @classmethod
+    def point_mass(cls, mass: float, com=(0.0, 0.0, 0.0)) -> Body:
+        return cls(float(mass), np.asarray(com, float), np.zeros((3, 3)))
+
+    def row(self) -> np.ndarray:
+        """The C++ layout [mass, com (3), Ixx, Iyy, Izz, Ixy, Ixz, Iyz]."""
+        t = self.inertia
+        return np.array([self.mass, *self.com, t[0, 0], t[1, 1], t[2, 2], t[0, 1], t[0, 2], t[1, 2]], float)
+
+
+@dataclass(frozen=True)
+class DriveData:
+    """Per-axis drive data (6,) arrays: gear_ratio, rotor_inertia [kg m^2], torque_constant
+    [Nm/A], max_current [A], max_torque [Nm, motor side], max_speed [rad/s, motor side]."""
+
+    gear_ratio: np.ndarray
+    rotor_inertia: np.ndarray
+    torque_constant: np.ndarray
+    max_current: np.ndarray
+    max_torque: np.ndarray
+    max_speed: np.ndarray
+
+
+class Dynamics:
+    """The multi-body model of one robot. Not thread-safe (it owns one Pinocchio workspace)."""
+
+    def __init__(self, chain, spec: DynamicsSpec):
+        self.spec = spec
+        self.links = [Body.from_spec(b) for b in spec.links]
+        self.gravity = np.array(spec.gravity, float)
+        d = spec.drives
+        self.drive = DriveData(*(np.array([getattr(x, f) for x in d], float) for f in
+                                 ("gear_ratio", "rotor_inertia", "torque_constant", "max_current", "max_torque",
+                                  "max_speed")))
+        drive_rows = np.array([[x.gear_ratio, x.rotor_inertia, x.torque_constant, x.max_current, x.max_torque,
+                                x.max_speed, x.friction.viscous, x.friction.coulomb, x.friction.stribeck,
+                                x.friction.stribeck_speed, x.friction.smoothing_speed] for x in d], float)
+        b = spec.balancer
+        balancer = (np.zeros(9) if b is None else
+                    np.array([1.0, *b.point_on_link1, *b.point_on_link2, b.stiffness, b.free_length]))
+        self._core = _core.Dynamics(chain, np.stack([body.row() for body in self.links]), self.gravity,
+                                    drive_rows, balancer)
+        self.payload: Body | None = None
+        self.set_payload(Body.from_spec(spec.payload) if spec.payload else None)
+
+    def set_payload(self, payload: Body | None) -> None:
+        """Mount a payload (a Body in the flange frame, DH frame 6), or remove it with None."""
+        if payload is not None and not (np.isfinite(payload.mass) and payload.mass >= 0):
+            raise ServoarmError(f"payload mass {payload.mass!r} kg must be finite and non-negative")
+        self.payload = payload
+        self._core.set_payload((payload or Body.point_mass(0.0)).row())
+
+    # Link side [Nm]
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """Joint torques [Nm] for q [rad], v [rad/s], a [rad/s^2] (balancer included)."""
+        return self._core.inverse_dynamics(q, v, a)
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """Joint accelerations [rad/s^2] under joint torques tau [Nm] (no rotors, no friction)."""
+        return self._core.forward_dynamics(q, v, tau)
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q) [kg m^2], link side (without rotor inertia)."""
+        return self._core.mass_matrix(q)
+
+    def holding_torque(self, q) -> np.ndarray:
+        """Joint torques [Nm] that hold the robot still at q: gravity less the balancer."""
+        return self._core.holding_torque(q)
+
+    def balancer_torque(self, q) -> np.ndarray:
+        return self._core.balancer_torque(q)
+
+    def energy(self, q, v) -> tuple[float, float]:
+        """(kinetic, potential) energy [J] of the links; potential includes the spring."""
+        return self._core.kinetic_energy(q, v), self._core.potential_energy(q)
+
+    # Motor side [Nm]
+    def motor_torque(self, q, v, a) -> np.ndarray:
+        """Motor torques [Nm] at the gearbox inputs: joint torque / gear ratio, rotor inertia,
+        gear friction."""
+        return self._core.motor_torque(q, v, a)
+
+    def forward_dynamics_motor(self, q, v, tau_motor) -> np.ndarray:
+        """Joint accelerations [rad/s^2] under motor torques [Nm], with rotors and friction."""
+        return self._core.forward_dynamics_motor(q, v, tau_motor)
+
+    def motor_holding_torque(self, q) -> np.ndarray:
+        """Motor torques [Nm] that hold the robot still at q."""
+        return self.holding_torque(q) / self.drive.gear_ratio
+
+    def motor_current(self, tau_motor) -> np.ndarray:
+        """Motor currents [A] for motor torques [Nm]."""
+        return np.asarray(tau_motor, float) / self.drive.torque_constant
+
+    def motor_side_inertia(self, q) -> np.ndarray:
+        """Total inertia per axis seen by each motor [kg m^2]: rotor + M_ii(q) / gear_ratio^2."""
+        return self.drive.rotor_inertia + np.diag(self.mass_matrix(q)) / self.drive.gear_ratio ** 2
