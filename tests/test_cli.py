@@ -95,3 +95,36 @@ def test_paper_json(capsys):
     assert code == 0
     assert np.allclose(data["fk_zero"][:3], P0[:3], atol=1e-5)
     assert np.abs(data["ik_p0"]).max() < 1e-9
+
+
+def test_holding_json(capsys):
+    code, out, _ = run(capsys, "holding", "comau-nj130", "0", "0", "0", "0", "0", "0", "--json")
+    data = json.loads(out)
+    assert code == 0 and set(data) >= {"joint_torque", "motor_torque", "motor_current"}
+    assert np.allclose(data["motor_torque"], [0, -6, -5.741, 0, -1.572, 0], rtol=0.01, atol=1e-9)
+    assert data["motor_current"][1] == pytest.approx(data["motor_torque"][1] / 1.23)
+    code, out, _ = run(capsys, "holding", "comau-nj130", "0", "0", "0", "0", "0", "0", "--json", "--payload", "130")
+    heavier = json.loads(out)["motor_torque"]
+    assert heavier[1] < data["motor_torque"][1] < 0  # a payload in front pulls axis 2 further down
+
+
+def test_holding_errors(capsys):
+    code, _, err = run(capsys, "holding", "abb-irb2400", "0", "0", "0", "0", "0", "0")
+    assert code == 2 and "has no 'dynamics' block" in err
+    code, _, err = run(capsys, "holding", "comau-nj130", "0", "0", "0", "0", "0", "0", "--payload", "-5")
+    assert code == 2 and "--payload -5.0: must be a mass >= 0 kg" in err
+
+
+def test_export_urdf(capsys, tmp_path):
+    path = tmp_path / "nj130.urdf"
+    code, out, _ = run(capsys, "export-urdf", "comau-nj130", str(path))
+    assert code == 0 and path.read_text().startswith("<?xml") and not list(tmp_path.glob(".*.tmp"))
+    code, out, _ = run(capsys, "import-urdf-inertials", "comau-nj130", str(path))
+    assert code == 0 and yaml_links(out)[1]["mass"] == 136.0
+    code, _, err = run(capsys, "export-urdf", "comau-nj130", str(tmp_path / "missing" / "x.urdf"))
+    assert code == 2 and "cannot write" in err
+
+
+def yaml_links(text):
+    import yaml
+    return yaml.safe_load(text)["links"]

@@ -154,6 +154,10 @@ NB_MODULE(_core, m) {
                      Eigen::Map<RowMajor4d>(out.data() + 16 * i) = f[i].matrix();
                  return out;
              }, "q"_a, "World poses (8, 4, 4) of DH frames 0..6 and the TCP.")
+        .def("link", [](const DHChain& c, int i, double theta) -> Eigen::Matrix4d {
+                 if (i < 0 || i >= kJoints) throw std::invalid_argument("link index " + std::to_string(i) + " not in 0..5");
+                 return c.link(i, theta).matrix();
+             }, "i"_a, "theta"_a, "Transform (4x4) of DH row i (0-based) at joint angle theta (rad).")
         .def("jacobian", [](const DHChain& c, const Vector6d& q) -> Matrix6d {
                  return c.jacobian(checked_vector(q, "q"));
              }, "q"_a, "Geometric Jacobian (6, 6) at the TCP, world frame: rows [v (m/s); w (rad/s)].")

@@ -99,6 +99,57 @@ def cmd_ik(args) -> int:
     return 0
 
 
+def cmd_holding(args) -> int:
+    from .dynamics import Body
+    from .robot import Robot
+    robot = Robot.load(args.robot)
+    dyn = robot.require_dynamics()
+    q = np.array(args.q) / (DEG if args.deg else 1.0)
+    if args.controller:
+        q = robot.dh_from_controller(q)
+    if args.payload is not None:
+        if not (np.isfinite(args.payload) and args.payload >= 0):
+            raise ServoarmError(f"--payload {args.payload!r}: must be a mass >= 0 kg")
+        dyn.set_payload(Body.point_mass(args.payload, robot.tool[:3, 3]))  # a point mass at the TCP
+    joint = dyn.holding_torque(q)
+    motor = joint / dyn.drive.gear_ratio
+    current = dyn.motor_current(motor)
+    if args.json:
+        _print_json({"robot": robot.name, "joints": q.tolist(), "payload_kg": args.payload,
+                     "joint_torque": joint.tolist(), "motor_torque": motor.tolist(), "motor_current": current.tolist()})
+        return 0
+    print(f"robot {robot.name}, DH joints [deg] {_fmt(q * DEG, 4)}"
+          + (f", payload {args.payload:g} kg at the TCP" if args.payload is not None else ""))
+    print("axis   joint torque [Nm]   motor torque [Nm]   motor current [A]   of max current")
+    for i in range(6):
+        print(f"  {i + 1}    {joint[i]:16.3f}    {motor[i]:16.4f}    {current[i]:16.4f}    "
+              f"{abs(current[i]) / dyn.drive.max_current[i]:10.1%}")
+    return 0
+
+
+def cmd_export_urdf(args) -> int:
+    from .robot import Robot
+    from .urdf import export_urdf
+    robot = Robot.load(args.robot)
+    export_urdf(robot, args.file)
+    print(f"wrote {args.file} ({robot.name}, URDF joint angles = DH angles)")
+    return 0
+
+
+def cmd_import_urdf(args) -> int:
+    import yaml
+    from .robot import Robot
+    from .urdf import link_bodies_from_urdf
+    robot = Robot.load(args.robot)
+    bodies = link_bodies_from_urdf(robot, args.urdf, args.angles)
+    names = {"ixx": (0, 0), "iyy": (1, 1), "izz": (2, 2), "ixy": (0, 1), "ixz": (0, 2), "iyz": (1, 2)}
+    links = [{"mass": b.mass, "com": b.com.tolist(),
+              "inertia": {key: float(b.inertia[ij]) for key, ij in names.items()}} for b in bodies]
+    print(f"# inertial data of {args.urdf} in the DH link frames of {robot.name} (kg, m, kg m^2)")
+    print(yaml.safe_dump({"links": links}, default_flow_style=None, sort_keys=False), end="")
+    return 0
+
+
 def cmd_paper(args) -> int:
     from .paper import P0, P0_CONFIG, reproduce
     r = reproduce()
@@ -126,6 +177,13 @@ def cmd_paper(args) -> int:
         print(f"           controller joints {_fmt(np.array(r[f'ik_{name}_controller']) * DEG, 4)}, "
               f"FK of it misses the pose by {fkd['position_m']:.1e} m, {fkd['rotation_rad']:.1e} rad")
     print("\n  The paper: 'During this movement [P1 to P2], theta_1 must rotate by -90 deg' (controller count).")
+    if "holding_torque_p0" in r:
+        print("\nTable 4: motor torques at the gearbox inputs holding P0 [Nm]")
+        print("  axis   servoarm   paper simulation   real Comau NJ130 2.05")
+        for i, (ours, sim, real) in enumerate(zip(r["holding_torque_p0"], r["holding_torque_p0_paper_simulation"],
+                                                  r["holding_torque_p0_paper_robot"])):
+            print(f"  {i + 1}    {ours:9.3f}   {sim:12.3f}       {real:12.3f}")
+        print("  (servoarm's gear ratios of axes 2, 3, 5 are calibrated to the simulation column; see the robot file)")
     return 0
 
 
@@ -165,6 +223,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only the usable solution nearest to the reference (after --config)")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")
     p.set_defaults(func=cmd_ik)
+
+    p = sub.add_parser("holding", help="holding torques and motor currents at a joint vector")
+    p.add_argument("robot", help="bundled robot name or robot file (with a dynamics block)")
+    p.add_argument("q", type=float, nargs=6, metavar="q", help="6 joint angles (rad, or deg with --deg)")
+    p.add_argument("--deg", action="store_true", help="joint angles are in degrees")
+    p.add_argument("--controller", action="store_true", help="joint angles are the controller's, not DH")
+    p.add_argument("--payload", type=float, metavar="KG", help="a point mass at the TCP instead of the file's payload")
+    p.add_argument("--json", action="store_true", help="print JSON (Nm, A)")
+    p.set_defaults(func=cmd_holding)
+
+    p = sub.add_parser("export-urdf", help="write the robot as URDF (kinematics, limits, inertias)")
+    p.add_argument("robot", help="bundled robot name or robot file")
+    p.add_argument("file", help="the URDF file to write")
+    p.set_defaults(func=cmd_export_urdf)
+
+    p = sub.add_parser("import-urdf-inertials", help="print a URDF's inertial data as the robot file's links block")
+    p.add_argument("robot", help="bundled robot name or robot file whose kinematics the URDF has")
+    p.add_argument("urdf", help="the URDF file to read")
+    p.add_argument("--angles", choices=("dh", "controller"), default="dh",
+                   help="the URDF's joint angles are DH angles (servoarm's export) or the controller's")
+    p.set_defaults(func=cmd_import_urdf)
 
     p = sub.add_parser("paper", help="reproduce the paper's results beside its own values")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")

@@ -18,6 +18,9 @@ P1 = np.array([1.3975, 0.0, 1.3469, 0.0, 1.5708, 0.0])
 P2 = np.array([0.0, 1.3975, 1.346, 0.0, 1.5708, 1.5708])
 # The configuration of the zero pose (ARM, ELBOW, FLIP); see robot.IKSolution.
 P0_CONFIG = (-1, -1, 1)
+# Table 4: motor torques [Nm] at the gearbox inputs, holding P0.
+TABLE4_SIMULATION = [0.0, -6.0, -5.741, 0.0, -1.572, 0.0]
+TABLE4_ROBOT = [0.1, -5.89, -5.94, 0.0, -1.52, 0.02]
 
 
 def pose_difference(a: np.ndarray, b: Pose) -> dict:
@@ -49,4 +52,8 @@ def reproduce(robot: Robot | None = None) -> dict:
         result[f"ik_{name}_controller"] = found[0].controller_joints.tolist()
         result[f"ik_{name}_fk_difference"] = pose_difference(pose, robot.fk(q))
     result["ik_p0_paper"] = [0.0] * 6
+    if robot.dynamics is not None:
+        result["holding_torque_p0"] = robot.dynamics.motor_holding_torque(np.zeros(6)).tolist()
+        result["holding_torque_p0_paper_simulation"] = TABLE4_SIMULATION
+        result["holding_torque_p0_paper_robot"] = TABLE4_ROBOT
     return result

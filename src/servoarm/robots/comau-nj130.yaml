@@ -47,6 +47,44 @@ joints:
   - {name: J5, position_dh: [-120, 120],    velocity: 190, acceleration: 3300, jerk: 90000}
   - {name: J6, position_dh: [-720, 720],    velocity: 230, acceleration: 4200, jerk: 115000}
 
+# Dynamics: SI throughout. Nothing of this is published for the NJ 130-2.0: every value is an
+# ESTIMATE, made as follows.
+# - Masses: the Comau NJ60 CAD distribution (same 550/400/860/210 lower arm) scaled to the
+#   1050 kg robot (comau-nj130-data.md 3.6, option A) for links 1-3 (link 1 reduced to 300 kg);
+#   forearm and wrist heavier, after the NJ 130-2.6 (same payload, 3.3): 140, 40 and 8 kg.
+#   Moving mass 827 kg; the base (about 220 kg) is fixed and not modelled.
+# - Centres of mass and inertias: solids along the link geometry (carousel, upper-arm beam,
+#   elbow housing on axis 4, forearm tube, wrist housing, flange with adapter).
+# - Calibration to Table 4 (motor side holding torques at P0 = zero joints, simulation column
+#   [0, -6, -5.741, 0, -1.572, 0] Nm): with the masses fixed, the gear ratios of axes 2, 3 and 5
+#   are G_i = tau_joint_i(P0) / tau_motor_i(Table 4), with tau_joint = g(q) from the model:
+#   -1097.50 / -6 = 182.916, -1030.79 / -5.741 = 179.549, -54.151 / -1.572 = 34.4473.
+#   Axes 2 and 3 land inside the 150-270 of robots of this size; axis 5 is near the 37.152 of
+#   Comau's Smart S2 wrist (comau-nj130-data.md 4), so axes 4 and 6 take that robot's 37.152, 80.
+# - Axis 1: K_m = 1.23 Nm/A (Table 1) and the total motor-side inertia of Table 2,
+#   J = 7.8e-3 kg m^2 (cascade-tuning.md), at P0: J = J_rotor + M11(P0) / G1^2 with the rotor
+#   estimate 2.0e-3 and M11(P0) = 288.42 kg m^2 gives G1 = sqrt(288.42 / 5.8e-3) = 223.0.
+# - Motor speed limits: the joint speed limits above times the gear ratio. Friction: small
+#   estimates (the paper's model has none; its holding torques are frictionless, as these are
+#   at rest). K_m, currents and rotor inertias of axes 2-6: estimates for motors of that size.
+dynamics:
+  gravity: [0, 0, -9.81]
+  # Link i in DH frame i (its origin and axes: servoarm show comau-nj130 / frames at q = 0).
+  links:
+    - {mass: 300, com: [-0.25, 0.15, 0],   inertia: {ixx: 18.3, iyy: 24.0, izz: 18.3}}   # carousel
+    - {mass: 136, com: [-0.43, 0.05, 0],   inertia: {ixx: 1.73, iyy: 9.4, izz: 9.4}}     # upper arm
+    - {mass: 203, com: [0, 0, 0],          inertia: {ixx: 8.5, iyy: 8.5, izz: 8.5}}      # elbow housing, J4-J6 motors
+    - {mass: 140, com: [0, -0.31158, 0],   inertia: {ixx: 7.55, iyy: 1.6, izz: 7.55}}    # forearm tube
+    - {mass: 40,  com: [0, 0, 0.1],        inertia: {ixx: 0.42, iyy: 0.42, izz: 0.42}}   # wrist housing
+    - {mass: 8,   com: [0, 0, -0.02],      inertia: {ixx: 0.0217, iyy: 0.0217, izz: 0.04}}  # flange, adapter
+  drives:
+    - {gear_ratio: 223, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 428.1, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 182.916, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 351.2, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 179.549, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 344.7, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 37.152, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 123.2, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 34.4473, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 114.2, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 80, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 321.1, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+
 sources:
   kinematics: paper, Table 3; the same lengths as RoboDK's NJ 130-2.0 model (comau-nj130-data.md 2.1)
   joints.position: RoboDK robot library via SaltworkerMLU/robotkinematicscatalogue (comau-nj130-data.md 1.1)
@@ -54,3 +92,7 @@ sources:
   joints.acceleration: ESTIMATE, the NJ 130-2.6 driver's ruckig limits (UKAEA CRCOpenROS2Driver)
   joints.jerk: ESTIMATE, the NJ 130-2.6 driver's ruckig limits (UKAEA CRCOpenROS2Driver)
   controller_joints: J1 from the paper, J2 and J3 from the RoboDK geometry, J4-J6 from RoboDK's inv_joint (unverified)
+  dynamics.links: ESTIMATE, sister robots' CAD masses scaled to 1050 kg, solids along the links (see the comment above)
+  dynamics.drives.gear_ratio: ESTIMATE, axes 2, 3, 5 calibrated to the paper's Table 4, axis 1 to Table 2's J, axes 4 and 6 from the Comau Smart S2
+  dynamics.drives.torque_constant: axis 1 the paper's Table 1 (1.23 Nm/A); axes 2-6 ESTIMATE
+  dynamics.drives: rotor inertias, currents, torques, speeds and friction ESTIMATE
