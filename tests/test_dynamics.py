@@ -237,3 +237,20 @@ def test_bad_dynamic_data_is_refused(edit, needle):
 def test_robot_without_dynamics_says_so(robots):
     with pytest.raises(ServoarmError, match="has no 'dynamics' block"):
         robots["abb-irb2400"].require_dynamics()
+
+
+def test_urdf_export_opens_in_mujoco_with_the_same_dynamics(nj130, tmp_path):
+    import mujoco
+    path = tmp_path / "nj130.urdf"
+    export_urdf(nj130, path)
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    assert model.nq == 6 and np.allclose(model.jnt_range, np.c_[nj130.lower, nj130.upper])
+    for q in np.random.default_rng(5).uniform(nj130.lower, nj130.upper, (10, 6)):
+        data.qpos[:] = q
+        data.qvel[:] = 0
+        mujoco.mj_forward(model, data)
+        assert np.abs(data.qfrc_bias - nj130.dynamics.holding_torque(q)).max() < 1e-9
+        m = np.zeros((6, 6))
+        mujoco.mj_fullM(model, data, m)
+        assert np.abs(m - nj130.dynamics.mass_matrix(q)).max() < 1e-9
