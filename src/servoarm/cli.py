@@ -150,6 +150,34 @@ def cmd_import_urdf(args) -> int:
     return 0
 
 
+TUNING_UNITS = {"T_Ei": "s", "T_En": "s", "T_N": "s", "K_P": "Nm s/rad", "T_n": "s", "T_Gn": "s", "T_x": "s",
+                "K_v": "1/s"}
+
+
+def cmd_tune(args) -> int:
+    from .robot import Robot
+    from .tuning import tune_robot
+    robot = Robot.load(args.robot)
+    at = None if args.at is None else np.array(args.at) / (DEG if args.deg else 1.0)
+    axes = tune_robot(robot, args.preset, args.damping, args.speed_rule, at)
+    if args.json:
+        _print_json({"robot": robot.name, "preset": args.preset, "speed_rule": args.speed_rule,
+                     "sample_times": vars(robot.dynamics.sample_times), "axes": [a.to_dict() for a in axes]})
+        return 0
+    t = robot.dynamics.sample_times
+    print(f"robot {robot.name}, preset {args.preset}, speed controller by the {args.speed_rule} optimum; "
+          f"T_Ai = {t.current:g} s, T_An = {t.speed:g} s, T_Ax = {t.position:g} s")
+    for i, a in enumerate(axes):
+        print(f"\naxis {i + 1}: J = {a.J:.5g} kg m^2 (total at the motor shaft)")
+        for name, unit in TUNING_UNITS.items():
+            value = getattr(a, name)
+            shown = "none" if value is None else f"{value:.5g} {unit}"
+            print(f"  {name:5} = {shown:20} {a.rules[name]}")
+        for note in a.notes:
+            print(f"  note: {note}")
+    return 0
+
+
 def cmd_paper(args) -> int:
     from .paper import P0, P0_CONFIG, reproduce
     r = reproduce()
@@ -244,6 +272,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--angles", choices=("dh", "controller"), default="dh",
                    help="the URDF's joint angles are DH angles (servoarm's export) or the controller's")
     p.set_defaults(func=cmd_import_urdf)
+
+    p = sub.add_parser("tune", help="controller parameters of every axis, with the rule behind each")
+    p.add_argument("robot", help="bundled robot name or robot file (with a dynamics block)")
+    p.add_argument("--preset", choices=("paper", "consistent"), default="consistent",
+                   help="paper: reproduce Table 2; consistent: the rules as the theory states them")
+    p.add_argument("--damping", type=float, help="damping of the position loop (default 7.07 paper, 0.707 consistent)")
+    p.add_argument("--speed-rule", choices=("symmetrical", "magnitude"), default="symmetrical",
+                   help="tuning rule of the speed PI controller")
+    p.add_argument("--at", type=float, nargs=6, metavar="q", help="joint vector whose inertia is tuned for (default 0)")
+    p.add_argument("--deg", action="store_true", help="--at is in degrees")
+    p.add_argument("--json", action="store_true", help="print JSON (SI units)")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("paper", help="reproduce the paper's results beside its own values")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")

@@ -14,6 +14,7 @@ import numpy as np
 from . import _core
 from .errors import ServoarmError
 from .robotfile import BodySpec, DynamicsSpec
+from .tuning import SampleTimes
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,7 @@ class Dynamics:
         self.spec = spec
         self.links = [Body.from_spec(b) for b in spec.links]
         self.gravity = np.array(spec.gravity, float)
+        self.sample_times = SampleTimes(**spec.sample_times.model_dump())
         d = spec.drives
         self.drive = DriveData(*(np.array([getattr(x, f) for x in d], float) for f in
                                  ("gear_ratio", "rotor_inertia", "torque_constant", "max_current", "max_torque",

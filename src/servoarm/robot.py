@@ -246,7 +246,8 @@ class Robot:
 
     # -- forward kinematics -------------------------------------------------------------------
 
-    def _joints(self, q, name="q", single=False) -> np.ndarray:
+    def checked_joints(self, q, name="q", single=False) -> np.ndarray:
+        """q as a float array (..., 6), or (6,) if single; a ServoarmError names `name` otherwise."""
         try:
             arr = np.asarray(q, dtype=float)
         except (TypeError, ValueError):
@@ -261,20 +262,20 @@ class Robot:
 
     def fk(self, q) -> Pose:
         """TCP pose in the world frame for DH joint angles q (6,) [rad]."""
-        t = self.chain.tcp(self._joints(q, single=True))
+        t = self.chain.tcp(self.checked_joints(q, single=True))
         return Pose(t[:3, 3], t[:3, :3])
 
     def fk_batch(self, q) -> np.ndarray:
         """TCP transforms (N, 4, 4) for DH joint angles (N, 6) [rad]."""
-        return self.chain.tcp_batch(np.ascontiguousarray(self._joints(q).reshape(-1, 6)))
+        return self.chain.tcp_batch(np.ascontiguousarray(self.checked_joints(q).reshape(-1, 6)))
 
     def frames(self, q) -> np.ndarray:
         """World transforms (8, 4, 4): base (DH frame 0), DH frames 1..6 (6 = flange), TCP."""
-        return self.chain.frames(self._joints(q, single=True))
+        return self.chain.frames(self.checked_joints(q, single=True))
 
     def jacobian(self, q) -> np.ndarray:
         """Geometric TCP Jacobian (6, 6), world frame: [v (m/s); omega (rad/s)] per joint rate [rad/s]."""
-        return self.chain.jacobian(self._joints(q, single=True))
+        return self.chain.jacobian(self.checked_joints(q, single=True))
 
     # -- inverse kinematics -------------------------------------------------------------------
 
@@ -303,7 +304,7 @@ class Robot:
         if not self.analytic:
             raise ServoarmError(f"robot {self.name}: no analytic IK ({self.analytic_ik_reason}); use ik()")
         t = self._poses(poses)
-        ref = np.zeros((1, 6)) if reference is None else self._joints(reference, "reference").reshape(-1, 6)
+        ref = np.zeros((1, 6)) if reference is None else self.checked_joints(reference, "reference").reshape(-1, 6)
         if len(ref) not in (1, len(t)):
             raise ServoarmError(f"reference: {len(ref)} rows for {len(t)} poses; give 1 or {len(t)}")
         q, status, reach = self._ik.solve_batch(t, np.ascontiguousarray(ref))
@@ -314,7 +315,7 @@ class Robot:
         (all 8 branches with include_unusable), in branch order. `reference` [rad] picks the
         2*pi turns and, at singularities, the free angle; default 0."""
         pose = self._poses(pose, single=True)
-        reference = np.zeros(6) if reference is None else self._joints(reference, "reference", single=True)
+        reference = np.zeros(6) if reference is None else self.checked_joints(reference, "reference", single=True)
         if not self.analytic:
             return self._ik_numeric(pose, reference)
         batch = self.ik_batch(pose, reference)
@@ -336,7 +337,7 @@ class Robot:
         """Damped least squares IK from q0 [rad], for any DH chain: returns (q [rad], converged,
         iterations, position error [m], rotation error [rad])."""
         t = self._poses(pose, single=True)[0]
-        return _core.solve_numeric(self.chain, self.lower, self.upper, t, self._joints(q0, "q0", single=True),
+        return _core.solve_numeric(self.chain, self.lower, self.upper, t, self.checked_joints(q0, "q0", single=True),
                                    max_iterations, tolerance)
 
     def _ik_numeric(self, pose, reference) -> IKResult:

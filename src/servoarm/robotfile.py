@@ -220,6 +220,22 @@ class BalancerSpec(_Strict):
     free_length: NonNegative
 
 
+class SampleTimesSpec(_Strict):
+    """Controller sample times [s] (the paper's Table 1)."""
+
+    current: Positive = 125e-6
+    speed: Positive = 125e-6
+    position: Positive = 4e-3
+
+    @model_validator(mode="after")
+    def _multiples(self):
+        for name, slow, fast in (("speed", self.speed, self.current), ("position", self.position, self.speed)):
+            ratio = slow / fast
+            if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
+                raise ValueError(f"the {name} sample time {slow:g} s must be a whole multiple of {fast:g} s")
+        return self
+
+
 class DynamicsSpec(_Strict):
     """SI throughout (kg, m, s, rad, N, Nm, A), whatever `units` says. Link i's body is given in
     DH frame i, the payload in the flange frame (DH frame 6)."""
@@ -229,6 +245,7 @@ class DynamicsSpec(_Strict):
     payload: Optional[BodySpec] = None
     drives: Annotated[list[DriveSpec], Field(min_length=6, max_length=6)]
     balancer: Optional[BalancerSpec] = None
+    sample_times: SampleTimesSpec = SampleTimesSpec()
 
 
 class RobotSpec(_Strict):

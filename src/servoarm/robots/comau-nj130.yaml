@@ -63,7 +63,7 @@ joints:
 #   Comau's Smart S2 wrist (comau-nj130-data.md 4), so axes 4 and 6 take that robot's 37.152, 80.
 # - Axis 1: K_m = 1.23 Nm/A (Table 1) and the total motor-side inertia of Table 2,
 #   J = 7.8e-3 kg m^2 (cascade-tuning.md), at P0: J = J_rotor + M11(P0) / G1^2 with the rotor
-#   estimate 2.0e-3 and M11(P0) = 288.42 kg m^2 gives G1 = sqrt(288.42 / 5.8e-3) = 223.0.
+#   estimate 2.0e-3 and M11(P0) = 288.418 kg m^2 gives G1 = sqrt(288.418 / 5.8e-3) = 222.9961.
 # - Motor speed limits: the joint speed limits above times the gear ratio. Friction: small
 #   estimates (the paper's model has none; its holding torques are frictionless, as these are
 #   at rest). K_m, currents and rotor inertias of axes 2-6: estimates for motors of that size.
@@ -78,7 +78,7 @@ dynamics:
     - {mass: 40,  com: [0, 0, 0.1],        inertia: {ixx: 0.42, iyy: 0.42, izz: 0.42}}   # wrist housing
     - {mass: 8,   com: [0, 0, -0.02],      inertia: {ixx: 0.0217, iyy: 0.0217, izz: 0.04}}  # flange, adapter
   drives:
-    - {gear_ratio: 223, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 428.1, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 222.9961, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 428.1, friction: {viscous: 1.0e-3, coulomb: 0.3}}
     - {gear_ratio: 182.916, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 351.2, friction: {viscous: 1.0e-3, coulomb: 0.3}}
     - {gear_ratio: 179.549, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 344.7, friction: {viscous: 1.0e-3, coulomb: 0.3}}
     - {gear_ratio: 37.152, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 123.2, friction: {viscous: 2.0e-4, coulomb: 0.1}}
