@@ -3,6 +3,7 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
@@ -13,6 +14,7 @@
 
 #include "servoarm/dynamics.hpp"
 #include "servoarm/ik.hpp"
+#include "servoarm/simulator.hpp"
 #include "servoarm/kinematics.hpp"
 
 namespace nb = nanobind;
@@ -133,6 +135,52 @@ void make_dynamics(Dynamics* self, const DHChain& chain, const Rows& links, cons
         if (!std::isfinite(b[i])) throw std::invalid_argument("balancer has a non-finite entry");
     if (!gravity.allFinite()) throw std::invalid_argument("gravity has a non-finite entry");
     new (self) Dynamics(chain, bodies, gravity, d, spring);
+}
+
+/// A numpy array that takes over a vector's buffer (no copy): shape (rows) or (rows, cols).
+template <typename T>
+nb::object adopt(std::vector<T>&& data, std::size_t rows, std::size_t cols) {
+    auto* owned = new std::vector<T>(std::move(data));
+    nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<T>*>(p); });
+    const std::size_t shape[2] = {rows, cols};
+    return nb::cast(nb::ndarray<nb::numpy, T>(owned->data(), cols ? 2 : 1, shape, owner));
+}
+
+// Per-axis cascade parameters, columns: K_v, velocity_feedforward, speed_limit, K_P, T_n, T_Gn,
+// torque_limit, current_model (0 equivalent, 1 explicit), K_m, T_Ei, R, L, k_e, K_Pi, T_ni, voltage_limit.
+constexpr std::size_t kCascadeColumns = 16;
+
+std::array<AxisCascade, kJoints> cascades_from(const Rows& table) {
+    check_table(table, kJoints, kCascadeColumns, "cascade parameters");
+    std::array<AxisCascade, kJoints> axes;
+    for (int j = 0; j < kJoints; ++j) {
+        const double* r = table.data() + kCascadeColumns * j;
+        AxisCascade& a = axes[j];
+        a.position.K_v = r[0];
+        a.position.velocity_feedforward = r[1];
+        a.position.speed_limit = r[2];
+        a.speed.K_P = r[3];
+        a.speed.T_n = r[4];
+        a.speed.T_Gn = r[5];
+        a.speed.torque_limit = r[6];
+        a.current.model = r[7] == 0.0 ? CurrentLoop::kEquivalent : CurrentLoop::kExplicit;
+        a.current.K_m = r[8];
+        a.current.T_Ei = r[9];
+        a.current.R = r[10];
+        a.current.L = r[11];
+        a.current.k_e = r[12];
+        a.current.K_Pi = r[13];
+        a.current.T_ni = r[14];
+        a.current.voltage_limit = r[15];
+    }
+    return axes;
+}
+
+const double* optional_targets(const std::optional<JointArray>& a, std::size_t n, const char* what) {
+    if (!a) return nullptr;
+    check_joints(*a, what);
+    if (a->shape(0) != n) throw std::invalid_argument(std::string(what) + " must have as many rows as q_targets");
+    return a->data();
 }
 
 }  // namespace
@@ -257,6 +305,47 @@ NB_MODULE(_core, m) {
                  return d.forward_dynamics_motor(checked_vector(q, "q"), checked_vector(v, "v"),
                                                  checked_vector(tau, "tau_motor"));
              }, "q"_a, "v"_a, "tau_motor"_a, "Joint accelerations [rad/s^2] under motor torques [Nm].");
+
+    m.attr("TORQUE_LIMIT") = int(kTorqueLimit);
+    m.attr("VOLTAGE_LIMIT") = int(kVoltageLimit);
+    m.attr("SPEED_LIMIT") = int(kSpeedLimit);
+    m.def("simulate", [](Dynamics& dyn, const Rows& cascade, const JointArray& q_targets,
+                         const std::optional<JointArray>& v_targets, const std::optional<JointArray>& a_targets,
+                         double T_Ai, double T_An, double T_Ax, int integrator, int substeps, int log_every,
+                         double settle_time, bool start_from_holding, bool fine_interpolation,
+                         double torque_feedforward) {
+              check_joints(q_targets, "q_targets");
+              const std::size_t n = q_targets.shape(0);
+              const double* v = optional_targets(v_targets, n, "v_targets");
+              const double* a = optional_targets(a_targets, n, "a_targets");
+              if (integrator != 0 && integrator != 1) throw std::invalid_argument("integrator must be 0 (euler) or 1 (rk4)");
+              SimulationOptions opt{T_Ai, T_An, T_Ax, SimulationOptions::Integrator(integrator), substeps, log_every,
+                                    settle_time, start_from_holding, fine_interpolation, torque_feedforward};
+              Simulator sim(dyn, cascades_from(cascade), opt);
+              SimulationLog log;
+              {
+                  nb::gil_scoped_release release;
+                  log = sim.run(q_targets.data(), v, a, n);
+              }
+              const std::size_t rows = log.samples;
+              nb::dict out;
+              out["t"] = adopt(std::move(log.t), rows, 0);
+              out["q"] = adopt(std::move(log.q), rows, kJoints);
+              out["v"] = adopt(std::move(log.v), rows, kJoints);
+              out["a"] = adopt(std::move(log.a), rows, kJoints);
+              out["q_ref"] = adopt(std::move(log.q_ref), rows, kJoints);
+              out["following_error"] = adopt(std::move(log.following_error), rows, kJoints);
+              out["motor_torque"] = adopt(std::move(log.motor_torque), rows, kJoints);
+              out["current"] = adopt(std::move(log.current), rows, kJoints);
+              out["speed_ref"] = adopt(std::move(log.speed_ref), rows, kJoints);
+              out["motor_speed"] = adopt(std::move(log.motor_speed), rows, kJoints);
+              out["saturation"] = adopt(std::move(log.saturation), rows, kJoints);
+              out["error"] = log.error;
+              return out;
+          }, "dynamics"_a, "cascade"_a, "q_targets"_a, "v_targets"_a.none(), "a_targets"_a.none(), "T_Ai"_a, "T_An"_a,
+          "T_Ax"_a, "integrator"_a = 0, "substeps"_a = 1, "log_every"_a = 1, "settle_time"_a = 0.0,
+          "start_from_holding"_a = true, "fine_interpolation"_a = false, "torque_feedforward"_a = 0.0,
+          "The closed loop; see servoarm.simulate for the meaning. Returns a dict of log arrays.");
 
     m.def("solve_numeric", [](const DHChain& chain, const Vector6d& lower, const Vector6d& upper,
                               const Eigen::Matrix4d& pose, const Vector6d& q0, int max_iterations,

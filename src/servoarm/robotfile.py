@@ -194,6 +194,15 @@ class FrictionSpec(_Strict):
     smoothing_speed: Positive = 0.01
 
 
+class MotorCircuitSpec(_Strict):
+    """The motor's electrical data, for the explicit current loop: Ohm, H, V s/rad, V."""
+
+    resistance: Positive
+    inductance: Positive
+    back_emf_constant: Positive
+    voltage_limit: Positive
+
+
 class DriveSpec(_Strict):
     gear_ratio: FiniteFloat
     rotor_inertia: NonNegative
@@ -202,6 +211,7 @@ class DriveSpec(_Strict):
     max_torque: Positive
     max_speed: Positive
     friction: FrictionSpec = FrictionSpec()
+    circuit: Optional[MotorCircuitSpec] = None
 
     @field_validator("gear_ratio")
     @classmethod

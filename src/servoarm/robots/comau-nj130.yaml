@@ -66,7 +66,8 @@ joints:
 #   estimate 2.0e-3 and M11(P0) = 288.418 kg m^2 gives G1 = sqrt(288.418 / 5.8e-3) = 222.9961.
 # - Motor speed limits: the joint speed limits above times the gear ratio. Friction: small
 #   estimates (the paper's model has none; its holding torques are frictionless, as these are
-#   at rest). K_m, currents and rotor inertias of axes 2-6: estimates for motors of that size.
+#   at rest). K_m, currents, rotor inertias and the motor circuits (for the explicit current
+#   loop; back-EMF constant = K_m, 320 V = 560 V DC link / sqrt(3)): estimates for motors of that size.
 dynamics:
   gravity: [0, 0, -9.81]
   # Link i in DH frame i (its origin and axes: servoarm show comau-nj130 / frames at q = 0).
@@ -78,12 +79,12 @@ dynamics:
     - {mass: 40,  com: [0, 0, 0.1],        inertia: {ixx: 0.42, iyy: 0.42, izz: 0.42}}   # wrist housing
     - {mass: 8,   com: [0, 0, -0.02],      inertia: {ixx: 0.0217, iyy: 0.0217, izz: 0.04}}  # flange, adapter
   drives:
-    - {gear_ratio: 222.9961, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 428.1, friction: {viscous: 1.0e-3, coulomb: 0.3}}
-    - {gear_ratio: 182.916, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 351.2, friction: {viscous: 1.0e-3, coulomb: 0.3}}
-    - {gear_ratio: 179.549, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 344.7, friction: {viscous: 1.0e-3, coulomb: 0.3}}
-    - {gear_ratio: 37.152, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 123.2, friction: {viscous: 2.0e-4, coulomb: 0.1}}
-    - {gear_ratio: 34.4473, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 114.2, friction: {viscous: 2.0e-4, coulomb: 0.1}}
-    - {gear_ratio: 80, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 321.1, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 222.9961, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 428.1, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 1.23, voltage_limit: 320}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 182.916, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 351.2, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 1.23, voltage_limit: 320}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 179.549, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 344.7, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 1.23, voltage_limit: 320}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 37.152, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 123.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.6, voltage_limit: 320}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 34.4473, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 114.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.6, voltage_limit: 320}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 80, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 321.1, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.6, voltage_limit: 320}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
 
 sources:
   kinematics: paper, Table 3; the same lengths as RoboDK's NJ 130-2.0 model (comau-nj130-data.md 2.1)
@@ -95,4 +96,4 @@ sources:
   dynamics.links: ESTIMATE, sister robots' CAD masses scaled to 1050 kg, solids along the links (see the comment above)
   dynamics.drives.gear_ratio: ESTIMATE, axes 2, 3, 5 calibrated to the paper's Table 4, axis 1 to Table 2's J, axes 4 and 6 from the Comau Smart S2
   dynamics.drives.torque_constant: axis 1 the paper's Table 1 (1.23 Nm/A); axes 2-6 ESTIMATE
-  dynamics.drives: rotor inertias, currents, torques, speeds and friction ESTIMATE
+  dynamics.drives: rotor inertias, currents, torques, speeds, friction and motor circuits ESTIMATE

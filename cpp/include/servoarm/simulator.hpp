@@ -1,0 +1,75 @@
+// The closed loop: six drive cascades (drive.hpp) against the multi-body model (dynamics.hpp),
+// at the controllers' own sample times, driven by joint targets sampled at T_Ax.
+//
+// Units: s, rad, rad/s, Nm, A. Joint quantities are DH joint angles; the cascades run on the
+// motor side (q_motor = gear_ratio * q_joint).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "servoarm/drive.hpp"
+#include "servoarm/dynamics.hpp"
+
+namespace servoarm {
+
+struct AxisCascade {
+    PositionController position;
+    SpeedController speed;
+    CurrentLoop current;
+};
+
+struct SimulationOptions {
+    enum Integrator { kEuler = 0, kRK4 = 1 };
+    double T_Ai = 125e-6, T_An = 125e-6, T_Ax = 4e-3;  ///< sample times [s]
+    /// kEuler: semi-implicit Euler for the mechanics (one ABA per step); kRK4: classic
+    /// Runge-Kutta (four). The current is integrated exactly in both, and the mechanics see its
+    /// mean over each step.
+    Integrator integrator = kEuler;
+    int substeps = 1;                ///< integration steps per T_Ai
+    int log_every = 1;               ///< log every n-th speed-controller sample
+    double settle_time = 0.0;        ///< time after the last target [s]
+    bool start_from_holding = true;  ///< integrators preset to the holding torques at the start
+    bool fine_interpolation = false; ///< speed setpoint interpolated linearly over T_Ax
+    double torque_feedforward = 0.0; ///< 0..1 times the model's motor torque of the targets
+};
+
+/// Bits of SimulationLog::saturation, per axis and sample.
+enum Saturation : std::uint8_t { kTorqueLimit = 1, kVoltageLimit = 2, kSpeedLimit = 4 };
+
+/// The log: `samples` rows; per-axis channels are (samples, 6), row-major.
+struct SimulationLog {
+    std::size_t samples = 0;
+    std::vector<double> t;                // [s]
+    std::vector<double> q, v, a;          // joint angle, speed, acceleration [rad, rad/s, rad/s^2]
+    std::vector<double> q_ref;            // joint target in use [rad]
+    std::vector<double> following_error;  // q_ref - q [rad]
+    std::vector<double> motor_torque;     // K_m i [Nm]
+    std::vector<double> current;          // [A]
+    std::vector<double> speed_ref;        // motor speed setpoint after the filter [rad/s]
+    std::vector<double> motor_speed;      // measured motor speed [rad/s]
+    std::vector<std::uint8_t> saturation; // Saturation bits
+    std::string error;                    // empty, or why the run stopped early (the log goes up to then)
+};
+
+class Simulator {
+public:
+    /// Throws std::invalid_argument if the sample times are not whole multiples of each other.
+    Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>& axes, const SimulationOptions& options);
+
+    /// Run with joint targets (n, 6) at T_Ax [rad] and, optionally (may be null), their speeds
+    /// [rad/s] and accelerations [rad/s^2] for the feedforward. Starts at rest at the first
+    /// target. If the state diverges the run stops, and the log (up to then) says where.
+    SimulationLog run(const double* q_targets, const double* v_targets, const double* a_targets,
+                      std::size_t n_targets);
+
+private:
+    Dynamics& dyn_;
+    std::array<AxisCascade, kJoints> axes_;
+    SimulationOptions opt_;
+    int current_per_speed_ = 1, speed_per_position_ = 1;
+};
+
+}  // namespace servoarm
