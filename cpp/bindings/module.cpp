@@ -313,14 +313,15 @@ NB_MODULE(_core, m) {
                          const std::optional<JointArray>& v_targets, const std::optional<JointArray>& a_targets,
                          double T_Ai, double T_An, double T_Ax, int integrator, int substeps, int log_every,
                          double settle_time, bool start_from_holding, bool fine_interpolation,
-                         double torque_feedforward) {
+                         double torque_feedforward, double speed_feedforward_lead, double torque_feedforward_lead) {
               check_joints(q_targets, "q_targets");
               const std::size_t n = q_targets.shape(0);
               const double* v = optional_targets(v_targets, n, "v_targets");
               const double* a = optional_targets(a_targets, n, "a_targets");
               if (integrator != 0 && integrator != 1) throw std::invalid_argument("integrator must be 0 (euler) or 1 (rk4)");
               SimulationOptions opt{T_Ai, T_An, T_Ax, SimulationOptions::Integrator(integrator), substeps, log_every,
-                                    settle_time, start_from_holding, fine_interpolation, torque_feedforward};
+                                    settle_time, start_from_holding, fine_interpolation, torque_feedforward,
+                                    speed_feedforward_lead, torque_feedforward_lead};
               Simulator sim(dyn, cascades_from(cascade), opt);
               SimulationLog log;
               {
@@ -345,6 +346,7 @@ NB_MODULE(_core, m) {
           }, "dynamics"_a, "cascade"_a, "q_targets"_a, "v_targets"_a.none(), "a_targets"_a.none(), "T_Ai"_a, "T_An"_a,
           "T_Ax"_a, "integrator"_a = 0, "substeps"_a = 1, "log_every"_a = 1, "settle_time"_a = 0.0,
           "start_from_holding"_a = true, "fine_interpolation"_a = false, "torque_feedforward"_a = 0.0,
+          "speed_feedforward_lead"_a = 0.0, "torque_feedforward_lead"_a = 0.0,
           "The closed loop; see servoarm.simulate for the meaning. Returns a dict of log arrays.");
 
     m.def("solve_numeric", [](const DHChain& chain, const Vector6d& lower, const Vector6d& upper,

@@ -32,6 +32,8 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
     speed_per_position_ = whole_ratio(opt_.T_Ax, opt_.T_An, "the position sample time");
     if (opt_.substeps < 1 || opt_.log_every < 1) throw std::invalid_argument("substeps and log_every must be >= 1");
     if (!(opt_.settle_time >= 0.0)) throw std::invalid_argument("settle_time must be >= 0");
+    if (!(opt_.speed_feedforward_lead >= 0.0 && opt_.torque_feedforward_lead >= 0.0))
+        throw std::invalid_argument("the feedforward leads must be >= 0");
     for (int j = 0; j < kJoints; ++j) {
         const CurrentLoop& c = axes_[j].current;
         if (c.model == CurrentLoop::kEquivalent ? !(c.T_Ei > 0.0) : !(c.R > 0.0 && c.L > 0.0))
@@ -62,6 +64,15 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
     log.saturation.resize(capacity * kJoints);
 
     auto target = [&](const double* series, std::size_t k, int j) { return series[k * kJoints + j]; };
+    // A target series at time s (in samples of T_Ax), linear between samples, held at the ends.
+    auto target_at = [&](const double* series, double s, int j) {
+        s = std::max(s, 0.0);
+        const std::size_t lo = std::min(std::size_t(s), n_targets - 1), hi = std::min(lo + 1, n_targets - 1);
+        const double w = std::min(s - double(lo), 1.0);
+        return (1.0 - w) * target(series, lo, j) + w * target(series, hi, j);
+    };
+    const double speed_lead = opt_.speed_feedforward_lead / opt_.T_Ax;  // in samples of T_Ax
+    const double torque_lead = opt_.torque_feedforward_lead / opt_.T_Ax;
     Vector6d q = Eigen::Map<const Vector6d>(q_targets), v = Vector6d::Zero(), acc = Vector6d::Zero();
     const Vector6d hold = opt_.start_from_holding ? dyn_.motor_torque(q, v, v) : Vector6d::Zero();
     Vector6d current, input, torque_active = hold, torque_pending = hold, theta_prev, motor_speed = Vector6d::Zero();
@@ -97,28 +108,32 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                 ff_active = ff_pending;
                 for (int j = 0; j < kJoints; ++j) {
                     const double g = drives[j].gear_ratio;
-                    const double v_ref = v_targets ? g * target(v_targets, index, j) : 0.0;
+                    const double v_ref = v_targets ? g * target_at(v_targets, double(index) + speed_lead, j) : 0.0;
                     speed_pending[j] = axes_[j].position.update(g * target(q_targets, index, j), g * q[j], v_ref);
                 }
-                if (feedforward)
+                if (feedforward) {
+                    Vector6d q_ff, v_ff, a_ff;
+                    const double ahead = double(index) + torque_lead;
+                    for (int j = 0; j < kJoints; ++j) {
+                        q_ff[j] = target_at(q_targets, ahead, j);
+                        v_ff[j] = target_at(v_targets, ahead, j);
+                        a_ff[j] = target_at(a_targets, ahead, j);
+                    }
+                    // The dynamic part only: the speed controller's integral holds the robot against gravity.
                     ff_pending = opt_.torque_feedforward *
-                                 dyn_.motor_torque(Eigen::Map<const Vector6d>(q_targets + index * kJoints),
-                                                   Eigen::Map<const Vector6d>(v_targets + index * kJoints),
-                                                   Eigen::Map<const Vector6d>(a_targets + index * kJoints));
+                                 (dyn_.motor_torque(q_ff, v_ff, a_ff) - dyn_.motor_torque(q_ff, Vector6d::Zero(), Vector6d::Zero()));
+                }
             }
             const double fraction = double(phase) / double(ticks_per_position);
             const Vector6d speed_ref = opt_.fine_interpolation ? speed_from + fraction * (speed_active - speed_from)
                                                                : speed_active;
-            // The target at this instant, linear between the samples (the last one held).
-            const double s = double(k) / double(ticks_per_position);
-            const std::size_t lo = std::min(std::size_t(s), n_targets - 1), hi = std::min(lo + 1, n_targets - 1);
-            const double w_hi = std::min(s - double(lo), 1.0);
+            const double now = double(k) / double(ticks_per_position);  // in samples of T_Ax
 
             if (speed_index % opt_.log_every == 0) {
                 log.t[row] = double(k) * opt_.T_Ai;
                 for (int j = 0; j < kJoints; ++j) {
                     const std::size_t c = row * kJoints + j;
-                    const double q_ref = (1.0 - w_hi) * target(q_targets, lo, j) + w_hi * target(q_targets, hi, j);
+                    const double q_ref = target_at(q_targets, now, j);  // the target at this instant
                     log.q[c] = q[j];
                     log.v[c] = v[j];
                     log.a[c] = acc[j];

@@ -31,8 +31,10 @@ class SimulationOptions:
     torque, so that the robot first sags); current_model: "equivalent" (the paper's first-order
     lag T_Ei) or "explicit" (R-L motor with a PI current controller, needs the drives' circuit
     data); velocity_feedforward and torque_feedforward: 0..1 (the torque from the model's
-    inverse dynamics of the targets; needs target speeds and accelerations); fine_interpolation:
-    the speed setpoint is interpolated linearly over each T_Ax.
+    inverse dynamics of the targets without gravity; needs target speeds and accelerations);
+    speed_feedforward_lead, torque_feedforward_lead [s]: the feedforwards take the targets this
+    much ahead, to make up for the delay of what they feed (None: see feedforward_leads);
+    fine_interpolation: the speed setpoint is interpolated linearly over each T_Ax.
     """
 
     integrator: Literal["euler", "rk4"] = "euler"
@@ -43,6 +45,8 @@ class SimulationOptions:
     current_model: Literal["equivalent", "explicit"] = "equivalent"
     velocity_feedforward: float = 0.0
     torque_feedforward: float = 0.0
+    speed_feedforward_lead: Optional[float] = None
+    torque_feedforward_lead: Optional[float] = None
     fine_interpolation: bool = False
 
     def check(self) -> None:
@@ -58,8 +62,21 @@ class SimulationOptions:
             value = getattr(self, name)
             if not (np.isfinite(value) and 0 <= value <= 1):
                 raise ServoarmError(f"{name} = {value!r}: must lie in [0, 1]")
-        if not (np.isfinite(self.settle_time) and self.settle_time >= 0):
-            raise ServoarmError(f"settle_time = {self.settle_time!r} s: must be >= 0")
+        for name in ("settle_time", "speed_feedforward_lead", "torque_feedforward_lead"):
+            value = getattr(self, name)
+            if value is not None and not (np.isfinite(value) and value >= 0):
+                raise ServoarmError(f"{name} = {value!r} s: must be >= 0")
+
+
+def feedforward_leads(times, tuning: list[AxisTuning], fine_interpolation: bool) -> tuple[float, float]:
+    """How far ahead [s] the speed and the torque feedforward look, by default: the delay of
+    what they feed. The position controller's output acts one T_Ax later and is held (T_Ax / 2
+    on average; interpolated, T_Ax); the speed setpoint then passes the filter T_Gn (or, without
+    one, the loop's lag T_En) and is compared with a speed measured T_An / 2 late. A torque acts
+    one T_An after the speed controller and passes the current loop T_Ei."""
+    hold = times.position * (2.0 if fine_interpolation else 1.5)
+    lag = float(np.mean([t.T_Gn if t.T_Gn > 0 else t.T_En for t in tuning]))
+    return (hold + lag - times.speed / 2, 1.5 * times.position + times.speed + float(np.mean([t.T_Ei for t in tuning])))
 
 
 def cascade_table(robot, tuning: list[AxisTuning], options: SimulationOptions) -> np.ndarray:
@@ -125,11 +142,14 @@ def simulate(robot, q_targets, tuning: Optional[list[AxisTuning]] = None, v_targ
     extra = [None if x is None else np.ascontiguousarray(robot.checked_joints(x, name).reshape(-1, 6))
              for x, name in ((v_targets, "v_targets"), (a_targets, "a_targets"))]
     times = dyn.sample_times
+    speed_lead, torque_lead = feedforward_leads(times, tuning, options.fine_interpolation)
+    speed_lead = speed_lead if options.speed_feedforward_lead is None else options.speed_feedforward_lead
+    torque_lead = torque_lead if options.torque_feedforward_lead is None else options.torque_feedforward_lead
     try:
         log = _core.simulate(dyn._core, cascade_table(robot, tuning, options), q, *extra, times.current, times.speed,
                              times.position, INTEGRATORS[options.integrator], options.substeps, options.log_every,
                              options.settle_time, options.start_from_holding, options.fine_interpolation,
-                             options.torque_feedforward)
+                             options.torque_feedforward, speed_lead, torque_lead)
     except ValueError as exc:
         raise ServoarmError(str(exc)) from None
     error = log.pop("error")

@@ -33,7 +33,15 @@ struct SimulationOptions {
     double settle_time = 0.0;        ///< time after the last target [s]
     bool start_from_holding = true;  ///< integrators preset to the holding torques at the start
     bool fine_interpolation = false; ///< speed setpoint interpolated linearly over T_Ax
-    double torque_feedforward = 0.0; ///< 0..1 times the model's motor torque of the targets
+    /// 0..1 times the dynamic part of the model's motor torque of the targets (without gravity,
+    /// which the speed controller's integral holds).
+    double torque_feedforward = 0.0;
+    /// The feedforwards take the targets this much ahead [s]: the targets are known in advance,
+    /// and what is fed forward reaches the axis that much later (for the speed: the position
+    /// controller's dead time and the speed loop's lag; for the torque: the dead times and the
+    /// current loop), so that the axis meets its target on time.
+    double speed_feedforward_lead = 0.0;
+    double torque_feedforward_lead = 0.0;
 };
 
 /// Bits of SimulationLog::saturation, per axis and sample.

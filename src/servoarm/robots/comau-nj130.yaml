@@ -67,7 +67,7 @@ joints:
 # - Motor speed limits: the joint speed limits above times the gear ratio. Friction: small
 #   estimates (the paper's model has none; its holding torques are frictionless, as these are
 #   at rest). K_m, currents, rotor inertias and the motor circuits (for the explicit current
-#   loop; back-EMF constant = K_m, 320 V = 560 V DC link / sqrt(3)): estimates for motors of that size.
+#   loop; back-EMF constant K_m / 1.5 as for a PMSM, 390 V = 680 V DC link / sqrt(3)): estimates.
 dynamics:
   gravity: [0, 0, -9.81]
   # Link i in DH frame i (its origin and axes: servoarm show comau-nj130 / frames at q = 0).
@@ -79,12 +79,12 @@ dynamics:
     - {mass: 40,  com: [0, 0, 0.1],        inertia: {ixx: 0.42, iyy: 0.42, izz: 0.42}}   # wrist housing
     - {mass: 8,   com: [0, 0, -0.02],      inertia: {ixx: 0.0217, iyy: 0.0217, izz: 0.04}}  # flange, adapter
   drives:
-    - {gear_ratio: 222.9961, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 428.1, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 1.23, voltage_limit: 320}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
-    - {gear_ratio: 182.916, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 351.2, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 1.23, voltage_limit: 320}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
-    - {gear_ratio: 179.549, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 344.7, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 1.23, voltage_limit: 320}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
-    - {gear_ratio: 37.152, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 123.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.6, voltage_limit: 320}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
-    - {gear_ratio: 34.4473, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 114.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.6, voltage_limit: 320}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
-    - {gear_ratio: 80, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 321.1, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.6, voltage_limit: 320}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 222.9961, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 428.1, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 0.82, voltage_limit: 390}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 182.916, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 351.2, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 0.82, voltage_limit: 390}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 179.549, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 344.7, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 0.82, voltage_limit: 390}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
+    - {gear_ratio: 37.152, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 123.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.4, voltage_limit: 390}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 34.4473, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 114.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.4, voltage_limit: 390}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 80, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 321.1, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.4, voltage_limit: 390}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
 
 sources:
   kinematics: paper, Table 3; the same lengths as RoboDK's NJ 130-2.0 model (comau-nj130-data.md 2.1)

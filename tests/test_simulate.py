@@ -1,0 +1,183 @@
+"""The drive cascade and the closed-loop simulator: Table 2, the tuning rules' step responses,
+following errors, integrator accuracy, holding, saturation and divergence."""
+
+import json
+
+import numpy as np
+import pytest
+
+from servoarm import _core, axis
+from servoarm.cli import main
+from servoarm.errors import ServoarmError
+from servoarm.simulate import SimulationDiverged, SimulationOptions, simulate
+from servoarm.tuning import SampleTimes, tune_axis, tune_robot
+
+TIMES = SampleTimes()  # Table 1: 125 us, 125 us, 4 ms
+J1 = 7.8e-3            # Table 2's axis-1 inertia at the motor shaft
+
+
+def printed(value, digits):
+    """The value as Table 2 prints it, to `digits` significant digits."""
+    return float(f"{value:.{digits - 1}e}")
+
+
+def test_paper_preset_reproduces_table_2(nj130):
+    a = tune_robot(nj130, "paper")[0]
+    table2 = {"T_Ei": (3.6e-4, 2), "T_En": (0.0012, 2), "T_N": (6.1e-4, 2), "K_P": (6.3934, 5), "T_n": (0.0024, 2),
+              "T_Gn": (0.0024, 2), "T_x": (0.0096, 2), "K_v": (0.5210, 4)}
+    for name, (value, digits) in table2.items():
+        assert printed(getattr(a, name), digits) == value, name
+    assert any("52.08" in note for note in a.notes)  # formula 1 against the table's K_v
+    assert any("T_x" in note for note in a.notes)
+    assert all(a.rules[name] for name in table2)
+
+
+def test_consistent_preset_follows_the_rules():
+    a = tune_axis(J1, TIMES, "consistent")
+    T_N = 3 * 125e-6 + 2 * 125e-6
+    assert a.T_N == pytest.approx(T_N) and a.K_P == pytest.approx(J1 / (2 * T_N))
+    assert a.T_n == pytest.approx(4 * T_N) and a.T_Gn == a.T_n and a.T_En == pytest.approx(4 * T_N)
+    assert a.K_v == pytest.approx(1 / (2 * (4 * T_N + 2 * 4e-3)))  # D = 0.707: formula 1
+    m = tune_axis(J1, TIMES, "consistent", speed_rule="magnitude")
+    assert m.T_n is None and m.T_Gn == 0 and m.T_En == pytest.approx(2 * m.T_N, rel=1e-3)  # 4 * 0.707^2
+
+
+def test_tune_cli_json(capsys):
+    assert main(["tune", "comau-nj130", "--preset", "paper", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["axes"]) == 6
+    assert set(data["axes"][0]) >= {"T_Ei", "T_En", "T_N", "K_P", "T_n", "T_Gn", "T_x", "K_v"}
+    assert main(["tune", "comau-nj130", "--damping", "-1"]) == 2
+
+
+def test_speed_loop_by_the_symmetrical_optimum():
+    # Continuous theory: 43.4 % overshoot without the setpoint filter, 8.1 % with it. The discrete
+    # loop (one-sample delays, speed from angle differences) gives a little less with the filter
+    # (5-6 %: the filter is discretised exactly, the delays are shorter than their PT1 models).
+    a = tune_axis(J1, TIMES, "consistent")
+    without = axis.speed_step(a, J1, TIMES, with_filter=False).metrics.overshoot
+    with_ = axis.speed_step(a, J1, TIMES, with_filter=True).metrics.overshoot
+    assert 0.38 < without < 0.48
+    assert 0.04 < with_ < 0.09
+
+
+def test_position_loop_at_damping_0707():
+    a = tune_axis(J1, TIMES, "consistent", damping=1 / np.sqrt(2))
+    # The lumped model K_v / (s (1 + s T_x)) with D = 0.707 overshoots 4.3 % ...
+    t = np.linspace(0, 0.3, 30001)
+    from scipy.signal import lti, step
+    _, y = step(lti([a.K_v], [a.T_x, 1, a.K_v]), T=t)
+    assert y.max() - 1 == pytest.approx(0.0432, abs=0.001)
+    # ... the discrete cascade less: T_x lumps the inner loops' lag generously (4 T_N for a loop
+    # whose step reaches 100 % in about 7 T_N, and 2 T_Ax of dead time), so it is better damped.
+    m = axis.position_step(a, J1, TIMES).metrics
+    assert 0 <= m.overshoot < 0.043 and m.settling_time < 0.1
+    f = axis.frequency_response(a, J1, TIMES)
+    assert 60 < f.position_phase_margin < 75 and 30 < f.speed_phase_margin < 40  # SO: 36.9 deg without delays
+
+
+def test_following_error_at_constant_speed():
+    a = tune_axis(J1, TIMES, "consistent")
+    plain = axis.ramp_following_error(a, J1, TIMES, speed=1.0)
+    assert plain.y[-1] == pytest.approx(1.0 / a.K_v, rel=1e-6)  # v / K_v
+    fed = axis.ramp_following_error(a, J1, TIMES, speed=1.0, velocity_feedforward=1.0)
+    assert np.abs(fed.y[fed.t > 0.1]).max() < 1e-4 * plain.y[-1]  # nearly vanishes
+
+
+def _smooth_move(robot, seconds=2.5, total=3.0):
+    T = robot.dynamics.sample_times.position
+    t = np.arange(int(round(total / T)) + 1) * T
+    q0 = np.array([0.2, 0.3, -0.2, 0.1, -0.5, 0.3])
+    dq = np.array([0.8, -0.4, 0.5, 1.0, 0.7, -1.2])
+    x = np.clip(t / seconds, 0, 1)
+    s = 0.5 - 0.5 * np.cos(np.pi * x)
+    sd = 0.5 * np.pi / seconds * np.sin(np.pi * x)
+    sdd = 0.5 * (np.pi / seconds) ** 2 * np.cos(np.pi * x) * (t < seconds)
+    return q0 + s[:, None] * dq, sd[:, None] * dq, sdd[:, None] * dq
+
+
+def test_integrator_error_is_below_a_micrometre_at_the_tcp(nj130):
+    q, v, _ = _smooth_move(nj130)
+    opts = dict(velocity_feedforward=1.0)
+    run = simulate(nj130, q, v_targets=v, options=SimulationOptions(**opts))
+    finer = simulate(nj130, q, v_targets=v, options=SimulationOptions(substeps=10, **opts))
+    gap = np.linalg.norm(nj130.fk_batch(run.q)[:, :3, 3] - nj130.fk_batch(finer.q)[:, :3, 3], axis=1)
+    assert gap.max() < 1e-6
+    assert np.abs(run.q[-1] - q[-1]).max() < 1e-3  # and it did follow the move
+
+
+def test_holding_settles_to_the_holding_torques(nj130):
+    q0 = np.array([0.2, 0.3, -0.2, 0.1, -0.5, 0.3])
+    res = simulate(nj130, np.tile(q0, (300, 1)), options=SimulationOptions(start_from_holding=False))
+    hold = nj130.dynamics.motor_holding_torque(q0)
+    assert np.abs(res.motor_torque[-1] - hold).max() < 2e-3  # Nm; friction's smooth zero crossing
+    assert np.abs(res.following_error[-1]).max() < 1e-7
+    sag = np.abs(res.following_error).max()
+    assert sag > 1e-4  # starting from zero torque, the robot first sagged
+
+
+def _quintic_move(robot, seconds=1.0, total=1.3):
+    """A rest-to-rest move with continuous acceleration (quintic), targets at T_Ax."""
+    T = robot.dynamics.sample_times.position
+    t = np.arange(int(round(total / T)) + 1) * T
+    x = np.clip(t / seconds, 0, 1)
+    dq = np.array([0.8, -0.4, 0.5, 1.0, 0.7, -1.2])
+    s, sd = 10 * x**3 - 15 * x**4 + 6 * x**5, (30 * x**2 - 60 * x**3 + 30 * x**4) / seconds
+    sdd = (60 * x - 180 * x**2 + 120 * x**3) / seconds**2 * (t < seconds)
+    q0 = np.array([0.2, 0.3, -0.2, 0.1, -0.5, 0.3])
+    return q0 + s[:, None] * dq, sd[:, None] * dq, sdd[:, None] * dq
+
+
+def test_feedforward_tracks_a_fast_move(nj130):
+    q, v, a = _quintic_move(nj130)
+    errors = {}
+    for name, kw in (("none", {}), ("speed", dict(velocity_feedforward=1.0)),
+                     ("speed+torque", dict(velocity_feedforward=1.0, torque_feedforward=1.0, fine_interpolation=True))):
+        res = simulate(nj130, q, v_targets=v, a_targets=a, options=SimulationOptions(**kw))
+        errors[name] = np.abs(res.following_error).max()
+    # Without feedforward the axes lag by v / K_v (tens of mrad); the speed feedforward takes
+    # that away, the torque feedforward (with the speed setpoint interpolated) half of the rest.
+    assert errors["speed"] < 1e-3 * errors["none"]
+    assert errors["speed+torque"] < 0.7 * errors["speed"]
+
+
+def test_explicit_current_loop_behaves_like_its_equivalent(nj130):
+    q, v, _ = _smooth_move(nj130, seconds=1.0, total=1.5)
+    eq = simulate(nj130, q, v_targets=v, options=SimulationOptions(velocity_feedforward=1.0))
+    ex = simulate(nj130, q, v_targets=v, options=SimulationOptions(velocity_feedforward=1.0, current_model="explicit"))
+    assert np.abs(ex.q - eq.q).max() < 1e-3
+    assert not np.any(ex.saturation & _core.VOLTAGE_LIMIT)
+
+
+def test_limits_are_flagged(nj130):
+    q0 = np.zeros(6)
+    far = np.tile(q0, (100, 1))
+    far[1:, 0] = 1.0  # a 1 rad step on axis 1
+    res = simulate(nj130, far)
+    assert np.any(res.saturation[:, 0] & _core.TORQUE_LIMIT)
+    assert np.any(res.saturation[:, 0] & _core.SPEED_LIMIT) or np.abs(res.motor_speed[:, 0]).max() < 428.1
+    assert np.abs(res.motor_torque[:, 0]).max() <= nj130.dynamics.drive.max_torque[0] + 1e-9
+
+
+def test_divergence_stops_the_run_and_keeps_the_log():
+    # A speed controller of the wrong sign on axes without torque limits: the speed runs away.
+    robot = axis.rigid_axes(J1, TIMES)
+    bad = [tune_axis(J1, TIMES, "consistent")] * 6
+    bad = [a.__class__(**{**a.to_dict(), "K_P": -a.K_P}) for a in bad]
+    q = np.tile(np.zeros(6), (200, 1))
+    q[1:, 0] = 0.01
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(robot, q, tuning=bad)
+    assert "diverged at t = " in str(info.value) and "on axis" in str(info.value)
+    partial = info.value.result
+    assert 0 < len(partial.t) < 200 * 32 and np.all(np.isfinite(partial.q))
+
+
+def test_bad_options_are_refused(nj130):
+    q = np.zeros((3, 6))
+    with pytest.raises(ServoarmError, match="integrator 'leapfrog' is unknown"):
+        simulate(nj130, q, options=SimulationOptions(integrator="leapfrog"))
+    with pytest.raises(ServoarmError, match="substeps = 0"):
+        simulate(nj130, q, options=SimulationOptions(substeps=0))
+    with pytest.raises(ServoarmError, match="has no 'dynamics' block"):
+        simulate(__import__("servoarm.robot").robot.Robot.load("abb-irb2400"), q)
