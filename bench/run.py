@@ -116,6 +116,33 @@ def python_benchmarks(robot, n: int, repeats: int) -> dict:
     return results
 
 
+def closed_loop_benchmark(robot, repeats: int, seconds: float) -> dict:
+    """The six-axis cascade at 125 us / 4 ms on the rigid multi-body model: a rest-to-rest
+    quintic joint move between the paper's P1 and P2 (IK in the P0 configuration)."""
+    from servoarm import _core
+    from servoarm.paper import P0_CONFIG, P1, P2
+    from servoarm.poses import Pose
+    from servoarm.simulate import SimulationOptions, simulate
+
+    ends = [robot.ik(Pose.from_xyzabc(p, "paper")).select(*P0_CONFIG).solutions[0].joints for p in (P1, P2)]
+    T = robot.dynamics.sample_times.position
+    t = np.arange(int(round(seconds / T)) + 1) * T
+    x = np.clip(t / (0.8 * seconds), 0, 1)
+    s = 10 * x**3 - 15 * x**4 + 6 * x**5
+    sd = (30 * x**2 - 60 * x**3 + 30 * x**4) / (0.8 * seconds)
+    q = ends[0] + s[:, None] * (ends[1] - ends[0])
+    v = sd[:, None] * (ends[1] - ends[0])
+    opts = SimulationOptions(velocity_feedforward=1.0)
+    simulate(robot, q, v_targets=v, options=opts)  # warm up
+    walls = time_repeats(lambda: simulate(robot, q, v_targets=v, options=opts), repeats)
+    steps = (len(t) - 1) * round(T / robot.dynamics.sample_times.current)
+    aba = [_core.time_forward_dynamics_motor(robot.dynamics._core, q[0], v[len(v) // 2], np.ones(6), 20000)
+           for _ in range(repeats)]
+    return {"simulated_s": float(t[-1]), "steps": steps, "wall": summary(walls),
+            "realtime": summary([t[-1] / w for w in walls]), "step_us": summary([w / steps * 1e6 for w in walls]),
+            "aba_us": summary([a * 1e6 for a in aba])}
+
+
 def _version(dist: str) -> str:
     from importlib.metadata import PackageNotFoundError, version
     try:
@@ -128,7 +155,7 @@ def fmt(s: dict, scale: float = 1.0, digits: int = 0) -> str:
     return f"{s['median'] * scale:,.{digits}f} [{s['min'] * scale:,.{digits}f}, {s['max'] * scale:,.{digits}f}]"
 
 
-def report(cpp: dict, py: dict, n: int, repeats: int, command: str) -> str:
+def report(cpp: dict, py: dict, loop: dict, n: int, repeats: int, command: str) -> str:
     lines = [
         "# servoarm benchmarks",
         "",
@@ -165,6 +192,21 @@ def report(cpp: dict, py: dict, n: int, repeats: int, command: str) -> str:
         lines.append(f"Peer: {py['peer']} (Rust, `Robot.reach`, all 8 branches, threads=1), "
                      f"{py['peer_branches']:,} finite branches, {py['peer_failures']} of them off by more than "
                      f"{POSE_TOL_M:g} m or rad.")
+    ratio = loop["step_us"]["median"] / loop["aba_us"]["median"]
+    lines += [
+        "",
+        "## Closed loop (issue 4)",
+        "",
+        f"comau-nj130, six cascades (current equivalent, speed PI at 125 us, position P at 4 ms) against the "
+        f"rigid multi-body model, semi-implicit Euler at 125 us; a {loop['simulated_s']:g} s quintic joint move "
+        f"P1 -> P2 ({loop['steps']:,} control steps).",
+        "",
+        "| measure | servoarm | peer: the motor-side forward dynamics, one pinocchio::aba and the gear friction (C++) | servoarm / peer |",
+        "|---|---|---|---|",
+        f"| one control step, all six axes [us] (aim: at most 1.5 ABA) | {fmt(loop['step_us'], digits=2)} | "
+        f"{fmt(loop['aba_us'], digits=2)} | {ratio:.2f} |",
+        f"| simulated seconds per wall-clock second (aim: about 40) | {fmt(loop['realtime'], digits=1)} | | |",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -179,8 +221,9 @@ def main() -> int:
     robot = Robot.load("comau-nj130")
     cpp = cpp_benchmark(robot, n, repeats)
     py = python_benchmarks(robot, n, repeats)
+    loop = closed_loop_benchmark(robot, repeats, 0.5 if args.smoke else 3.0)
     command = "python bench/run.py" + (" --smoke" if args.smoke else "")
-    text = report(cpp, py, n, repeats, command)
+    text = report(cpp, py, loop, n, repeats, command)
     print(text)
     output = args.output or (None if args.smoke else ROOT / "bench" / "RESULTS.md")
     if output is not None:

@@ -7,6 +7,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -306,6 +307,17 @@ NB_MODULE(_core, m) {
                                                  checked_vector(tau, "tau_motor"));
              }, "q"_a, "v"_a, "tau_motor"_a, "Joint accelerations [rad/s^2] under motor torques [Nm].");
 
+    m.def("time_forward_dynamics_motor", [](Dynamics& dyn, const Vector6d& q, const Vector6d& v, const Vector6d& tau,
+                                            int calls) {
+              if (calls < 1) throw std::invalid_argument("calls must be >= 1");
+              nb::gil_scoped_release release;
+              Vector6d sink = Vector6d::Zero();
+              const auto t0 = std::chrono::steady_clock::now();
+              for (int i = 0; i < calls; ++i) sink += dyn.forward_dynamics_motor(q, v, tau + 1e-12 * sink);
+              const auto t1 = std::chrono::steady_clock::now();
+              return std::chrono::duration<double>(t1 - t0).count() / calls + 0.0 * sink.sum();
+          }, "dynamics"_a, "q"_a, "v"_a, "tau"_a, "calls"_a,
+          "Seconds per call of the motor-side forward dynamics (one Pinocchio ABA), timed in C++ (benchmarks).");
     m.attr("TORQUE_LIMIT") = int(kTorqueLimit);
     m.attr("VOLTAGE_LIMIT") = int(kVoltageLimit);
     m.attr("SPEED_LIMIT") = int(kSpeedLimit);

@@ -14,7 +14,7 @@ import numpy as np
 from .robot import Robot
 from .robotfile import RobotSpec
 from .simulate import SimulationOptions, simulate
-from .tuning import AxisTuning, SampleTimes
+from .tuning import UNITS, AxisTuning, SampleTimes
 
 _H = np.pi / 2
 
@@ -182,9 +182,8 @@ def plot_axis_analysis(tuning: AxisTuning, J: float, times: SampleTimes, title: 
     ax[1, 1].axhline(-180, c="k", lw=0.5)
     ax[1, 1].set(title="open loops: phase", xlabel="w [rad/s]", ylabel="phase [deg]", ylim=(-400, 0))
     ax[1, 2].axis("off")
-    ax[1, 2].text(0, 0.9, "\n".join(f"{k} = {getattr(tuning, k):.5g}" if getattr(tuning, k) is not None else f"{k} = none"
-                                   for k in ("J", "T_Ei", "T_N", "K_P", "T_n", "T_Gn", "T_En", "T_x", "K_v")),
-                  va="top", family="monospace")
+    ax[1, 2].text(0, 0.9, "\n".join(f"{k:5} = {getattr(tuning, k):.5g} {unit}" if getattr(tuning, k) is not None
+                                   else f"{k:5} = none" for k, unit in UNITS.items()), va="top", family="monospace")
     for a in ax.flat[:5]:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)

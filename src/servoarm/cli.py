@@ -150,13 +150,9 @@ def cmd_import_urdf(args) -> int:
     return 0
 
 
-TUNING_UNITS = {"T_Ei": "s", "T_En": "s", "T_N": "s", "K_P": "Nm s/rad", "T_n": "s", "T_Gn": "s", "T_x": "s",
-                "K_v": "1/s"}
-
-
 def cmd_tune(args) -> int:
     from .robot import Robot
-    from .tuning import tune_robot
+    from .tuning import UNITS, tune_robot
     robot = Robot.load(args.robot)
     at = None if args.at is None else np.array(args.at) / (DEG if args.deg else 1.0)
     axes = tune_robot(robot, args.preset, args.damping, args.speed_rule, at)
@@ -169,12 +165,55 @@ def cmd_tune(args) -> int:
           f"T_Ai = {t.current:g} s, T_An = {t.speed:g} s, T_Ax = {t.position:g} s")
     for i, a in enumerate(axes):
         print(f"\naxis {i + 1}: J = {a.J:.5g} kg m^2 (total at the motor shaft)")
-        for name, unit in TUNING_UNITS.items():
+        for name, unit in list(UNITS.items())[1:]:
             value = getattr(a, name)
             shown = "none" if value is None else f"{value:.5g} {unit}"
             print(f"  {name:5} = {shown:20} {a.rules[name]}")
         for note in a.notes:
             print(f"  note: {note}")
+    return 0
+
+
+def cmd_axis(args) -> int:
+    from pathlib import Path
+
+    from . import axis as single
+    from .files import write_text_atomically
+    from .robot import Robot
+    from .tuning import tune_robot
+    robot = Robot.load(args.robot)
+    if args.axis not in range(1, 7):
+        raise ServoarmError(f"--axis {args.axis}: must be 1 to 6")
+    tuning = tune_robot(robot, args.preset, args.damping)[args.axis - 1]
+    times = robot.dynamics.sample_times
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ServoarmError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    settle = max(0.3, 10.0 / tuning.K_v)  # the position step needs about 5 time constants 1/K_v
+    steps = {"speed_step_without_filter": single.speed_step(tuning, tuning.J, times, with_filter=False),
+             "speed_step": single.speed_step(tuning, tuning.J, times),
+             "position_step": single.position_step(tuning, tuning.J, times, duration=settle)}
+    freq = single.frequency_response(tuning, tuning.J, times)
+    summary = {"robot": robot.name, "axis": args.axis, "preset": args.preset, "tuning": tuning.to_dict(),
+               **{name: vars(r.metrics) for name, r in steps.items()},
+               "speed_loop": {"phase_margin_deg": freq.speed_phase_margin, "crossover_rad_s": freq.speed_crossover},
+               "position_loop": {"phase_margin_deg": freq.position_phase_margin,
+                                 "crossover_rad_s": freq.position_crossover}}
+    stem = out / f"axis-{args.axis}"
+    write_text_atomically(stem.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
+    fig = single.plot_axis_analysis(tuning, tuning.J, times, f"{robot.name} axis {args.axis}, preset {args.preset}")
+    tmp = stem.with_name(stem.name + ".png.tmp")
+    fig.savefig(tmp, dpi=90, format="png")
+    tmp.replace(stem.with_suffix(".png"))
+    for name, r in steps.items():
+        m = r.metrics
+        print(f"{name:26} overshoot {m.overshoot:6.1%}  rise {m.rise_time * 1e3:7.2f} ms  "
+              f"settling (2 %) {m.settling_time * 1e3:8.1f} ms")
+    print(f"speed loop:    phase margin {freq.speed_phase_margin:5.1f} deg at {freq.speed_crossover:8.1f} rad/s")
+    print(f"position loop: phase margin {freq.position_phase_margin:5.1f} deg at {freq.position_crossover:8.2f} rad/s")
+    print(f"wrote {stem}.json and {stem}.png")
     return 0
 
 
@@ -284,6 +323,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--deg", action="store_true", help="--at is in degrees")
     p.add_argument("--json", action="store_true", help="print JSON (SI units)")
     p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("axis", help="single-axis analysis: step responses, frequency responses, plots")
+    p.add_argument("robot", help="bundled robot name or robot file (with a dynamics block)")
+    p.add_argument("--axis", type=int, default=1, help="axis 1 to 6 (default 1)")
+    p.add_argument("--preset", choices=("paper", "consistent"), default="consistent")
+    p.add_argument("--damping", type=float, help="damping of the position loop")
+    p.add_argument("--out", required=True, help="folder for axis-N.json and axis-N.png")
+    p.set_defaults(func=cmd_axis)
 
     p = sub.add_parser("paper", help="reproduce the paper's results beside its own values")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")

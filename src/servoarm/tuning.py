@@ -19,6 +19,8 @@ import numpy as np
 from .errors import ServoarmError
 
 PRESETS = ("paper", "consistent")
+UNITS = {"J": "kg m^2", "T_Ei": "s", "T_En": "s", "T_N": "s", "K_P": "Nm s/rad", "T_n": "s", "T_Gn": "s", "T_x": "s",
+         "K_v": "1/s"}
 SPEED_RULES = ("symmetrical", "magnitude")
 PAPER_T_EI = 3.6e-4        # Table 2, s
 PAPER_POSITION_DAMPING = 7.07
