@@ -271,7 +271,25 @@ NB_MODULE(_core, m) {
              }, "poses"_a, "reference"_a,
              "All 8 branches for poses (N, 4, 4): returns q (N, 8, 6) rad, status (N, 8) bit flags and\n"
              "reach (N,) (0 reachable, 1 beyond reach, 2 inside reach, 3 inside the shoulder offset).\n"
-             "Branch b has ARM = +1 if b & 4, ELBOW = +1 if b & 2, FLIP = +1 if b & 1, else -1.");
+             "Branch b has ARM = +1 if b & 4, ELBOW = +1 if b & 2, FLIP = +1 if b & 1, else -1.")
+        .def("track", [](const AnalyticIK& ik, const PoseArray& poses, const Vector6d& start, double max_step) {
+                 check_poses(poses);
+                 const std::size_t n = poses.shape(0);
+                 auto q = new_array<double, 2>({n, std::size_t(kJoints)});
+                 auto branch = new_array<std::uint8_t, 1>({n});
+                 auto status = new_array<std::uint8_t, 1>({n});
+                 std::vector<Eigen::Isometry3d> transforms(n);
+                 for (std::size_t k = 0; k < n; ++k) transforms[k] = pose_at(poses, k);
+                 std::size_t solved;
+                 {
+                     nb::gil_scoped_release release;
+                     solved = ik.track(transforms.data(), n, checked_vector(start, "start"), max_step, q.data(),
+                                       branch.data(), status.data());
+                 }
+                 return nb::make_tuple(q, branch, status, solved);
+             }, "poses"_a, "start"_a, "max_step"_a,
+             "IK along a path with configuration continuity: returns q (N, 6) rad, branch (N,), status (N,)\n"
+             "and the number of poses solved (the rest stay 0).");
 
     nb::class_<Dynamics>(m, "Dynamics")
         .def("__init__", &make_dynamics, "chain"_a, "links"_a, "gravity"_a, "drives"_a, "balancer"_a,

@@ -239,6 +239,31 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
     }
 }
 
+std::size_t AnalyticIK::track(const Eigen::Isometry3d* poses, std::size_t n, const Vector6d& start, double max_step,
+                              double* q_out, std::uint8_t* branch_out, std::uint8_t* status_out) const {
+    Vector6d previous = start;
+    IKSolutions sols;
+    for (std::size_t k = 0; k < n; ++k) {
+        solve(poses[k], previous, sols);
+        if (sols.reach != Reach::kReachable) return k;
+        int best = -1;
+        double best_dist = 0.0;
+        for (int b = 0; b < 8; ++b) {
+            if (sols.branch[b].status & (kOutOfLimits | kBranchUnreachable)) continue;
+            const double dist = (sols.branch[b].q - previous).squaredNorm();
+            if (best < 0 || dist < best_dist) { best = b; best_dist = dist; }
+        }
+        if (best < 0) return k;
+        const IKSolution& sol = sols.branch[best];
+        if ((sol.q - previous).cwiseAbs().maxCoeff() > max_step) return k;
+        Eigen::Map<Vector6d>(q_out + kJoints * k) = sol.q;
+        branch_out[k] = static_cast<std::uint8_t>(best);
+        status_out[k] = sol.status;
+        previous = sol.q;
+    }
+    return n;
+}
+
 NumericIKResult solve_numeric(const DHChain& chain, const JointLimits& limits,
                               const Eigen::Isometry3d& tcp, const Vector6d& q0,
                               const NumericIKOptions& options) {

@@ -82,6 +82,13 @@ public:
     /// the free angle is taken from `reference`, so the result is continuous and never NaN.
     void solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, IKSolutions& out) const;
 
+    /// IK along a path of n poses with configuration continuity: each pose takes the usable
+    /// branch nearest to the previous solution (the first to `start`). Writes q (n, 6), the
+    /// branch index and status of each pose; returns how many poses were solved (< n where
+    /// no branch is usable, or where the nearest one jumps by more than max_step [rad] in a joint).
+    std::size_t track(const Eigen::Isometry3d* poses, std::size_t n, const Vector6d& start, double max_step,
+                      double* q_out, std::uint8_t* branch_out, std::uint8_t* status_out) const;
+
 private:
     DHChain chain_;
     JointLimits limits_;

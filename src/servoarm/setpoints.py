@@ -1,0 +1,469 @@
+"""The setpoint generator: PTP, LIN, CIRC and path moves with velocity profiles, sampled every
+T_Ax, and the inverse transformation along the path.
+
+Units: m, rad, s. A move's geometry is a path with a scalar parameter s (arc length [m] for
+LIN, CIRC and paths; the rotation angle [rad] for a pure reorientation; the fraction 0..1 of the
+joint move for PTP). A rest-to-rest profile moves s under its limits; Ruckig gives the
+time-optimal jerk-limited one, "trapezoid" the acceleration-limited one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from .errors import ServoarmError
+from .poses import Pose, rotation_angle
+from .robot import BRANCH_FLAGS, Robot
+
+PROFILES = ("ruckig", "trapezoid")
+
+
+# -- profiles -------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Profile:
+    """A rest-to-rest motion of s from 0 to `length` in phases of constant jerk: phase i lasts
+    durations[i] [s], starts in state (p0, v0, a0)[i] and has jerk[i]."""
+
+    length: float
+    durations: np.ndarray
+    jerk: np.ndarray
+    p0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return float(self.durations.sum())
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(s, s', s'', s''') at times t [s]; before 0 at rest at 0, after the end at rest at length."""
+        t = np.asarray(t, float)
+        starts = np.concatenate([[0.0], np.cumsum(self.durations)])
+        i = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.durations) - 1)
+        dt = np.clip(t, 0.0, self.duration) - starts[i]
+        j, a, v, p = self.jerk[i], self.a0[i], self.v0[i], self.p0[i]
+        pos = p + v * dt + a * dt**2 / 2 + j * dt**3 / 6
+        vel = v + a * dt + j * dt**2 / 2
+        acc = a + j * dt
+        done = t >= self.duration
+        return (np.where(done, self.length, pos), np.where(done, 0.0, vel), np.where(done, 0.0, acc),
+                np.where(done | (t < 0), 0.0, j))
+
+
+def _check_limits(length, v, a, jerk=None):
+    for name, value in (("speed", v), ("acceleration", a), ("jerk", jerk)):
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise ServoarmError(f"profile {name} limit {value!r} must be positive")
+    if not (np.isfinite(length) and length >= 0):
+        raise ServoarmError(f"profile length {length!r} must be finite and >= 0")
+
+
+def ruckig_profile(length: float, v: float, a: float, jerk: float) -> Profile:
+    """The time-optimal jerk-limited rest-to-rest profile (Ruckig) over `length`."""
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    _check_limits(length, v, a, jerk)
+    if length == 0:
+        return Profile(0.0, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1))
+    inp = InputParameter(1)
+    inp.current_position, inp.target_position = [0.0], [float(length)]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [float(v)], [float(a)], [float(jerk)]
+    traj = Trajectory(1)
+    result = Ruckig(1).calculate(inp, traj)
+    if result not in (Result.Working, Result.Finished):
+        raise ServoarmError(f"Ruckig found no profile for length {length:g} with limits {v:g}, {a:g}, {jerk:g} ({result})")
+    p = traj.profiles[0][0]
+    return Profile(float(length), np.array(p.t), np.array(p.j), np.array(p.p[:-1]), np.array(p.v[:-1]),
+                   np.array(p.a[:-1]))
+
+
+def trapezoid_profile(length: float, v: float, a: float) -> Profile:
+    """The acceleration-limited rest-to-rest profile (trapezoidal speed) over `length`."""
+    _check_limits(length, v, a)
+    if length == 0:
+        return Profile(0.0, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1))
+    v = min(v, np.sqrt(length * a))  # a triangle if the top speed is not reached
+    t_acc = v / a
+    t_const = length / v - t_acc
+    s_acc = 0.5 * a * t_acc**2
+    return Profile(float(length), np.array([t_acc, t_const, t_acc]), np.zeros(3), np.array([0.0, s_acc, length - s_acc]),
+                   np.array([0.0, v, v]), np.array([a, 0.0, -a]))
+
+
+def make_profile(kind: str, length: float, v: float, a: float, jerk: float) -> Profile:
+    if kind == "ruckig":
+        return ruckig_profile(length, v, a, jerk)
+    if kind == "trapezoid":
+        return trapezoid_profile(length, v, a)
+    raise ServoarmError(f"profile {kind!r} is unknown; allowed: {', '.join(PROFILES)}")
+
+
+# -- limits and moves -----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CartesianLimits:
+    """Path speed [m/s], acceleration [m/s^2], jerk [m/s^3] and orientation speed [rad/s]."""
+
+    speed: float = 0.5
+    acceleration: float = 2.0
+    jerk: float = 20.0
+    orientation_speed: float = 1.0
+
+
+@dataclass(frozen=True)
+class Lin:
+    """A straight TCP line to `to`, orientation by SLERP. speed: path speed [m/s] (default the limit)."""
+
+    to: Pose
+    speed: Optional[float] = None
+    dwell: float = 0.0
+
+
+@dataclass(frozen=True)
+class Circ:
+    """An arc through the point `via` (3,) [m] to `to`; orientation by SLERP from start to end."""
+
+    via: np.ndarray
+    to: Pose
+    speed: Optional[float] = None
+    dwell: float = 0.0
+
+
+@dataclass(frozen=True)
+class Ptp:
+    """A joint move to the DH joints `joints` [rad] or to a Pose (solved in the current
+    configuration, nearest); all axes arrive together. speed_factor scales the joint limits."""
+
+    to: Pose | None = None
+    joints: Optional[np.ndarray] = None
+    speed_factor: float = 1.0
+    dwell: float = 0.0
+
+
+@dataclass(frozen=True)
+class PathMove:
+    """Poses (N, 4, 4) to pass through: with times (N,) [s] followed as stamped, else at the path
+    speed along the polyline (position linear, orientation by SLERP between the poses)."""
+
+    poses: np.ndarray
+    times: Optional[np.ndarray] = None
+    speed: Optional[float] = None
+    dwell: float = 0.0
+
+
+# -- geometry -------------------------------------------------------------------------------
+
+def _slerp(r0: np.ndarray, r1: np.ndarray, fraction: np.ndarray) -> np.ndarray:
+    return Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([r0, r1])))(np.clip(fraction, 0, 1)).as_matrix()
+
+
+def _transforms(positions: np.ndarray, rotations: np.ndarray) -> np.ndarray:
+    t = np.zeros((len(positions), 4, 4))
+    t[:, :3, :3], t[:, :3, 3], t[:, 3, 3] = rotations, positions, 1.0
+    return t
+
+
+class _CartesianPath:
+    """Positions and rotations as functions of s in [0, length]."""
+
+    length: float
+    angle: float  # total rotation [rad]; subclasses define poses(s) -> (N, 4, 4)
+
+    def parameter_limits(self, limits: CartesianLimits, speed: Optional[float]) -> tuple[float, float, float]:
+        """Limits of s', s'', s''' from the Cartesian limits (s is arc length, or the angle)."""
+        v = min(limits.speed, speed) if speed else limits.speed
+        if self.length <= 1e-12:  # a pure reorientation: s is the angle
+            scale = limits.orientation_speed / v
+            return limits.orientation_speed, limits.acceleration * scale, limits.jerk * scale
+        if self.angle > 0:
+            v = min(v, limits.orientation_speed * self.length / self.angle)
+        return v, limits.acceleration, limits.jerk
+
+
+class _LinPath(_CartesianPath):
+    def __init__(self, start: Pose, end: Pose):
+        self.p0, self.p1, self.r0, self.r1 = start.position, end.position, start.rotation, end.rotation
+        self.length = float(np.linalg.norm(self.p1 - self.p0))
+        self.angle = float(rotation_angle(self.r0, self.r1))
+
+    def poses(self, s):
+        total = self.length if self.length > 1e-12 else self.angle
+        f = np.clip(s / total, 0, 1) if total > 0 else np.ones_like(s)
+        return _transforms(self.p0 + f[:, None] * (self.p1 - self.p0), _slerp(self.r0, self.r1, f))
+
+
+class _CircPath(_CartesianPath):
+    def __init__(self, start: Pose, via: np.ndarray, end: Pose):
+        a, b, c = start.position, np.asarray(via, float), end.position
+        ab, ac = b - a, c - a
+        n = np.cross(ab, ac)
+        if np.linalg.norm(n) < 1e-9 * max(np.linalg.norm(ab), np.linalg.norm(ac), 1e-9) ** 2:
+            raise ServoarmError(f"CIRC: start {a.tolist()}, via {b.tolist()} and end {c.tolist()} lie on a line; "
+                                "the arc is undefined")
+        # The circle's centre from the two chords' perpendicular bisectors, in the plane of the points.
+        centre = a + (np.dot(ac, ac) * np.cross(n, ab) + np.dot(ab, ab) * np.cross(ac, n)) / (2 * np.dot(n, n))
+        self.centre, self.radius, self.normal = centre, float(np.linalg.norm(a - centre)), n / np.linalg.norm(n)
+        self.u = (a - centre) / self.radius
+        self.w = np.cross(self.normal, self.u)
+        def angle_of(p):
+            d = p - centre
+            return np.arctan2(d @ self.w, d @ self.u) % (2 * np.pi)
+        self.sweep = float(angle_of(c)) or 2 * np.pi
+        self.length = self.radius * self.sweep
+        self.r0, self.r1 = start.rotation, end.rotation
+        self.angle = float(rotation_angle(self.r0, self.r1))
+
+    def poses(self, s):
+        f = np.clip(s / self.length, 0, 1)
+        phi = f * self.sweep
+        p = self.centre + self.radius * (np.cos(phi)[:, None] * self.u + np.sin(phi)[:, None] * self.w)
+        return _transforms(p, _slerp(self.r0, self.r1, f))
+
+
+class _PolylinePath(_CartesianPath):
+    def __init__(self, poses: np.ndarray):
+        self.positions = poses[:, :3, 3]
+        self.rotations = Rotation.from_matrix(poses[:, :3, :3])
+        steps = np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
+        if np.any(steps <= 1e-12):
+            raise ServoarmError("path: two successive poses at the same position; each step must move the TCP")
+        self.s_points = np.concatenate([[0.0], np.cumsum(steps)])
+        self.length = float(self.s_points[-1])
+        angles = (self.rotations[:-1].inv() * self.rotations[1:]).magnitude()
+        self.angle_rate = float(np.max(angles / steps)) if len(steps) else 0.0  # rad per m, the largest
+        self.angle = self.angle_rate * self.length
+        self.slerp = Slerp(self.s_points, self.rotations)
+
+    def poses(self, s):
+        s = np.clip(s, 0, self.length)
+        p = np.stack([np.interp(s, self.s_points, self.positions[:, i]) for i in range(3)], axis=1)
+        return _transforms(p, self.slerp(s).as_matrix())
+
+
+# -- the plan -------------------------------------------------------------------------------
+
+@dataclass
+class Plan:
+    """Setpoints every T_Ax: t (N,) [s]; move (N,) index; s, s_dot, s_ddot (path parameter and
+    its derivatives, per move's unit); pose (N, 4, 4); q, qd, qdd, qddd (N, 6) DH joint angles
+    [rad] and their derivatives [rad/s, rad/s^2, rad/s^3]; branch (N,) (see BRANCH_FLAGS),
+    status (N,) IK status bits; events: configuration changes, singularities, slow-downs."""
+
+    t: np.ndarray
+    move: np.ndarray
+    s: np.ndarray
+    s_dot: np.ndarray
+    s_ddot: np.ndarray
+    pose: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    qddd: np.ndarray
+    branch: np.ndarray
+    status: np.ndarray
+    events: list[str] = field(default_factory=list)
+
+    @property
+    def configuration(self) -> np.ndarray:
+        """(N, 3) ARM, ELBOW, FLIP per sample."""
+        return BRANCH_FLAGS[self.branch]
+
+
+def _derivatives(q: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # noqa: D401
+    """Speeds, accelerations and jerks of samples q (N, 6) every T [s] by central differences
+    (second order inside, first order at the ends)."""
+    if len(q) < 2:
+        z = np.zeros_like(q)
+        return z, z, z
+    qd = np.gradient(q, T, axis=0)
+    qdd = np.gradient(qd, T, axis=0)
+    return qd, qdd, np.gradient(qdd, T, axis=0)
+
+
+@dataclass(frozen=True)
+class _Segment:
+    """One planned move: its profile over s, how s maps to poses or joints, and its end joints."""
+
+    index: int
+    profile: Profile
+    t_start: float
+    dwell: float
+    q_start: np.ndarray
+    path: Optional[_CartesianPath] = None  # Cartesian moves
+    delta: Optional[np.ndarray] = None     # PTP: q = q_start + s * delta
+
+    @property
+    def t_end(self) -> float:
+        return self.t_start + self.profile.duration
+
+
+class Planner:
+    """Plans a sequence of moves for one robot, sampled every T_Ax of its drives (4 ms if none).
+
+    on_joint_limit: "slow" stretches a move in time (its profile limits scaled down) until no
+    joint speed, acceleration or jerk limit is broken; "refuse" raises an error that names the
+    joint, the limit and the place on the path. A robot without jerk limits gets, for the joint
+    check and PTP, its acceleration limit reached in 50 ms.
+    """
+
+    def __init__(self, robot: Robot, limits: CartesianLimits = CartesianLimits(), profile: str = "ruckig",
+                 on_joint_limit: str = "slow"):
+        if profile not in PROFILES:
+            raise ServoarmError(f"profile {profile!r} is unknown; allowed: {', '.join(PROFILES)}")
+        if on_joint_limit not in ("slow", "refuse"):
+            raise ServoarmError(f"on_joint_limit {on_joint_limit!r} is unknown; allowed: slow, refuse")
+        if not robot.analytic:
+            raise ServoarmError(f"robot {robot.name}: planning needs the analytic IK ({robot.analytic_ik_reason})")
+        for name in ("speed", "acceleration", "jerk", "orientation_speed"):
+            value = getattr(limits, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ServoarmError(f"Cartesian limit {name} = {value!r} must be positive")
+        self.robot, self.limits, self.profile, self.on_joint_limit = robot, limits, profile, on_joint_limit
+        self.T = robot.dynamics.sample_times.position if robot.dynamics else 4e-3
+        self.jerk = robot.jerk if robot.jerk is not None else robot.acceleration / 0.05
+        # A joint step beyond four samples at full speed means the IK left the continuous branch.
+        self.max_step = float(4 * np.max(robot.velocity) * self.T)
+
+    def plan(self, moves: Sequence, start) -> Plan:
+        """Plan `moves` from the DH joint vector `start` [rad]."""
+        q_now = self.robot.checked_joints(start, "start", single=True)
+        if not np.all(self.robot.within_limits(q_now)):
+            raise ServoarmError(f"start joints {np.degrees(q_now).round(3).tolist()} deg are outside the joint limits")
+        segments, samples, events, t0 = [], [], [], 0.0
+        for index, move in enumerate(moves):
+            slow = 1.0
+            for _ in range(4):
+                segment = self._segment(index, move, t0, q_now, slow)
+                grid = np.arange(np.ceil(t0 / self.T - 1e-9), np.floor(segment.t_end / self.T + 1e-9) + 1) * self.T
+                piece = self._sample(segment, np.append(grid, segment.t_end))  # and its exact end
+                factor = self._joint_limit_factor(index, piece)
+                if factor == 1.0:
+                    break
+                slow *= factor
+            else:
+                raise ServoarmError(f"move {index + 1}: slowing it down did not keep the joint limits")
+            if slow > 1.0:
+                events.append(f"move {index + 1} slowed down {slow:.3f} times to keep the joint limits")
+            segments.append(segment)
+            t0 = segment.t_end + move.dwell
+            q_now = piece["q"][-1]
+        t = np.arange(0, np.ceil(t0 / self.T - 1e-9) + 1) * self.T
+        owner = np.clip(np.searchsorted([s.t_start for s in segments], t + 1e-12, side="right") - 1, 0, None)
+        for k, segment in enumerate(segments):
+            samples.append(self._sample(segment, t[owner == k]))
+        return self._assemble(samples, events)
+
+    def _segment(self, index, move, t0, q_start, slow) -> _Segment:
+        if not (np.isfinite(move.dwell) and move.dwell >= 0):
+            raise ServoarmError(f"move {index + 1}: dwell {move.dwell!r} s must be >= 0")
+        if isinstance(move, Ptp):
+            q_end = (self.robot.checked_joints(move.joints, f"move {index + 1} joints", single=True)
+                     if move.joints is not None else self._nearest(move.to, q_start, index))
+            if not np.all(self.robot.within_limits(q_end)):
+                raise ServoarmError(f"move {index + 1}: target joints {np.degrees(q_end).round(3).tolist()} deg are "
+                                    "outside the joint limits")
+            if not (np.isfinite(move.speed_factor) and 0 < move.speed_factor <= 1):
+                raise ServoarmError(f"move {index + 1}: speed_factor {move.speed_factor!r} must lie in (0, 1]")
+            delta = q_end - q_start
+            span = np.abs(delta)
+            moving = span > 1e-15
+            f = move.speed_factor / slow
+            if np.any(moving):  # s in [0, 1]: the tightest joint sets the limits of s, so all arrive together
+                profile = make_profile(self.profile, 1.0, np.min(f * self.robot.velocity[moving] / span[moving]),
+                                       np.min(f**2 * self.robot.acceleration[moving] / span[moving]),
+                                       np.min(f**3 * self.jerk[moving] / span[moving]))
+            else:
+                profile = make_profile(self.profile, 0.0, 1.0, 1.0, 1.0)
+            return _Segment(index, profile, t0, move.dwell, q_start, delta=delta)
+        start = self.robot.fk(q_start)
+        if isinstance(move, Lin):
+            path = _LinPath(start, move.to)
+        elif isinstance(move, Circ):
+            path = _CircPath(start, move.via, move.to)
+        elif isinstance(move, PathMove):
+            path = _PolylinePath(np.concatenate([start.matrix[None], move.poses]))
+        else:
+            raise ServoarmError(f"move {index + 1}: {type(move).__name__} is no move (Lin, Circ, Ptp, PathMove)")
+        if move.speed is not None and not (np.isfinite(move.speed) and move.speed > 0):
+            raise ServoarmError(f"move {index + 1}: speed {move.speed!r} m/s must be positive")
+        v, a, j = path.parameter_limits(self.limits, move.speed)
+        length = path.length if path.length > 1e-12 else path.angle
+        return _Segment(index, make_profile(self.profile, length, v / slow, a / slow**2, j / slow**3), t0, move.dwell,
+                        q_start, path=path)
+
+    def _nearest(self, pose: Pose, q_ref, index):
+        sol = self.robot.ik(pose, reference=q_ref).nearest()
+        if sol is None:
+            raise ServoarmError(f"move {index + 1}: the target {pose.xyzabc('paper').round(6).tolist()} (paper angle "
+                                "set) has no IK solution inside the joint limits")
+        return sol.joints
+
+    def _sample(self, segment: _Segment, t: np.ndarray) -> dict:
+        s, sd, sdd, sddd = segment.profile.sample(t - segment.t_start)
+        if segment.delta is not None:
+            d = segment.delta
+            q = segment.q_start + s[:, None] * d
+            out = dict(q=q, qd=sd[:, None] * d, qdd=sdd[:, None] * d, qddd=sddd[:, None] * d,
+                       pose=self.robot.fk_batch(q) if len(t) else np.zeros((0, 4, 4)))
+            batch = self.robot.ik_batch(out["pose"], q) if len(t) else None
+            out["branch"] = (np.argmin(np.sum((batch.q - q[:, None]) ** 2, axis=2), axis=1).astype(np.uint8)
+                             if len(t) else np.zeros(0, np.uint8))
+            out["status"] = (batch.status[np.arange(len(t)), out["branch"]] if len(t) else np.zeros(0, np.uint8))
+        else:
+            poses = segment.path.poses(s)
+            q, branch, status, solved = self.robot._ik.track(np.ascontiguousarray(poses), segment.q_start, self.max_step)
+            if solved < len(poses):
+                pose = Pose.from_matrix(poses[solved]).xyzabc("paper").round(6).tolist()
+                raise ServoarmError(f"move {segment.index + 1} at t = {t[solved]:.4f} s (s = {s[solved]:.6g}): no "
+                                    f"continuous IK solution inside the joint limits for {pose} (paper angle set); "
+                                    "the path leaves the workspace or needs a configuration change")
+            qd, qdd, qddd = _derivatives(q, self.T)
+            out = dict(q=q, qd=qd, qdd=qdd, qddd=qddd, pose=poses, branch=branch, status=status)
+        out.update(t=t, s=s, s_dot=sd, s_ddot=sdd, move=np.full(len(t), segment.index))
+        return out
+
+    def _joint_limit_factor(self, index: int, piece: dict) -> float:
+        """How many times the move must be slowed down (1: not at all); with "refuse" an error."""
+        r, q = self.robot, piece["q"]
+        inside = r.within_limits(q)
+        if not np.all(inside):
+            k = int(np.argmin(inside))
+            j = int(np.argmax((q[k] < r.lower - 1e-9) | (q[k] > r.upper + 1e-9)))
+            raise ServoarmError(f"move {index + 1} at t = {piece['t'][k]:.4f} s: joint {r.joint_names[j]} at "
+                                f"{np.degrees(q[k, j]):.3f} deg leaves its range [{np.degrees(r.lower[j]):.3f}, "
+                                f"{np.degrees(r.upper[j]):.3f}] deg")
+        # Slowing down by f divides speeds by f, accelerations by f^2 and jerks by f^3.
+        ratios = [np.abs(piece["qd"]) / r.velocity, np.sqrt(np.abs(piece["qdd"]) / r.acceleration),
+                  np.cbrt(np.abs(piece["qddd"]) / self.jerk)]
+        worst = [float(x.max(initial=0.0)) for x in ratios]
+        if max(worst) <= 1.0 + 1e-9:
+            return 1.0
+        if self.on_joint_limit == "refuse":
+            kind = int(np.argmax(worst))
+            k, j = np.unravel_index(np.argmax(ratios[kind]), ratios[kind].shape)
+            value = np.abs((piece["qd"], piece["qdd"], piece["qddd"])[kind][k, j])
+            limit = (r.velocity, r.acceleration, self.jerk)[kind][j]
+            unit = ("rad/s", "rad/s^2", "rad/s^3")[kind]
+            raise ServoarmError(f"move {index + 1} at t = {piece['t'][k]:.4f} s (s = {piece['s'][k]:.6g}): joint "
+                                f"{r.joint_names[j]} {('speed', 'acceleration', 'jerk')[kind]} {value:.4g} {unit} "
+                                f"exceeds its limit {limit:.4g} {unit}")
+        return max(worst) * (1 + 1e-6)
+
+    def _assemble(self, samples: list[dict], events: list[str]) -> Plan:
+        data = {k: np.concatenate([p[k] for p in samples]) for k in samples[0]}
+        plan = Plan(**data, events=events)
+        for name, bit in (("wrist", 1), ("shoulder", 2), ("elbow", 4)):
+            singular = np.flatnonzero(plan.status & bit)
+            if len(singular):
+                plan.events.append(f"{name} singularity on the path: {len(singular)} samples from t = "
+                                   f"{plan.t[singular[0]]:.4f} s")
+        for k in np.flatnonzero(np.diff(plan.branch.astype(int)) != 0):
+            before, after = BRANCH_FLAGS[plan.branch[k]], BRANCH_FLAGS[plan.branch[k + 1]]
+            plan.events.append(f"configuration change at t = {plan.t[k + 1]:.4f} s: (ARM, ELBOW, FLIP) "
+                               f"{tuple(int(x) for x in before)} -> {tuple(int(x) for x in after)}")
+        return plan
