@@ -178,7 +178,7 @@ def cmd_axis(args) -> int:
     from pathlib import Path
 
     from . import axis as single
-    from .files import write_text_atomically
+    from .files import save_figure, write_text_atomically
     from .robot import Robot
     from .tuning import tune_robot
     robot = Robot.load(args.robot)
@@ -204,9 +204,7 @@ def cmd_axis(args) -> int:
     stem = out / f"axis-{args.axis}"
     write_text_atomically(stem.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
     fig = single.plot_axis_analysis(tuning, tuning.J, times, f"{robot.name} axis {args.axis}, preset {args.preset}")
-    tmp = stem.with_name(stem.name + ".png.tmp")
-    fig.savefig(tmp, dpi=90, format="png")
-    tmp.replace(stem.with_suffix(".png"))
+    save_figure(fig, stem.with_suffix(".png"), dpi=90)
     for name, r in steps.items():
         m = r.metrics
         print(f"{name:26} overshoot {m.overshoot:6.1%}  rise {m.rise_time * 1e3:7.2f} ms  "
@@ -214,6 +212,45 @@ def cmd_axis(args) -> int:
     print(f"speed loop:    phase margin {freq.speed_phase_margin:5.1f} deg at {freq.speed_crossover:8.1f} rad/s")
     print(f"position loop: phase margin {freq.position_phase_margin:5.1f} deg at {freq.position_crossover:8.2f} rad/s")
     print(f"wrote {stem}.json and {stem}.png")
+    return 0
+
+
+def _output_folder(path) -> "Path":
+    from pathlib import Path
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ServoarmError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    return out
+
+
+def cmd_plan(args) -> int:
+    from .files import save_figure, write_table, write_text_atomically
+    from .robot import Robot
+    from .setpoints import Planner, plot_joint_kinematics
+    from .task import plan_columns, read_task
+    robot = Robot.load(args.robot)
+    task = read_task(args.task, robot)
+    spec = task.spec
+    plan = Planner(robot, task.limits, spec.profile, spec.on_joint_limit).plan(task.moves, task.start)
+    out = _output_folder(args.out)
+    columns = plan_columns(plan, robot, spec.angle_set)
+    write_table(columns, out / "setpoints.csv", out / "setpoints.parquet")
+    summary = {"robot": robot.name, "task": str(args.task), "samples": len(plan.t), "duration_s": float(plan.t[-1]),
+               "sample_time_s": float(plan.t[1] - plan.t[0]) if len(plan.t) > 1 else None,
+               "moves": len(task.moves), "events": plan.events,
+               "peak_joint_speed_rad_s": np.abs(plan.qd).max(axis=0).tolist(),
+               "peak_joint_acceleration_rad_s2": np.abs(plan.qdd).max(axis=0).tolist(),
+               "peak_joint_jerk_rad_s3": np.abs(plan.qddd).max(axis=0).tolist()}
+    write_text_atomically(out / "plan.json", json.dumps(summary, indent=2) + "\n")
+    save_figure(plot_joint_kinematics(plan, robot, f"{robot.name}: {args.task}"), out / "joint_kinematics.png")
+    if not args.quiet:
+        print(f"planned {len(task.moves)} moves, {plan.t[-1]:.3f} s, {len(plan.t)} setpoints every "
+              f"{summary['sample_time_s'] or 0:g} s")
+        for event in plan.events:
+            print(f"  {event}")
+        print(f"wrote {out}/setpoints.csv, setpoints.parquet, plan.json, joint_kinematics.png")
     return 0
 
 
@@ -331,6 +368,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--damping", type=float, help="damping of the position loop")
     p.add_argument("--out", required=True, help="folder for axis-N.json and axis-N.png")
     p.set_defaults(func=cmd_axis)
+
+    p = sub.add_parser("plan", help="plan the moves of a task file: setpoints, joint targets, plots")
+    p.add_argument("robot", help="bundled robot name or robot file")
+    p.add_argument("task", help="task file (YAML), see docs/task-files.md")
+    p.add_argument("--out", required=True, help="folder for setpoints.csv/.parquet, plan.json, joint_kinematics.png")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("paper", help="reproduce the paper's results beside its own values")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")

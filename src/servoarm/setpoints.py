@@ -337,11 +337,11 @@ class Planner:
         segments, samples, events, t0 = [], [], [], 0.0
         for index, move in enumerate(moves):
             slow = 1.0
-            for _ in range(4):
+            for attempt in range(6):
                 segment = self._segment(index, move, t0, q_now, slow)
                 grid = np.arange(np.ceil(t0 / self.T - 1e-9), np.floor(segment.t_end / self.T + 1e-9) + 1) * self.T
                 piece = self._sample(segment, np.append(grid, segment.t_end))  # and its exact end
-                factor = self._joint_limit_factor(index, piece)
+                factor = self._joint_limit_factor(index, piece, exact_scaling=attempt == 0)
                 if factor == 1.0:
                     break
                 slow *= factor
@@ -381,6 +381,9 @@ class Planner:
                 profile = make_profile(self.profile, 0.0, 1.0, 1.0, 1.0)
             return _Segment(index, profile, t0, move.dwell, q_start, delta=delta)
         start = self.robot.fk(q_start)
+        if isinstance(move, PathMove) and move.times is not None:
+            return _Segment(index, self._stamped_profile(index, move, start, slow), t0, move.dwell, q_start,
+                            path=_PolylinePath(move.poses))
         if isinstance(move, Lin):
             path = _LinPath(start, move.to)
         elif isinstance(move, Circ):
@@ -395,6 +398,21 @@ class Planner:
         length = path.length if path.length > 1e-12 else path.angle
         return _Segment(index, make_profile(self.profile, length, v / slow, a / slow**2, j / slow**3), t0, move.dwell,
                         q_start, path=path)
+
+    @staticmethod
+    def _stamped_profile(index, move: PathMove, start: Pose, slow: float) -> Profile:
+        """A time-stamped path is followed as stamped (stretched by `slow`): constant speed between
+        the stamps. It must begin at the current pose, at time 0."""
+        times = np.asarray(move.times, float) - move.times[0]
+        first = Pose.from_matrix(move.poses[0])
+        gap = start.distance(first)
+        if gap[0] > 1e-6 or gap[1] > 1e-6:
+            raise ServoarmError(f"move {index + 1}: the time-stamped path starts {gap[0]:.3g} m and {gap[1]:.3g} rad "
+                                "away from the TCP; move there first (a LIN to its first pose)")
+        path = _PolylinePath(move.poses)
+        durations = np.diff(times) * slow
+        return Profile(path.length, durations, np.zeros(len(durations)), path.s_points[:-1],
+                       np.diff(path.s_points) / durations, np.zeros(len(durations)))
 
     def _nearest(self, pose: Pose, q_ref, index):
         sol = self.robot.ik(pose, reference=q_ref).nearest()
@@ -427,8 +445,12 @@ class Planner:
         out.update(t=t, s=s, s_dot=sd, s_ddot=sdd, move=np.full(len(t), segment.index))
         return out
 
-    def _joint_limit_factor(self, index: int, piece: dict) -> float:
-        """How many times the move must be slowed down (1: not at all); with "refuse" an error."""
+    def _joint_limit_factor(self, index: int, piece: dict, exact_scaling: bool = True) -> float:
+        """How many times the move must be slowed down (1: not at all); with "refuse" an error.
+
+        Slowing a smooth move down by f divides its speeds by f, accelerations by f^2 and jerks
+        by f^3 (exact_scaling). At a corner of a path the sampled acceleration and jerk fall only
+        with 1/f, so later attempts take the ratios as they are."""
         r, q = self.robot, piece["q"]
         inside = r.within_limits(q)
         if not np.all(inside):
@@ -437,11 +459,12 @@ class Planner:
             raise ServoarmError(f"move {index + 1} at t = {piece['t'][k]:.4f} s: joint {r.joint_names[j]} at "
                                 f"{np.degrees(q[k, j]):.3f} deg leaves its range [{np.degrees(r.lower[j]):.3f}, "
                                 f"{np.degrees(r.upper[j]):.3f}] deg")
-        # Slowing down by f divides speeds by f, accelerations by f^2 and jerks by f^3.
-        ratios = [np.abs(piece["qd"]) / r.velocity, np.sqrt(np.abs(piece["qdd"]) / r.acceleration),
-                  np.cbrt(np.abs(piece["qddd"]) / self.jerk)]
+        ratios = [np.abs(piece["qd"]) / r.velocity, np.abs(piece["qdd"]) / r.acceleration,
+                  np.abs(piece["qddd"]) / self.jerk]
+        if exact_scaling:
+            ratios = [ratios[0], np.sqrt(ratios[1]), np.cbrt(ratios[2])]
         worst = [float(x.max(initial=0.0)) for x in ratios]
-        if max(worst) <= 1.0 + 1e-9:
+        if max(worst) <= 1.0 + 1e-6:  # what sampling the slowed profile anew can leave
             return 1.0
         if self.on_joint_limit == "refuse":
             kind = int(np.argmax(worst))
@@ -452,7 +475,8 @@ class Planner:
             raise ServoarmError(f"move {index + 1} at t = {piece['t'][k]:.4f} s (s = {piece['s'][k]:.6g}): joint "
                                 f"{r.joint_names[j]} {('speed', 'acceleration', 'jerk')[kind]} {value:.4g} {unit} "
                                 f"exceeds its limit {limit:.4g} {unit}")
-        return max(worst) * (1 + 1e-6)
+        # A little more: the slowed move's peaks fall between other samples.
+        return max(worst) * (1 + 1e-3)
 
     def _assemble(self, samples: list[dict], events: list[str]) -> Plan:
         data = {k: np.concatenate([p[k] for p in samples]) for k in samples[0]}
@@ -467,3 +491,30 @@ class Planner:
             plan.events.append(f"configuration change at t = {plan.t[k + 1]:.4f} s: (ARM, ELBOW, FLIP) "
                                f"{tuple(int(x) for x in before)} -> {tuple(int(x) for x in after)}")
         return plan
+
+
+def plot_joint_kinematics(plan: Plan, robot: Robot, title: str = ""):
+    """A matplotlib Figure: joint angles, speeds, accelerations and jerks over time, with the
+    limits dashed (degrees, labelled)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    deg = 180 / np.pi
+    jerk = robot.jerk if robot.jerk is not None else robot.acceleration / 0.05
+    rows = (("angle [deg]", plan.q, None), ("speed [deg/s]", plan.qd, robot.velocity),
+            ("acceleration [deg/s^2]", plan.qdd, robot.acceleration), ("jerk [deg/s^3]", plan.qddd, jerk))
+    fig, axes = plt.subplots(len(rows), 1, figsize=(11, 11), sharex=True)
+    for ax, (label, values, limit) in zip(axes, rows):
+        for j in range(6):
+            line, = ax.plot(plan.t, values[:, j] * deg, lw=1, label=robot.joint_names[j])
+            if limit is not None and np.abs(values[:, j]).max() > 0.5 * limit[j]:
+                ax.axhline(limit[j] * deg, ls="--", lw=0.7, color=line.get_color())
+                ax.axhline(-limit[j] * deg, ls="--", lw=0.7, color=line.get_color())
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(ncol=6, fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(title + "  (dashed: joint limits near which an axis comes)")
+    fig.tight_layout()
+    return fig

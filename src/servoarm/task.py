@@ -1,0 +1,211 @@
+"""Task files: a start, Cartesian limits and a list of moves, in YAML; and paths as CSV.
+
+A task states its units (``units: {length: m|mm, angle: rad|deg}``, time in s) and the angle
+set of its poses (``angle_set: paper|kuka|zyz``); poses are [x, y, z, a, b, c]. Joint values
+are DH angles unless ``start.joints_are: controller``. See docs/task-files.md.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Annotated, Literal, Optional
+
+import numpy as np
+from pydantic import Field, FiniteFloat, ValidationError, model_validator
+
+from .errors import ServoarmError
+from .poses import ANGLE_SETS, Pose, matrices_from_xyzabc
+from .robot import BRANCH_FLAGS, Robot
+from .robotfile import NonNegative, Positive, UnitsSpec, _describe, _line_numbers, _Strict, load_yaml
+from .setpoints import CartesianLimits, Circ, Lin, PathMove, Ptp
+
+FORMAT = "servoarm-task/1"
+Values6 = Annotated[list[FiniteFloat], Field(min_length=6, max_length=6)]
+Values3 = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
+
+
+class StartSpec(_Strict):
+    joints: Optional[Values6] = None
+    joints_are: Literal["dh", "controller"] = "dh"
+    pose: Optional[Values6] = None
+    config: Optional[Annotated[list[Literal[-1, 1]], Field(min_length=3, max_length=3)]] = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        if (self.joints is None) == (self.pose is None):
+            raise ValueError("give either 'joints' or 'pose' with 'config' [ARM, ELBOW, FLIP]")
+        if self.pose is not None and self.config is None:
+            raise ValueError("a start 'pose' needs its 'config' [ARM, ELBOW, FLIP] (each -1 or 1)")
+        return self
+
+
+class LimitsSpec(_Strict):
+    """Cartesian limits, in the task's length and angle units per second."""
+
+    path_speed: Positive = 0.5
+    path_acceleration: Positive = 2.0
+    path_jerk: Positive = 20.0
+    orientation_speed: Positive = 1.0
+
+
+class MoveSpec(_Strict):
+    type: Literal["ptp", "lin", "circ", "path"]
+    to: Optional[Values6] = None
+    joints: Optional[Values6] = None
+    via: Optional[Values3] = None
+    csv: Optional[str] = None
+    speed: Optional[Positive] = None
+    speed_factor: Annotated[FiniteFloat, Field(gt=0, le=1)] = 1.0
+    dwell: NonNegative = 0.0
+
+    @model_validator(mode="after")
+    def _fields_of_the_type(self):
+        needs = {"lin": ("to",), "circ": ("to", "via"), "path": ("csv",), "ptp": ()}[self.type]
+        for name in needs:
+            if getattr(self, name) is None:
+                raise ValueError(f"a '{self.type}' move needs '{name}'")
+        allowed = {"lin": {"to", "speed"}, "circ": {"to", "via", "speed"}, "path": {"csv", "speed"},
+                   "ptp": {"to", "joints", "speed_factor"}}[self.type]
+        for name in ("to", "joints", "via", "csv", "speed"):
+            if getattr(self, name) is not None and name not in allowed:
+                raise ValueError(f"'{name}' does not belong to a '{self.type}' move")
+        if self.type == "ptp" and (self.to is None) == (self.joints is None):
+            raise ValueError("a 'ptp' move needs either 'to' (a pose) or 'joints'")
+        if self.speed_factor != 1.0 and self.type != "ptp":
+            raise ValueError("'speed_factor' belongs to 'ptp' moves")
+        return self
+
+
+class TaskSpec(_Strict):
+    format: Literal["servoarm-task/1"]
+    robot: Optional[str] = None
+    units: UnitsSpec = UnitsSpec()
+    angle_set: Literal["paper", "kuka", "zyz"]
+    start: StartSpec
+    limits: LimitsSpec = LimitsSpec()
+    profile: Literal["ruckig", "trapezoid"] = "ruckig"
+    on_joint_limit: Literal["slow", "refuse"] = "slow"
+    moves: Annotated[list[MoveSpec], Field(min_length=1)]
+
+
+class Task:
+    """A loaded task in SI units: start joints (DH, rad), limits, profile and moves."""
+
+    def __init__(self, spec: TaskSpec, robot: Robot, source: str = "<task>", folder: Path = Path(".")):
+        self.spec, self.source = spec, source
+        length = 1e-3 if spec.units.length == "mm" else 1.0
+        angle = np.pi / 180 if spec.units.angle == "deg" else 1.0
+
+        def pose(values):
+            v = np.asarray(values, float)
+            return Pose.from_xyzabc(np.r_[v[:3] * length, v[3:] * angle], spec.angle_set)
+
+        st = spec.start
+        if st.joints is not None:
+            q = np.asarray(st.joints, float) * angle
+            self.start = robot.dh_from_controller(q) if st.joints_are == "controller" else q
+        else:
+            result = robot.ik(pose(st.pose))
+            found = result.select(*st.config).solutions
+            if not found:
+                raise ServoarmError(f"{source}: field 'start': the pose has no IK solution in the configuration "
+                                    f"{st.config} inside the joint limits ({result.reach})")
+            self.start = found[0].joints
+        lim = spec.limits
+        self.limits = CartesianLimits(lim.path_speed * length, lim.path_acceleration * length, lim.path_jerk * length,
+                                      lim.orientation_speed * angle)
+        self.moves = []
+        for i, m in enumerate(spec.moves):
+            speed = None if m.speed is None else m.speed * length
+            if m.type == "lin":
+                self.moves.append(Lin(pose(m.to), speed, m.dwell))
+            elif m.type == "circ":
+                self.moves.append(Circ(np.asarray(m.via, float) * length, pose(m.to), speed, m.dwell))
+            elif m.type == "ptp":
+                joints = None if m.joints is None else np.asarray(m.joints, float) * angle
+                self.moves.append(Ptp(pose(m.to) if m.to is not None else None, joints, m.speed_factor, m.dwell))
+            else:
+                poses, times = read_path_csv(folder / m.csv, spec.angle_set, f"{source}: moves[{i}].csv")
+                self.moves.append(PathMove(poses, times, speed, m.dwell))
+
+
+def read_task(path, robot: Robot) -> Task:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ServoarmError(f"{path}: cannot read task file ({exc.strerror})") from None
+    data = load_yaml(text, str(path))
+    if not isinstance(data, dict):
+        raise ServoarmError(f"{path}: a task file must be a YAML mapping with 'format: {FORMAT}'")
+    try:
+        spec = TaskSpec.model_validate(data)
+    except ValidationError as exc:
+        lines = _line_numbers(text)
+        raise ServoarmError("\n".join(_describe(e, str(path), lines) for e in exc.errors())) from None
+    return Task(spec, robot, str(path), path.parent)
+
+
+_LENGTH = {"m": 1.0, "mm": 1e-3}
+_ANGLE = {"rad": 1.0, "deg": np.pi / 180}
+
+
+def read_path_csv(path, angle_set: str, what: str = "path") -> tuple[np.ndarray, Optional[np.ndarray]]:
+    """Poses from a CSV file with a header naming each column and its unit: optional t_s, then
+    x_m|x_mm, y_.., z_.., and a_rad|a_deg, b_.., c_.. in `angle_set`. Returns transforms
+    (N, 4, 4) and times (N,) [s] or None."""
+    if angle_set not in ANGLE_SETS:
+        raise ServoarmError(f"{what}: angle set {angle_set!r} is unknown")
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except OSError as exc:
+        raise ServoarmError(f"{path}: cannot read the path CSV ({exc.strerror})") from None
+    if len(rows) < 2:
+        raise ServoarmError(f"{path}: needs a header and at least one pose")
+    header = [h.strip() for h in rows[0]]
+    scale, columns = {}, {}
+    for i, h in enumerate(header):
+        name, _, unit = h.partition("_")
+        table = _LENGTH if name in "xyz" else _ANGLE if name in "abc" else {"s": 1.0} if name == "t" else None
+        if not name or table is None or unit not in table or name in columns:
+            raise ServoarmError(f"{path}: column {i + 1} '{h}' is not one of t_s, x_m|x_mm, y_.., z_.., "
+                                f"a_rad|a_deg, b_.., c_.. (each once)")
+        columns[name], scale[name] = i, table[unit]
+    missing = [n for n in "xyzabc" if n not in columns]
+    if missing:
+        raise ServoarmError(f"{path}: columns for {', '.join(missing)} are missing")
+    values = np.zeros((len(rows) - 1, len(header)))
+    for r, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ServoarmError(f"{path}:{r}: {len(row)} values, {len(header)} expected")
+        try:
+            values[r - 2] = [float(x) for x in row]
+        except ValueError:
+            raise ServoarmError(f"{path}:{r}: {row} holds a value that is not a number") from None
+    if not np.all(np.isfinite(values)):
+        raise ServoarmError(f"{path}: holds a non-finite value")
+    xyzabc = np.stack([values[:, columns[n]] * scale[n] for n in "xyzabc"], axis=1)
+    times = values[:, columns["t"]] if "t" in columns else None
+    if times is not None and np.any(np.diff(times) <= 0):
+        raise ServoarmError(f"{path}: the times in t_s must increase")
+    return matrices_from_xyzabc(xyzabc, angle_set), times
+
+
+def plan_columns(plan, robot: Robot, angle_set: str) -> dict[str, np.ndarray]:
+    """The plan as named columns with units (SI, DH joints), for CSV and Parquet."""
+    from .poses import angles_from_rotation
+    cols = {"t_s": plan.t, "move": plan.move, "s": plan.s, "s_dot": plan.s_dot, "s_ddot": plan.s_ddot,
+            "x_m": plan.pose[:, 0, 3], "y_m": plan.pose[:, 1, 3], "z_m": plan.pose[:, 2, 3]}
+    angles = angles_from_rotation(plan.pose[:, :3, :3], angle_set)
+    for i, name in enumerate("abc"):
+        cols[f"{name}_{angle_set}_rad"] = angles[:, i]
+    controller = robot.controller_from_dh(plan.q)
+    for prefix, values, unit in (("q", plan.q, "rad"), ("qd", plan.qd, "rad_s"), ("qdd", plan.qdd, "rad_s2"),
+                                 ("qddd", plan.qddd, "rad_s3"), ("controller_q", controller, "rad")):
+        for j in range(6):
+            cols[f"{prefix}{j + 1}_{unit}"] = values[:, j]
+    flags = BRANCH_FLAGS[plan.branch]
+    cols.update(arm=flags[:, 0], elbow=flags[:, 1], flip=flags[:, 2], ik_status=plan.status.astype(int))
+    return cols
