@@ -199,7 +199,8 @@ def test_time_stamped_path_is_followed_as_stamped(nj130, tmp_path):
     a, b, c = (repr(float(v)) for v in here.angles("paper"))
     stamps = np.linspace(0, 1, 51)
     ys = y + 0.1 * (stamps - np.sin(2 * np.pi * stamps) / (2 * np.pi))  # starts and ends at rest
-    rows = ["t_s,x_m,y_m,z_m,a_rad,b_rad,c_rad"] + [f"{t!r},{x!r},{v!r},{z!r},{a},{b},{c}" for t, v in zip(stamps, ys)]
+    rows = ["t_s,x_m,y_m,z_m,a_rad,b_rad,c_rad"] + [f"{float(t)!r},{x!r},{float(v)!r},{z!r},{a},{b},{c}"
+                                                    for t, v in zip(stamps, ys)]
     (tmp_path / "p.csv").write_text("\n".join(rows) + "\n")
     from servoarm.task import read_path_csv
     poses, times = read_path_csv(tmp_path / "p.csv", "paper")
