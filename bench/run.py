@@ -143,6 +143,21 @@ def closed_loop_benchmark(robot, repeats: int, seconds: float) -> dict:
             "aba_us": summary([a * 1e6 for a in aba])}
 
 
+def planning_benchmark(robot, repeats: int, seconds: float) -> dict:
+    """Planning and IK of one LIN of `seconds` sampled at T_Ax (issue 5)."""
+    from servoarm.paper import P0_CONFIG, P1, P2
+    from servoarm.poses import Pose
+    from servoarm.setpoints import CartesianLimits, Lin, Planner
+
+    start = robot.ik(Pose.from_xyzabc(P1, "paper")).select(*P0_CONFIG).solutions[0].joints
+    p2 = Pose.from_xyzabc(P2, "paper")
+    length = float(np.linalg.norm(p2.position - robot.fk(start).position))
+    planner = Planner(robot, CartesianLimits(speed=length / seconds, acceleration=2.0, jerk=20.0))
+    plan = planner.plan([Lin(p2)], start)
+    walls = time_repeats(lambda: planner.plan([Lin(p2)], start), repeats)
+    return {"duration_s": float(plan.t[-1]), "samples": len(plan.t), "ms": summary([w * 1e3 for w in walls])}
+
+
 def _version(dist: str) -> str:
     from importlib.metadata import PackageNotFoundError, version
     try:
@@ -155,7 +170,7 @@ def fmt(s: dict, scale: float = 1.0, digits: int = 0) -> str:
     return f"{s['median'] * scale:,.{digits}f} [{s['min'] * scale:,.{digits}f}, {s['max'] * scale:,.{digits}f}]"
 
 
-def report(cpp: dict, py: dict, loop: dict, n: int, repeats: int, command: str) -> str:
+def report(cpp: dict, py: dict, loop: dict, plan: dict, n: int, repeats: int, command: str) -> str:
     lines = [
         "# servoarm benchmarks",
         "",
@@ -206,6 +221,15 @@ def report(cpp: dict, py: dict, loop: dict, n: int, repeats: int, command: str) 
         f"| one control step, all six axes [us] (aim: at most 1.5 ABA) | {fmt(loop['step_us'], digits=2)} | "
         f"{fmt(loop['aba_us'], digits=2)} | {ratio:.2f} |",
         f"| simulated seconds per wall-clock second (aim: about 40) | {fmt(loop['realtime'], digits=1)} | | |",
+        "",
+        "## Setpoints (issue 5)",
+        "",
+        f"The paper's LIN P1 -> P2 taking {plan['duration_s']:.2f} s, Ruckig profile, sampled every 4 ms "
+        f"({plan['samples']:,} poses), IK along the path with configuration continuity and the joint-limit check.",
+        "",
+        "| measure | servoarm |",
+        "|---|---|",
+        f"| planning and IK of the whole move [ms] (aim: under 10) | {fmt(plan['ms'], digits=2)} |",
     ]
     return "\n".join(lines) + "\n"
 
@@ -222,8 +246,9 @@ def main() -> int:
     cpp = cpp_benchmark(robot, n, repeats)
     py = python_benchmarks(robot, n, repeats)
     loop = closed_loop_benchmark(robot, repeats, 0.5 if args.smoke else 3.0)
+    plan = planning_benchmark(robot, repeats, 1.0 if args.smoke else 10.0)
     command = "python bench/run.py" + (" --smoke" if args.smoke else "")
-    text = report(cpp, py, loop, n, repeats, command)
+    text = report(cpp, py, loop, plan, n, repeats, command)
     print(text)
     output = args.output or (None if args.smoke else ROOT / "bench" / "RESULTS.md")
     if output is not None:
