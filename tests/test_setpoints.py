@@ -250,3 +250,31 @@ def test_plan_cli_writes_setpoints_and_plots(tmp_path, capsys):
     assert (out / "setpoints.csv").read_text().startswith('"t_s"')
     assert (out / "joint_kinematics.png").stat().st_size > 10_000
     assert not list(out.glob(".*.tmp"))
+
+
+def test_blended_lins_round_the_corner_without_stopping(nj130):
+    start = start_at_p1(nj130)
+    here = nj130.fk(start)
+    corner, end = here.position + [0, 0.3, 0], here.position + [-0.3, 0.3, 0]
+    a, b = Pose(corner, here.rotation), Pose(end, here.rotation)
+    planner = Planner(nj130, CartesianLimits(speed=0.3))
+    stop = planner.plan([Lin(a), Lin(b)], start)
+    blend = planner.plan([Lin(a, blend=0.05), Lin(b)], start)
+    p = blend.pose[:, :3, 3]
+    gap = np.linalg.norm(p - corner, axis=1)
+    k = int(np.argmin(gap))
+    # A 90-degree corner blended with radius r passes it at r / (2 sqrt 2) (the Bezier's midpoint).
+    assert gap[k] == pytest.approx(0.05 / (2 * np.sqrt(2)), abs=5e-4)
+    assert blend.s_dot[k] == pytest.approx(0.3) and blend.t[-1] < stop.t[-1]
+    # No jump in the TCP velocity: per sample it changes by at most the path acceleration (2 m/s^2)
+    # plus the centripetal v^2 kappa, kappa <= sqrt(2) / r for this Bezier.
+    v = np.diff(p, axis=0) / 4e-3
+    bound = (2.0 + 0.3**2 * np.sqrt(2) / 0.05) * 4e-3
+    assert np.linalg.norm(np.diff(v, axis=0), axis=1).max() < 1.05 * bound
+    assert np.abs(blend.pose[-1] - b.matrix).max() < 1e-12
+    with pytest.raises(ServoarmError, match="exceeds half of a line"):
+        planner.plan([Lin(a, blend=0.2), Lin(b)], start)
+    with pytest.raises(ServoarmError, match="the last move cannot blend"):
+        planner.plan([Lin(a, blend=0.05)], start)
+    with pytest.raises(ServoarmError, match="a blend needs a LIN to follow"):
+        planner.plan([Lin(a, blend=0.05), Ptp(joints=start)], start)

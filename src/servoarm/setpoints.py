@@ -117,11 +117,14 @@ class CartesianLimits:
 
 @dataclass(frozen=True)
 class Lin:
-    """A straight TCP line to `to`, orientation by SLERP. speed: path speed [m/s] (default the limit)."""
+    """A straight TCP line to `to`, orientation by SLERP. speed: path speed [m/s] (default the
+    limit). blend [m]: an approximation radius: the TCP does not stop at `to` but leaves the line
+    this far before it on a smooth curve into the next LIN."""
 
     to: Pose
     speed: Optional[float] = None
     dwell: float = 0.0
+    blend: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -225,6 +228,77 @@ class _CircPath(_CartesianPath):
         return _transforms(p, _slerp(self.r0, self.r1, f))
 
 
+class _BlendedPath(_CartesianPath):
+    """LINs through corner poses, each corner rounded within its radius by a quadratic Bezier
+    curve (control point at the corner: the tangent is continuous), traversed by arc length. The
+    orientation follows each line's SLERP and, on a blend, SLERPs from its entry to its exit."""
+
+    def __init__(self, start: Pose, targets: list[Pose], radii: list[float]):
+        points = [start.position] + [t.position for t in targets]
+        rots = [start.rotation] + [t.rotation for t in targets]
+        pieces = []  # (kind, data, length)
+        entry_point, entry_rot = points[0], rots[0]
+        for i in range(1, len(points)):
+            a, b = points[i - 1], points[i]
+            line = b - a
+            length = float(np.linalg.norm(line))
+            if length <= 1e-9:
+                raise ServoarmError(f"blended LIN {i}: a blended move must translate the TCP")
+            r = radii[i - 1] if i < len(points) - 1 else 0.0
+            nxt = points[i + 1] - b if i < len(points) - 1 else None
+            if r > 0 and (r > 0.5 * length or r > 0.5 * float(np.linalg.norm(nxt))):
+                raise ServoarmError(f"LIN {i}: blend radius {r:g} m exceeds half of a line it joins")
+            exit_point = b - r * line / length if r > 0 else b
+            f_exit = 1.0 - r / length if r > 0 else 1.0
+            exit_rot = _slerp(rots[i - 1], rots[i], np.array([f_exit]))[0]
+            pieces.append(("line", (entry_point, exit_point, entry_rot, exit_rot)))
+            if r > 0:
+                nlen = float(np.linalg.norm(nxt))
+                after = b + r * nxt / nlen
+                after_rot = _slerp(rots[i], rots[i + 1], np.array([r / nlen]))[0]
+                pieces.append(("bezier", (exit_point, b, after, exit_rot, after_rot)))
+                entry_point, entry_rot = after, after_rot
+            else:
+                entry_point, entry_rot = b, rots[i]
+        self.pieces = []
+        offset = 0.0
+        for kind, data in pieces:
+            if kind == "line":
+                length = float(np.linalg.norm(data[1] - data[0]))
+                self.pieces.append((kind, data, offset, length, None))
+            else:  # arc length of the Bezier from a dense table, inverted with a spline
+                from scipy.interpolate import CubicSpline
+                u = np.linspace(0, 1, 2001)
+                p0, p1, p2 = data[0], data[1], data[2]
+                speed = np.linalg.norm(2 * (1 - u)[:, None] * (p1 - p0) + 2 * u[:, None] * (p2 - p1), axis=1)
+                arc = np.concatenate([[0.0], np.cumsum((speed[1:] + speed[:-1]) / 2 * np.diff(u))])
+                length = float(arc[-1])
+                self.pieces.append((kind, data, offset, length, CubicSpline(arc, u)))
+            offset += length
+        self.length = offset
+        self.angle = float(sum(rotation_angle(r0, r1) for r0, r1 in zip(rots[:-1], rots[1:])))
+        self.end_rotation = rots[-1]
+
+    def poses(self, s):
+        s = np.clip(np.asarray(s, float), 0, self.length)
+        pos, rot = np.zeros((len(s), 3)), np.zeros((len(s), 3, 3))
+        for kind, data, offset, length, inverse in self.pieces:
+            inside = (s >= offset) & (s <= offset + length)
+            if not np.any(inside):
+                continue
+            local = s[inside] - offset
+            if kind == "line":
+                f = local / length
+                pos[inside] = data[0] + f[:, None] * (data[1] - data[0])
+                rot[inside] = _slerp(data[2], data[3], f)
+            else:
+                u = np.clip(inverse(local), 0, 1)
+                p0, p1, p2 = data[0], data[1], data[2]
+                pos[inside] = ((1 - u) ** 2)[:, None] * p0 + (2 * u * (1 - u))[:, None] * p1 + (u ** 2)[:, None] * p2
+                rot[inside] = _slerp(data[3], data[4], local / length)
+        return _transforms(pos, rot)
+
+
 class _PolylinePath(_CartesianPath):
     def __init__(self, poses: np.ndarray):
         self.positions = poses[:, :3, 3]
@@ -286,6 +360,39 @@ def _derivatives(q: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 @dataclass(frozen=True)
+class _BlendedLins:
+    """LIN moves joined by their blend radii: one path, one profile, no stop at the corners."""
+
+    lins: tuple
+    speed: Optional[float]
+    dwell: float
+
+
+def _group_blends(moves: Sequence) -> list:
+    """The moves with each run of LINs that blend into a following LIN made one move."""
+    out, run = [], []
+    for i, move in enumerate(moves):
+        blend = getattr(move, "blend", 0.0)
+        if not (np.isfinite(blend) and blend >= 0):
+            raise ServoarmError(f"move {i + 1}: blend radius {blend!r} m must be >= 0")
+        if run and not isinstance(move, Lin):
+            raise ServoarmError(f"move {i}: a blend needs a LIN to follow, not a {type(move).__name__}")
+        if isinstance(move, Lin) and (blend > 0 or run):
+            if blend > 0 and move.dwell > 0:
+                raise ServoarmError(f"move {i + 1}: a blended move cannot dwell")
+            run.append(move)
+            if blend == 0:
+                speeds = [m.speed for m in run if m.speed is not None]
+                out.append(_BlendedLins(tuple(run), min(speeds) if speeds else None, run[-1].dwell))
+                run = []
+            continue
+        out.append(move)
+    if run:
+        raise ServoarmError(f"move {len(moves)}: the last move cannot blend (it has no successor)")
+    return out
+
+
+@dataclass(frozen=True)
 class _Segment:
     """One planned move: its profile over s, how s maps to poses or joints, and its end joints."""
 
@@ -335,7 +442,7 @@ class Planner:
         if not np.all(self.robot.within_limits(q_now)):
             raise ServoarmError(f"start joints {np.degrees(q_now).round(3).tolist()} deg are outside the joint limits")
         segments, samples, events, t0 = [], [], [], 0.0
-        for index, move in enumerate(moves):
+        for index, move in enumerate(_group_blends(moves)):
             slow = 1.0
             for attempt in range(6):
                 segment = self._segment(index, move, t0, q_now, slow)
@@ -384,7 +491,9 @@ class Planner:
         if isinstance(move, PathMove) and move.times is not None:
             return _Segment(index, self._stamped_profile(index, move, start, slow), t0, move.dwell, q_start,
                             path=_PolylinePath(move.poses))
-        if isinstance(move, Lin):
+        if isinstance(move, _BlendedLins):
+            path = _BlendedPath(start, [m.to for m in move.lins], [m.blend for m in move.lins])
+        elif isinstance(move, Lin):
             path = _LinPath(start, move.to)
         elif isinstance(move, Circ):
             path = _CircPath(start, move.via, move.to)

@@ -58,6 +58,7 @@ class MoveSpec(_Strict):
     speed: Optional[Positive] = None
     speed_factor: Annotated[FiniteFloat, Field(gt=0, le=1)] = 1.0
     dwell: NonNegative = 0.0
+    blend: NonNegative = 0.0
 
     @model_validator(mode="after")
     def _fields_of_the_type(self):
@@ -74,6 +75,8 @@ class MoveSpec(_Strict):
             raise ValueError("a 'ptp' move needs either 'to' (a pose) or 'joints'")
         if self.speed_factor != 1.0 and self.type != "ptp":
             raise ValueError("'speed_factor' belongs to 'ptp' moves")
+        if self.blend != 0.0 and self.type != "lin":
+            raise ValueError("'blend' (an approximation radius) belongs to 'lin' moves")
         return self
 
 
@@ -119,7 +122,7 @@ class Task:
         for i, m in enumerate(spec.moves):
             speed = None if m.speed is None else m.speed * length
             if m.type == "lin":
-                self.moves.append(Lin(pose(m.to), speed, m.dwell))
+                self.moves.append(Lin(pose(m.to), speed, m.dwell, m.blend * length))
             elif m.type == "circ":
                 self.moves.append(Circ(np.asarray(m.via, float) * length, pose(m.to), speed, m.dwell))
             elif m.type == "ptp":
