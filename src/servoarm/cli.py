@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -23,6 +24,27 @@ def _fmt(values, digits=6) -> str:
 
 def _print_json(data) -> None:
     print(json.dumps(data, indent=2))
+
+
+def _add_joint_arguments(p) -> None:
+    p.add_argument("q", type=float, nargs=6, metavar="q", help="6 joint angles (rad, or deg with --deg)")
+    p.add_argument("--deg", action="store_true", help="joint angles are in degrees")
+    p.add_argument("--controller", action="store_true", help="joint angles are the controller's, not DH")
+
+
+def _joints_from(args, robot) -> np.ndarray:
+    """The DH joint vector [rad] that the arguments of _add_joint_arguments give."""
+    q = np.array(args.q) / (DEG if args.deg else 1.0)
+    return robot.dh_from_controller(q) if args.controller else q
+
+
+def _output_folder(path) -> Path:
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ServoarmError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    return out
 
 
 def cmd_robots(args) -> int:
@@ -45,9 +67,7 @@ def cmd_show(args) -> int:
 def cmd_fk(args) -> int:
     from .robot import Robot
     robot = Robot.load(args.robot)
-    q = np.array(args.q) / (DEG if args.deg else 1.0)
-    if args.controller:
-        q = robot.dh_from_controller(q)
+    q = _joints_from(args, robot)
     pose = robot.fk(q)
     angles = pose.angles(args.angles)
     if args.json:
@@ -104,9 +124,7 @@ def cmd_holding(args) -> int:
     from .robot import Robot
     robot = Robot.load(args.robot)
     dyn = robot.require_dynamics()
-    q = np.array(args.q) / (DEG if args.deg else 1.0)
-    if args.controller:
-        q = robot.dh_from_controller(q)
+    q = _joints_from(args, robot)
     if args.payload is not None:
         if not (np.isfinite(args.payload) and args.payload >= 0):
             raise ServoarmError(f"--payload {args.payload!r}: must be a mass >= 0 kg")
@@ -175,8 +193,6 @@ def cmd_tune(args) -> int:
 
 
 def cmd_axis(args) -> int:
-    from pathlib import Path
-
     from . import axis as single
     from .files import save_figure, write_text_atomically
     from .robot import Robot
@@ -186,11 +202,7 @@ def cmd_axis(args) -> int:
         raise ServoarmError(f"--axis {args.axis}: must be 1 to 6")
     tuning = tune_robot(robot, args.preset, args.damping)[args.axis - 1]
     times = robot.dynamics.sample_times
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ServoarmError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    out = _output_folder(args.out)
     settle = max(0.3, 10.0 / tuning.K_v)  # the position step needs about 5 time constants 1/K_v
     steps = {"speed_step_without_filter": single.speed_step(tuning, tuning.J, times, with_filter=False),
              "speed_step": single.speed_step(tuning, tuning.J, times),
@@ -213,16 +225,6 @@ def cmd_axis(args) -> int:
     print(f"position loop: phase margin {freq.position_phase_margin:5.1f} deg at {freq.position_crossover:8.2f} rad/s")
     print(f"wrote {stem}.json and {stem}.png")
     return 0
-
-
-def _output_folder(path) -> "Path":
-    from pathlib import Path
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ServoarmError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
-    return out
 
 
 def cmd_plan(args) -> int:
@@ -305,9 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fk", help="forward kinematics: TCP pose of a joint vector")
     p.add_argument("robot", help="bundled robot name or robot file")
-    p.add_argument("q", type=float, nargs=6, metavar="q", help="6 joint angles (rad, or deg with --deg)")
-    p.add_argument("--deg", action="store_true", help="joint angles are in degrees")
-    p.add_argument("--controller", action="store_true", help="joint angles are the controller's, not DH")
+    _add_joint_arguments(p)
     p.add_argument("--angles", choices=ANGLE_SETS, default="paper", help="angle set of the output (default paper)")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")
     p.set_defaults(func=cmd_fk)
@@ -330,9 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("holding", help="holding torques and motor currents at a joint vector")
     p.add_argument("robot", help="bundled robot name or robot file (with a dynamics block)")
-    p.add_argument("q", type=float, nargs=6, metavar="q", help="6 joint angles (rad, or deg with --deg)")
-    p.add_argument("--deg", action="store_true", help="joint angles are in degrees")
-    p.add_argument("--controller", action="store_true", help="joint angles are the controller's, not DH")
+    _add_joint_arguments(p)
     p.add_argument("--payload", type=float, metavar="KG", help="a point mass at the TCP instead of the file's payload")
     p.add_argument("--json", action="store_true", help="print JSON (Nm, A)")
     p.set_defaults(func=cmd_holding)
