@@ -133,8 +133,8 @@ def closed_loop_benchmark(robot, repeats: int, seconds: float) -> dict:
     q = ends[0] + s[:, None] * (ends[1] - ends[0])
     v = sd[:, None] * (ends[1] - ends[0])
     opts = SimulationOptions(velocity_feedforward=1.0)
-    simulate(robot, q, v_targets=v, options=opts)  # warm up
-    walls = time_repeats(lambda: simulate(robot, q, v_targets=v, options=opts), repeats)
+    simulate(robot, None, q, v_targets=v, options=opts)  # warm up
+    walls = time_repeats(lambda: simulate(robot, None, q, v_targets=v, options=opts), repeats)
     steps = (len(t) - 1) * round(T / robot.dynamics.sample_times.current)
     aba = [_core.time_forward_dynamics_motor(robot.dynamics._core, q[0], v[len(v) // 2], np.ones(6), 20000)
            for _ in range(repeats)]

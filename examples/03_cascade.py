@@ -21,6 +21,6 @@ move = np.array([0.5, -0.3, 0.4, 0.8, 0.6, -1.0])
 q, v = s[:, None] * move, ds[:, None] * move
 
 for vff in (0.0, 1.0):
-    result = simulate(robot, q, v_targets=v, options=SimulationOptions(velocity_feedforward=vff))
+    result = simulate(robot, None, q, v_targets=v, options=SimulationOptions(velocity_feedforward=vff))
     print(f"velocity feedforward {vff:g}: largest following error per axis [mrad]",
           (np.abs(result.following_error).max(axis=0) * 1e3).round(4))

@@ -128,3 +128,12 @@ def test_export_urdf(capsys, tmp_path):
 def yaml_links(text):
     import yaml
     return yaml.safe_load(text)["links"]
+
+
+def test_tune_and_axis_cli(capsys, tmp_path):
+    assert main(["axis", "comau-nj130", "--axis", "2", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "axis-2.json").read_text())
+    assert 0.38 < data["speed_step_without_filter"]["overshoot"] < 0.48
+    assert (tmp_path / "axis-2.png").stat().st_size > 20_000
+    code, _, err = run(capsys, "axis", "comau-nj130", "--axis", "7", "--out", str(tmp_path))
+    assert code == 2 and "--axis 7: must be 1 to 6" in err

@@ -74,8 +74,7 @@ def _rk4_energy_drift(robot, q, v, dt, seconds):
 
     x = np.concatenate([q, v])
     e0 = energy(x)
-    scale = dyn.energy(q, v)[0] + abs(dyn.energy(q, v)[1]) + 1.0
-    worst = 0.0
+    worst, kinetic = 0.0, 0.0
     for _ in range(int(round(seconds / dt))):
         k1 = f(x)
         k2 = f(x + 0.5 * dt * k1)
@@ -83,7 +82,10 @@ def _rk4_energy_drift(robot, q, v, dt, seconds):
         k4 = f(x + dt * k3)
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         worst = max(worst, abs(energy(x) - e0))
-    return worst / scale, x
+        kinetic = max(kinetic, dyn.energy(x[:6], x[6:])[0])
+    # Relative to the largest kinetic energy of the run: the energy that changes form, free of
+    # the arbitrary zero of the potential.
+    return worst / kinetic, x
 
 
 @pytest.mark.parametrize("robot_name", ["comau-nj130", "balanced"])
@@ -173,6 +175,19 @@ def test_friction_has_a_smooth_zero_crossing(puma):
             expected = d.friction.viscous * w + d.friction.coulomb * np.tanh(w / d.friction.smoothing_speed)
             assert friction[i] == pytest.approx(expected, rel=1e-9, abs=1e-12)
     assert np.abs(dyn.motor_torque(q, zero, zero) - dyn.holding_torque(q) / g).max() < 1e-12  # none at rest
+
+
+def test_stribeck_friction():
+    spec = yaml.safe_load((DATA / "puma560.yaml").read_text())
+    spec["dynamics"]["drives"][0]["friction"].update(stribeck=0.2, stribeck_speed=2.0, smoothing_speed=0.01)
+    dyn = Robot(parse_robot_spec(yaml.safe_dump(spec), "stribeck")).dynamics
+    q, zero = np.zeros(6), np.zeros(6)
+    g = dyn.drive.gear_ratio[0]
+    for w in (0.05, 1.0, 2.0, 10.0):  # motor speeds [rad/s]
+        v = np.r_[w / g, 0, 0, 0, 0, 0]
+        friction = (dyn.motor_torque(q, v, zero) - dyn.motor_torque(q, -v, zero))[0] / 2
+        expected = 1.48e-3 * w + (0.395 + 0.2 * np.exp(-(w / 2.0) ** 2)) * np.tanh(w / 0.01)
+        assert friction == pytest.approx(expected, rel=1e-9)
 
 
 def test_urdf_export_opens_in_pinocchio_with_the_same_dynamics(nj130, tmp_path):

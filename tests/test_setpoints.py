@@ -117,7 +117,11 @@ def test_random_lin_moves_keep_the_limits_and_arrive(offset, turn, speed):
     here = robot.fk(start)
     rz = Pose([0, 0, 0], Pose.from_xyzabc([0, 0, 0, 0, 0, turn], "paper").rotation)
     target = Pose(here.position + offset, (rz @ here).rotation)
-    plan = planner.plan([Lin(target)], start)
+    try:
+        plan = planner.plan([Lin(target)], start)
+    except ServoarmError as exc:  # lines through the wrist singularity are refused, saying so
+        assert "would jump" in str(exc) and "singularity" in str(exc)
+        return
     assert np.abs(plan.pose[-1] - target.matrix).max() < 1e-12
     pure_turn = np.linalg.norm(offset) <= 1e-12  # then s is the angle, under the orientation speed 1 rad/s
     assert plan.s_dot.max() <= (1.0 if pure_turn else speed) * (1 + 1e-9)
@@ -136,7 +140,7 @@ def test_a_move_too_fast_for_the_joints_is_slowed_or_refused(nj130):
 
 def test_unreachable_paths_are_refused(nj130):
     far = Pose(P1_POSE.position + [2.0, 0, 0], P1_POSE.rotation)
-    with pytest.raises(ServoarmError, match="no continuous IK solution"):
+    with pytest.raises(ServoarmError, match="no IK solution inside the joint limits .*beyond_reach.*leaves the workspace"):
         Planner(nj130).plan([Lin(far)], start_at_p1(nj130))
 
 

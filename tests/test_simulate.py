@@ -37,9 +37,9 @@ def test_consistent_preset_follows_the_rules():
     T_N = 3 * 125e-6 + 2 * 125e-6
     assert a.T_N == pytest.approx(T_N) and a.K_P == pytest.approx(J1 / (2 * T_N))
     assert a.T_n == pytest.approx(4 * T_N) and a.T_Gn == a.T_n and a.T_En == pytest.approx(4 * T_N)
-    assert a.K_v == pytest.approx(1 / (2 * (4 * T_N + 2 * 4e-3)))  # D = 0.707: formula 1
+    assert a.K_v == pytest.approx(1 / (2 * (4 * T_N + 1.5 * 4e-3)))  # D = 1/sqrt(2): formula 1
     m = tune_axis(J1, TIMES, "consistent", speed_rule="magnitude")
-    assert m.T_n is None and m.T_Gn == 0 and m.T_En == pytest.approx(2 * m.T_N, rel=1e-3)  # 4 * 0.707^2
+    assert m.T_n is None and m.T_Gn == 0 and m.T_En == pytest.approx(2 * m.T_N, rel=1e-12)
 
 
 def test_tune_cli_json(capsys):
@@ -68,10 +68,11 @@ def test_position_loop_at_damping_0707():
     from scipy.signal import lti, step
     _, y = step(lti([a.K_v], [a.T_x, 1, a.K_v]), T=t)
     assert y.max() - 1 == pytest.approx(0.0432, abs=0.001)
-    # ... the discrete cascade less: T_x lumps the inner loops' lag generously (4 T_N for a loop
-    # whose step reaches 100 % in about 7 T_N, and 2 T_Ax of dead time), so it is better damped.
+    # ... and so does the discrete cascade, whose lag T_x = T_En + 1.5 T_Ax lumps (a little
+    # less: the speed loop's equivalent 4 T_N is generous for a loop that reaches its setpoint
+    # in about 7 T_N).
     m = axis.position_step(a, J1, TIMES).metrics
-    assert 0 <= m.overshoot < 0.043 and m.settling_time < 0.1
+    assert 0.02 < m.overshoot < 0.05 and m.settling_time < 0.1
     f = axis.frequency_response(a, J1, TIMES)
     assert 60 < f.position_phase_margin < 75 and 30 < f.speed_phase_margin < 40  # SO: 36.9 deg without delays
 
@@ -99,21 +100,22 @@ def _smooth_move(robot, seconds=2.5, total=3.0):
 def test_integrator_error_is_below_a_micrometre_at_the_tcp(nj130):
     q, v, _ = _smooth_move(nj130)
     opts = dict(velocity_feedforward=1.0)
-    run = simulate(nj130, q, v_targets=v, options=SimulationOptions(**opts))
-    finer = simulate(nj130, q, v_targets=v, options=SimulationOptions(substeps=10, **opts))
+    run = simulate(nj130, None, q, v_targets=v, options=SimulationOptions(**opts))
+    finer = simulate(nj130, None, q, v_targets=v, options=SimulationOptions(substeps=10, **opts))
     gap = np.linalg.norm(nj130.fk_batch(run.q)[:, :3, 3] - nj130.fk_batch(finer.q)[:, :3, 3], axis=1)
     assert gap.max() < 1e-6
     assert np.abs(run.q[-1] - q[-1]).max() < 1e-3  # and it did follow the move
 
 
-def test_holding_settles_to_the_holding_torques(nj130):
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_holding_settles_to_the_holding_torques(nj130, integrator):
     q0 = np.array([0.2, 0.3, -0.2, 0.1, -0.5, 0.3])
-    res = simulate(nj130, np.tile(q0, (300, 1)), options=SimulationOptions(start_from_holding=False))
+    res = simulate(nj130, None, np.tile(q0, (500, 1)),
+                   options=SimulationOptions(start_from_holding=False, integrator=integrator))
     hold = nj130.dynamics.motor_holding_torque(q0)
-    assert np.abs(res.motor_torque[-1] - hold).max() < 2e-3  # Nm; friction's smooth zero crossing
-    assert np.abs(res.following_error[-1]).max() < 1e-7
-    sag = np.abs(res.following_error).max()
-    assert sag > 1e-4  # starting from zero torque, the robot first sagged
+    assert np.abs(res.motor_torque[-1] - hold).max() < 1e-6  # Nm
+    assert np.abs(res.following_error[-1]).max() < 1e-9
+    assert np.abs(res.following_error).max() > 1e-4  # starting from zero torque, the robot first sagged
 
 
 def _quintic_move(robot, seconds=1.0, total=1.3):
@@ -133,7 +135,7 @@ def test_feedforward_tracks_a_fast_move(nj130):
     errors = {}
     for name, kw in (("none", {}), ("speed", dict(velocity_feedforward=1.0)),
                      ("speed+torque", dict(velocity_feedforward=1.0, torque_feedforward=1.0, fine_interpolation=True))):
-        res = simulate(nj130, q, v_targets=v, a_targets=a, options=SimulationOptions(**kw))
+        res = simulate(nj130, None, q, v_targets=v, a_targets=a, options=SimulationOptions(**kw))
         errors[name] = np.abs(res.following_error).max()
     # Without feedforward the axes lag by v / K_v (tens of mrad); the speed feedforward takes
     # that away, the torque feedforward (with the speed setpoint interpolated) half of the rest.
@@ -143,9 +145,11 @@ def test_feedforward_tracks_a_fast_move(nj130):
 
 def test_explicit_current_loop_behaves_like_its_equivalent(nj130):
     q, v, _ = _smooth_move(nj130, seconds=1.0, total=1.5)
-    eq = simulate(nj130, q, v_targets=v, options=SimulationOptions(velocity_feedforward=1.0))
-    ex = simulate(nj130, q, v_targets=v, options=SimulationOptions(velocity_feedforward=1.0, current_model="explicit"))
-    assert np.abs(ex.q - eq.q).max() < 1e-3
+    eq = simulate(nj130, None, q, v_targets=v, options=SimulationOptions(velocity_feedforward=1.0))
+    ex = simulate(nj130, None, q, v_targets=v, options=SimulationOptions(velocity_feedforward=1.0, current_model="explicit"))
+    # The explicit loop, tuned by the magnitude optimum, is about as fast as the 2 T_si lag
+    # that stands for it: the joints move alike to a few microradians.
+    assert np.abs(ex.q - eq.q).max() < 2e-5
     assert not np.any(ex.saturation & _core.VOLTAGE_LIMIT)
 
 
@@ -153,10 +157,38 @@ def test_limits_are_flagged(nj130):
     q0 = np.zeros(6)
     far = np.tile(q0, (100, 1))
     far[1:, 0] = 1.0  # a 1 rad step on axis 1
-    res = simulate(nj130, far)
+    res = simulate(nj130, None, far)
     assert np.any(res.saturation[:, 0] & _core.TORQUE_LIMIT)
-    assert np.any(res.saturation[:, 0] & _core.SPEED_LIMIT) or np.abs(res.motor_speed[:, 0]).max() < 428.1
+    assert np.any(res.saturation[:, 0] & _core.SPEED_LIMIT)  # K_v * 1 rad * G1 is far above 428 rad/s
+    assert np.abs(res.speed_ref[:, 0]).max() <= nj130.dynamics.drive.max_speed[0]
     assert np.abs(res.motor_torque[:, 0]).max() <= nj130.dynamics.drive.max_torque[0] + 1e-9
+
+
+def test_feedforward_needs_its_targets(nj130):
+    q = np.zeros((5, 6))
+    with pytest.raises(ServoarmError, match="velocity_feedforward needs v_targets"):
+        simulate(nj130, None, q, SimulationOptions(velocity_feedforward=1.0))
+    with pytest.raises(ServoarmError, match="torque_feedforward needs v_targets and a_targets"):
+        simulate(nj130, None, q, SimulationOptions(torque_feedforward=1.0), v_targets=q)
+    with pytest.raises(ServoarmError, match="outside its range"):
+        simulate(nj130, None, np.full((5, 6), 3.0))
+    with pytest.raises(ServoarmError, match=r"shape \(2, 5, 6\) is not \(N, 6\)"):
+        simulate(nj130, None, np.zeros((2, 5, 6)))
+    with pytest.raises(ServoarmError, match="log less often"):
+        simulate(nj130, None, q, SimulationOptions(settle_time=1e6))
+    with pytest.raises(ServoarmError, match="six AxisTuning"):
+        simulate(nj130, [1] * 6, q)
+
+
+def test_too_stiff_friction_is_refused():
+    import yaml
+    from servoarm.robot import Robot
+    from servoarm.robotfile import parse_robot_spec
+    spec = yaml.safe_load(open(__import__("servoarm.robot").robot.bundled_robot_files()["comau-nj130"]).read())
+    spec["dynamics"]["drives"][5]["friction"]["smoothing_speed"] = 1e-4
+    robot = Robot(parse_robot_spec(yaml.safe_dump(spec), "stiff"))
+    with pytest.raises(ServoarmError, match="axis 6: the gear friction is too stiff .* use substeps >= "):
+        simulate(robot, None, np.zeros((5, 6)))
 
 
 def test_divergence_stops_the_run_and_keeps_the_log():
@@ -167,7 +199,7 @@ def test_divergence_stops_the_run_and_keeps_the_log():
     q = np.tile(np.zeros(6), (200, 1))
     q[1:, 0] = 0.01
     with pytest.raises(SimulationDiverged) as info:
-        simulate(robot, q, tuning=bad)
+        simulate(robot, bad, q)
     assert "diverged at t = " in str(info.value) and "on axis" in str(info.value)
     partial = info.value.result
     assert 0 < len(partial.t) < 200 * 32 and np.all(np.isfinite(partial.q))
@@ -176,8 +208,8 @@ def test_divergence_stops_the_run_and_keeps_the_log():
 def test_bad_options_are_refused(nj130):
     q = np.zeros((3, 6))
     with pytest.raises(ServoarmError, match="integrator 'leapfrog' is unknown"):
-        simulate(nj130, q, options=SimulationOptions(integrator="leapfrog"))
+        simulate(nj130, None, q, options=SimulationOptions(integrator="leapfrog"))
     with pytest.raises(ServoarmError, match="substeps = 0"):
-        simulate(nj130, q, options=SimulationOptions(substeps=0))
+        simulate(nj130, None, q, options=SimulationOptions(substeps=0))
     with pytest.raises(ServoarmError, match="has no 'dynamics' block"):
-        simulate(__import__("servoarm.robot").robot.Robot.load("abb-irb2400"), q)
+        simulate(__import__("servoarm.robot").robot.Robot.load("abb-irb2400"), None, q)

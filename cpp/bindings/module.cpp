@@ -187,7 +187,8 @@ const double* optional_targets(const std::optional<JointArray>& a, std::size_t n
 }  // namespace
 
 NB_MODULE(_core, m) {
-    m.doc() = "servoarm C++ core: DH kinematics and inverse kinematics (SI units, DH joint angles).";
+    m.doc() = "servoarm C++ core: kinematics, IK, dynamics on Pinocchio, drive cascade and closed-loop simulator "
+              "(SI units, DH joint angles).";
 
     nb::class_<DHChain>(m, "DHChain")
         .def(nb::new_(&make_chain), "rows"_a, "base"_a, "tool"_a,
@@ -339,7 +340,9 @@ NB_MODULE(_core, m) {
     m.attr("TORQUE_LIMIT") = int(kTorqueLimit);
     m.attr("VOLTAGE_LIMIT") = int(kVoltageLimit);
     m.attr("SPEED_LIMIT") = int(kSpeedLimit);
-    m.def("simulate", [](Dynamics& dyn, const Rows& cascade, const JointArray& q_targets,
+    m.attr("JOINT_LIMIT") = int(kJointLimit);
+    m.def("simulate", [](Dynamics& dyn, const Rows& cascade, const Vector6d& lower, const Vector6d& upper,
+                         const JointArray& q_targets,
                          const std::optional<JointArray>& v_targets, const std::optional<JointArray>& a_targets,
                          double T_Ai, double T_An, double T_Ax, int integrator, int substeps, int log_every,
                          double settle_time, bool start_from_holding, bool fine_interpolation,
@@ -352,7 +355,7 @@ NB_MODULE(_core, m) {
               SimulationOptions opt{T_Ai, T_An, T_Ax, SimulationOptions::Integrator(integrator), substeps, log_every,
                                     settle_time, start_from_holding, fine_interpolation, torque_feedforward,
                                     speed_feedforward_lead, torque_feedforward_lead};
-              Simulator sim(dyn, cascades_from(cascade), opt);
+              Simulator sim(dyn, cascades_from(cascade), opt, make_limits(lower, upper));
               SimulationLog log;
               {
                   nb::gil_scoped_release release;
@@ -370,10 +373,11 @@ NB_MODULE(_core, m) {
               out["current"] = adopt(std::move(log.current), rows, kJoints);
               out["speed_ref"] = adopt(std::move(log.speed_ref), rows, kJoints);
               out["motor_speed"] = adopt(std::move(log.motor_speed), rows, kJoints);
+              out["torque_command"] = adopt(std::move(log.torque_command), rows, kJoints);
               out["saturation"] = adopt(std::move(log.saturation), rows, kJoints);
               out["error"] = log.error;
               return out;
-          }, "dynamics"_a, "cascade"_a, "q_targets"_a, "v_targets"_a.none(), "a_targets"_a.none(), "T_Ai"_a, "T_An"_a,
+          }, "dynamics"_a, "cascade"_a, "lower"_a, "upper"_a, "q_targets"_a, "v_targets"_a.none(), "a_targets"_a.none(), "T_Ai"_a, "T_An"_a,
           "T_Ax"_a, "integrator"_a = 0, "substeps"_a = 1, "log_every"_a = 1, "settle_time"_a = 0.0,
           "start_from_holding"_a = true, "fine_interpolation"_a = false, "torque_feedforward"_a = 0.0,
           "speed_feedforward_lead"_a = 0.0, "torque_feedforward_lead"_a = 0.0,

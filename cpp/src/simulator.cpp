@@ -26,8 +26,9 @@ struct CurrentRelaxation {
 
 }  // namespace
 
-Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>& axes, const SimulationOptions& options)
-    : dyn_(dynamics), axes_(axes), opt_(options) {
+Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>& axes, const SimulationOptions& options,
+                     const JointLimits& limits)
+    : dyn_(dynamics), axes_(axes), opt_(options), limits_(limits) {
     current_per_speed_ = whole_ratio(opt_.T_An, opt_.T_Ai, "the speed sample time");
     speed_per_position_ = whole_ratio(opt_.T_Ax, opt_.T_An, "the position sample time");
     if (opt_.substeps < 1 || opt_.log_every < 1) throw std::invalid_argument("substeps and log_every must be >= 1");
@@ -42,6 +43,18 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
         if (!(c.K_m > 0.0)) throw std::invalid_argument("axis " + std::to_string(j + 1) + ": K_m must be > 0");
         axes_[j].speed.T = opt_.T_An;
         axes_[j].current.T = opt_.T_Ai;
+        // Explicit Euler on the friction law is stable for h * slope / inertia < 2; the rotor
+        // inertia bounds the axis' inertia at the motor shaft from below.
+        const Drive& d = dynamics.drives()[j];
+        const GearFriction& f = d.friction;
+        const double slope = f.viscous + (f.coulomb + f.stribeck) / f.smoothing_speed;
+        const double h = opt_.T_Ai / opt_.substeps;
+        if (d.rotor_inertia > 0.0 && h * slope / d.rotor_inertia > 1.0)
+            throw std::invalid_argument(
+                "axis " + std::to_string(j + 1) + ": the gear friction is too stiff for the step of " + std::to_string(h) +
+                " s (slope " + std::to_string(slope) + " Nm s/rad over rotor inertia " + std::to_string(d.rotor_inertia) +
+                " kg m^2); use substeps >= " + std::to_string(int(std::ceil(opt_.T_Ai * slope / d.rotor_inertia))) +
+                " or a larger smoothing_speed");
     }
 }
 
@@ -58,7 +71,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
     SimulationLog log;
     const std::size_t capacity = speed_ticks / opt_.log_every + 1;
     for (auto* channel : {&log.q, &log.v, &log.a, &log.q_ref, &log.following_error, &log.motor_torque, &log.current,
-                          &log.speed_ref, &log.motor_speed})
+                          &log.speed_ref, &log.motor_speed, &log.torque_command})
         channel->resize(capacity * kJoints);
     log.t.resize(capacity);
     log.saturation.resize(capacity * kJoints);
@@ -143,9 +156,11 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                     log.motor_torque[c] = axes_[j].current.K_m * current[j];
                     log.speed_ref[c] = speed_ref[j];
                     log.motor_speed[c] = motor_speed[j];
+                    log.torque_command[c] = torque_active[j];
+                    const bool outside = q[j] < limits_.lower[j] || q[j] > limits_.upper[j];
                     log.saturation[c] = (axes_[j].speed.saturated ? kTorqueLimit : 0) |
                                         (axes_[j].current.saturated ? kVoltageLimit : 0) |
-                                        (axes_[j].position.saturated ? kSpeedLimit : 0);
+                                        (axes_[j].position.saturated ? kSpeedLimit : 0) | (outside ? kJointLimit : 0);
                 }
                 ++row;
             }
@@ -162,13 +177,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
             // The speed controller's output of one T_An ago takes effect now.
             torque_active = torque_pending;
             for (int j = 0; j < kJoints; ++j) {
-                SpeedController& sc = axes_[j].speed;
-                double m = sc.update(speed_ref[j], motor_speed[j]) + ff_active[j];
-                if (sc.torque_limit > 0.0 && std::abs(m) > sc.torque_limit) {
-                    m = std::copysign(sc.torque_limit, m);
-                    sc.saturated = true;
-                }
-                torque_pending[j] = m;
+                torque_pending[j] = axes_[j].speed.update(speed_ref[j], motor_speed[j], ff_active[j]);
                 if (axes_[j].current.model == CurrentLoop::kEquivalent) input[j] = torque_active[j] / axes_[j].current.K_m;
             }
         }

@@ -46,14 +46,20 @@ class StepMetrics:
 
 
 def step_metrics(t: np.ndarray, y: np.ndarray, final: float, start_time: float = 0.0) -> StepMetrics:
+    """Metrics of a response y(t) to a step to `final` at start_time; NaN where the response
+    does not get there within the record (no rise to 90 %, or no settling to 2 %)."""
     y = np.asarray(y, float) / final
     after = t >= start_time
     t, y = t[after] - start_time, y[after]
-    rise_lo = t[np.argmax(y >= 0.1)]
-    rise_hi = t[np.argmax(y >= 0.9)]
+    reached = lambda level: t[np.argmax(y >= level)] if np.any(y >= level) else np.nan  # noqa: E731
     outside = np.flatnonzero(np.abs(y - 1.0) > 0.02)
-    settling = t[outside[-1] + 1] if len(outside) and outside[-1] + 1 < len(t) else (t[0] if not len(outside) else np.nan)
-    return StepMetrics(float(max(y.max() - 1.0, 0.0)), float(rise_hi - rise_lo), float(settling))
+    if not len(outside):
+        settling = 0.0
+    elif outside[-1] + 1 < len(t):
+        settling = t[outside[-1] + 1]
+    else:
+        settling = np.nan
+    return StepMetrics(float(max(y.max() - 1.0, 0.0)), float(reached(0.9) - reached(0.1)), float(settling))
 
 
 @dataclass(frozen=True)
@@ -66,8 +72,8 @@ class Response:
 
 def _run(tuning: AxisTuning, J: float, times: SampleTimes, q, v, options: SimulationOptions):
     robot = rigid_axes(J, times)
-    return simulate(robot, np.c_[q, np.zeros((len(q), 5))], [tuning] * 6, v_targets=np.c_[v, np.zeros((len(v), 5))],
-                    options=options)
+    return simulate(robot, [tuning] * 6, np.c_[q, np.zeros((len(q), 5))], options,
+                    v_targets=np.c_[v, np.zeros((len(v), 5))])
 
 
 def speed_step(tuning: AxisTuning, J: float, times: SampleTimes, with_filter: bool = True,
@@ -149,20 +155,28 @@ def frequency_response(tuning: AxisTuning, J: float, times: SampleTimes, w=None)
     return FrequencyResponse(w, L_speed, L_pos, pm_n, wc_n, pm_x, wc_x)
 
 
-def plot_axis_analysis(tuning: AxisTuning, J: float, times: SampleTimes, title: str = ""):
+def position_step_duration(tuning: AxisTuning) -> float:
+    """A record long enough for the position step to settle [s]: about ten times 1/K_v."""
+    return max(0.3, 10.0 / tuning.K_v)
+
+
+def plot_axis_analysis(tuning: AxisTuning, J: float, times: SampleTimes, title: str = "", steps: dict | None = None):
     """A matplotlib Figure: speed steps with and without filter, position step, ramp following
-    error, and the Bode plot of both open loops (labelled units)."""
+    error, and the Bode plot of both open loops (labelled units). `steps` may hand in the
+    responses already simulated ("speed_step_without_filter", "speed_step", "position_step")."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    steps = steps or {}
     fig, ax = plt.subplots(2, 3, figsize=(15, 8))
     for with_filter, style in ((False, "--"), (True, "-")):
-        r = speed_step(tuning, J, times, with_filter)
+        r = steps.get("speed_step" if with_filter else "speed_step_without_filter") or speed_step(tuning, J, times,
+                                                                                                  with_filter)
         ax[0, 0].plot(r.t * 1e3, r.y, style, label=f"{'with' if with_filter else 'without'} T_Gn: "
                       f"overshoot {r.metrics.overshoot:.1%}")
     ax[0, 0].set(title="speed step (speed loop)", xlabel="t [ms]", ylabel="motor speed [rad/s]")
-    r = position_step(tuning, J, times)
+    r = steps.get("position_step") or position_step(tuning, J, times, duration=position_step_duration(tuning))
     ax[0, 1].plot(r.t * 1e3, r.y * 1e3, label=f"overshoot {r.metrics.overshoot:.1%}, "
                   f"settling {r.metrics.settling_time * 1e3:.0f} ms")
     ax[0, 1].plot(r.t * 1e3, r.reference * 1e3, ":", label="target")

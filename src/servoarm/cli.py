@@ -34,8 +34,19 @@ def _add_joint_arguments(p) -> None:
 
 def _joints_from(args, robot) -> np.ndarray:
     """The DH joint vector [rad] that the arguments of _add_joint_arguments give."""
-    q = np.array(args.q) / (DEG if args.deg else 1.0)
+    q = robot.checked_joints(np.array(args.q) / (DEG if args.deg else 1.0), "q", single=True)
     return robot.dh_from_controller(q) if args.controller else q
+
+
+def _json_safe(value):
+    """NaN and infinities (which JSON lacks) as null."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
 
 
 def _output_folder(path) -> Path:
@@ -130,7 +141,7 @@ def cmd_holding(args) -> int:
             raise ServoarmError(f"--payload {args.payload!r}: must be a mass >= 0 kg")
         dyn.set_payload(Body.point_mass(args.payload, robot.tool[:3, 3]))  # a point mass at the TCP
     joint = dyn.holding_torque(q)
-    motor = joint / dyn.drive.gear_ratio
+    motor = dyn.motor_holding_torque(q)
     current = dyn.motor_current(motor)
     if args.json:
         _print_json({"robot": robot.name, "joints": q.tolist(), "payload_kg": args.payload,
@@ -203,7 +214,10 @@ def cmd_axis(args) -> int:
     tuning = tune_robot(robot, args.preset, args.damping)[args.axis - 1]
     times = robot.dynamics.sample_times
     out = _output_folder(args.out)
-    settle = max(0.3, 10.0 / tuning.K_v)  # the position step needs about 5 time constants 1/K_v
+    settle = single.position_step_duration(tuning)
+    if settle > 60.0:
+        raise ServoarmError(f"the position loop (K_v = {tuning.K_v:.4g} 1/s) needs {settle:.0f} s to settle; "
+                            "choose a smaller --damping")
     steps = {"speed_step_without_filter": single.speed_step(tuning, tuning.J, times, with_filter=False),
              "speed_step": single.speed_step(tuning, tuning.J, times),
              "position_step": single.position_step(tuning, tuning.J, times, duration=settle)}
@@ -214,8 +228,9 @@ def cmd_axis(args) -> int:
                "position_loop": {"phase_margin_deg": freq.position_phase_margin,
                                  "crossover_rad_s": freq.position_crossover}}
     stem = out / f"axis-{args.axis}"
-    write_text_atomically(stem.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
-    fig = single.plot_axis_analysis(tuning, tuning.J, times, f"{robot.name} axis {args.axis}, preset {args.preset}")
+    write_text_atomically(stem.with_suffix(".json"), json.dumps(_json_safe(summary), indent=2) + "\n")
+    fig = single.plot_axis_analysis(tuning, tuning.J, times, f"{robot.name} axis {args.axis}, preset {args.preset}",
+                                    steps)
     save_figure(fig, stem.with_suffix(".png"), dpi=90)
     for name, r in steps.items():
         m = r.metrics

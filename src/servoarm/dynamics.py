@@ -79,8 +79,14 @@ class Dynamics:
 
     def set_payload(self, payload: Body | None) -> None:
         """Mount a payload (a Body in the flange frame, DH frame 6), or remove it with None."""
-        if payload is not None and not (np.isfinite(payload.mass) and payload.mass >= 0):
-            raise ServoarmError(f"payload mass {payload.mass!r} kg must be finite and non-negative")
+        if payload is not None:
+            com, inertia = np.asarray(payload.com, float), np.asarray(payload.inertia, float)
+            if not (np.isfinite(payload.mass) and payload.mass >= 0):
+                raise ServoarmError(f"payload mass {payload.mass!r} kg must be finite and non-negative")
+            if com.shape != (3,) or inertia.shape != (3, 3) or not (np.all(np.isfinite(com)) and np.all(np.isfinite(inertia))):
+                raise ServoarmError("payload: the centre of mass (3,) [m] and inertia (3, 3) [kg m^2] must be finite")
+            if np.abs(inertia - inertia.T).max() > 1e-12 or np.linalg.eigvalsh(inertia).min() < -1e-12:
+                raise ServoarmError("payload: the inertia tensor must be symmetric and positive semi-definite")
         self.payload = payload
         self._core.set_payload((payload or Body.point_mass(0.0)).row())
 
@@ -102,6 +108,7 @@ class Dynamics:
         return self._core.holding_torque(q)
 
     def balancer_torque(self, q) -> np.ndarray:
+        """Torque [Nm] of the spring balancer on each joint at q [rad] (only axis 2 is non-zero)."""
         return self._core.balancer_torque(q)
 
     def energy(self, q, v) -> tuple[float, float]:

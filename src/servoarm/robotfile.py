@@ -191,7 +191,7 @@ class FrictionSpec(_Strict):
     coulomb: NonNegative = 0.0
     stribeck: NonNegative = 0.0
     stribeck_speed: Positive = 1.0
-    smoothing_speed: Positive = 0.01
+    smoothing_speed: Positive = 0.1
 
 
 class MotorCircuitSpec(_Strict):

@@ -545,14 +545,27 @@ class Planner:
             poses = segment.path.poses(s)
             q, branch, status, solved = self.robot._ik.track(np.ascontiguousarray(poses), segment.q_start, self.max_step)
             if solved < len(poses):
-                pose = Pose.from_matrix(poses[solved]).xyzabc("paper").round(6).tolist()
-                raise ServoarmError(f"move {segment.index + 1} at t = {t[solved]:.4f} s (s = {s[solved]:.6g}): no "
-                                    f"continuous IK solution inside the joint limits for {pose} (paper angle set); "
-                                    "the path leaves the workspace or needs a configuration change")
+                raise ServoarmError(self._tracking_failure(segment, t[solved], s[solved], poses[solved],
+                                                           q[solved - 1] if solved else segment.q_start))
             qd, qdd, qddd = _derivatives(q, self.T)
             out = dict(q=q, qd=qd, qdd=qdd, qddd=qddd, pose=poses, branch=branch, status=status)
         out.update(t=t, s=s, s_dot=sd, s_ddot=sdd, move=np.full(len(t), segment.index))
         return out
+
+    def _tracking_failure(self, segment: _Segment, t: float, s: float, pose: np.ndarray, q_prev: np.ndarray) -> str:
+        """Why the IK could not follow the path at this sample."""
+        where = f"move {segment.index + 1} at t = {t:.4f} s (s = {s:.6g})"
+        shown = Pose.from_matrix(pose).xyzabc("paper").round(6).tolist()
+        result = self.robot.ik(pose, reference=q_prev)
+        nearest = result.nearest()
+        if nearest is None:
+            return (f"{where}: the pose {shown} (paper angle set) has no IK solution inside the joint limits "
+                    f"({result.reach}): the path leaves the workspace")
+        jump = np.abs(nearest.joints - q_prev)
+        j = int(np.argmax(jump))
+        why = f" ({', '.join(nearest.flags)})" if nearest.flags else ""
+        return (f"{where}: joint {self.robot.joint_names[j]} would jump by {np.degrees(jump[j]):.2f} deg in one "
+                f"sample to follow the path{why}; it passes (near) a singularity or needs a configuration change")
 
     def _joint_limit_factor(self, index: int, piece: dict, exact_scaling: bool = True) -> float:
         """How many times the move must be slowed down (1: not at all); with "refuse" an error.

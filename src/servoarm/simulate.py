@@ -1,6 +1,6 @@
 """The closed-loop simulation: six drive cascades against the multi-body model (C++).
 
-    result = simulate(robot, q_targets)          # targets (N, 6) [rad] at T_Ax
+    result = simulate(robot, None, q_targets)    # default controllers; targets (N, 6) [rad] at T_Ax
 
 Units: s, rad, rad/s, rad/s^2, Nm, A. Joint quantities are DH joint angles; speed_ref and
 motor_speed are motor-side speeds [rad/s] (q_motor = gear_ratio * q_joint).
@@ -8,6 +8,7 @@ motor_speed are motor-side speeds [rad/s] (q_motor = gear_ratio * q_joint).
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Literal, Optional
 
@@ -56,7 +57,7 @@ class SimulationOptions:
             raise ServoarmError(f"current_model {self.current_model!r} is unknown; allowed: equivalent, explicit")
         for name in ("substeps", "log_every"):
             value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
                 raise ServoarmError(f"{name} = {value!r}: must be a whole number >= 1")
         for name in ("velocity_feedforward", "torque_feedforward"):
             value = getattr(self, name)
@@ -94,16 +95,21 @@ def cascade_table(robot, tuning: list[AxisTuning], options: SimulationOptions) -
         current = ([1.0, d.torque_constant, t.T_Ei, c.resistance, c.inductance, c.back_emf_constant,
                     c.inductance / (3.0 * times.current), c.inductance / c.resistance, c.voltage_limit]
                    if explicit else [0.0, d.torque_constant, t.T_Ei, 0, 0, 0, 0, 0, 0])
-        rows.append([t.K_v, options.velocity_feedforward, d.max_speed, t.K_P, t.T_n or 0.0, t.T_Gn, d.max_torque,
+        # The torque limit: the motor's, or what its current limit allows.
+        torque_limit = min(d.max_torque, d.torque_constant * d.max_current)
+        rows.append([t.K_v, options.velocity_feedforward, d.max_speed, t.K_P, t.T_n or 0.0, t.T_Gn, torque_limit,
                      *current])
     return np.array(rows, float)
 
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """Log arrays: t (n,) [s]; per axis (n, 6): q, v, a, q_ref, following_error (q_ref - q) [rad,
-    rad/s, rad/s^2]; motor_torque [Nm], current [A]; speed_ref, motor_speed (motor side, rad/s);
-    saturation (bits TORQUE_LIMIT, VOLTAGE_LIMIT, SPEED_LIMIT of servoarm._core)."""
+    """Log arrays: t (n,) [s]; per axis (n, 6): q, v [rad, rad/s]; a [rad/s^2], the acceleration
+    of the integration step that ended at t (0 at t = 0); q_ref, the target at t (linear between
+    its samples) and following_error = q_ref - q [rad]; motor_torque = K_m i [Nm], current [A];
+    torque_command, the speed controller's output [Nm]; speed_ref, the position controller's
+    motor speed setpoint before the filter, and motor_speed, measured from the encoder [rad/s];
+    saturation (bits TORQUE_LIMIT, VOLTAGE_LIMIT, SPEED_LIMIT, JOINT_LIMIT of servoarm._core)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -115,6 +121,7 @@ class SimulationResult:
     current: np.ndarray
     speed_ref: np.ndarray
     motor_speed: np.ndarray
+    torque_command: np.ndarray
     saturation: np.ndarray
     tuning: list
 
@@ -127,29 +134,55 @@ class SimulationDiverged(ServoarmError):
         self.result = result
 
 
-def simulate(robot, q_targets, tuning: Optional[list[AxisTuning]] = None, v_targets=None, a_targets=None,
-             options: SimulationOptions = SimulationOptions()) -> SimulationResult:
-    """Run the closed loop on joint targets q_targets (N, 6) [rad] sampled at the robot's T_Ax,
-    starting at rest at the first target. `tuning`: per-axis controller parameters (default:
-    the ``consistent`` preset at the zero pose). v_targets, a_targets (N, 6): target speeds and
-    accelerations for the feedforward."""
+MAX_LOG_ROWS = 20_000_000  # about 10 GB of log at 11 channels of 6 doubles
+
+
+def simulate(robot, controllers: Optional[list[AxisTuning]], targets, options: SimulationOptions = SimulationOptions(),
+             v_targets=None, a_targets=None) -> SimulationResult:
+    """Run the closed loop on joint targets (N, 6) [rad] sampled at the robot's T_Ax, starting at
+    rest at the first target. controllers: the per-axis tuning (None: the ``consistent`` preset at
+    the zero pose). v_targets, a_targets (N, 6) [rad/s, rad/s^2]: the targets' speeds and
+    accelerations, which the speed and torque feedforward need."""
     dyn = robot.require_dynamics()
+    if not isinstance(options, SimulationOptions):
+        raise ServoarmError(f"options: {type(options).__name__} given, a SimulationOptions is needed")
     options.check()
-    tuning = tuning if tuning is not None else tune_robot(robot, "consistent")
-    if len(tuning) != 6:
-        raise ServoarmError(f"tuning: {len(tuning)} axes given, 6 needed")
-    q = np.ascontiguousarray(robot.checked_joints(q_targets, "q_targets").reshape(-1, 6))
-    extra = [None if x is None else np.ascontiguousarray(robot.checked_joints(x, name).reshape(-1, 6))
-             for x, name in ((v_targets, "v_targets"), (a_targets, "a_targets"))]
+    tuning = controllers if controllers is not None else tune_robot(robot, "consistent")
+    if len(tuning) != 6 or not all(isinstance(t, AxisTuning) for t in tuning):
+        raise ServoarmError("controllers: six AxisTuning (servoarm.tuning) are needed, one per axis")
+    arrays = []
+    for x, name in ((targets, "targets"), (v_targets, "v_targets"), (a_targets, "a_targets")):
+        if x is None:
+            arrays.append(None)
+            continue
+        a = robot.checked_joints(x, name)
+        if a.ndim != 2:
+            raise ServoarmError(f"{name}: shape {a.shape} is not (N, 6)")
+        arrays.append(np.ascontiguousarray(a))
+    q, v, a = arrays
+    if options.velocity_feedforward > 0 and v is None:
+        raise ServoarmError("velocity_feedforward needs v_targets (the target speeds)")
+    if options.torque_feedforward > 0 and (v is None or a is None):
+        raise ServoarmError("torque_feedforward needs v_targets and a_targets (the target speeds and accelerations)")
+    outside = ~robot.within_limits(q)
+    if np.any(outside):
+        k = int(np.argmax(outside))
+        j = int(np.argmax((q[k] < robot.lower - 1e-9) | (q[k] > robot.upper + 1e-9)))
+        raise ServoarmError(f"targets: sample {k} puts joint {robot.joint_names[j]} at {np.degrees(q[k, j]):.3f} deg, "
+                            f"outside its range [{np.degrees(robot.lower[j]):.3f}, {np.degrees(robot.upper[j]):.3f}] deg")
     times = dyn.sample_times
+    rows = ((len(q) - 1) * times.position + options.settle_time) / times.speed / options.log_every
+    if rows > MAX_LOG_ROWS:
+        raise ServoarmError(f"the log would hold {rows:.3g} samples (more than {MAX_LOG_ROWS:.0e}); "
+                            "log less often with log_every, or simulate a shorter time")
     speed_lead, torque_lead = feedforward_leads(times, tuning, options.fine_interpolation)
     speed_lead = speed_lead if options.speed_feedforward_lead is None else options.speed_feedforward_lead
     torque_lead = torque_lead if options.torque_feedforward_lead is None else options.torque_feedforward_lead
     try:
-        log = _core.simulate(dyn._core, cascade_table(robot, tuning, options), q, *extra, times.current, times.speed,
-                             times.position, INTEGRATORS[options.integrator], options.substeps, options.log_every,
-                             options.settle_time, options.start_from_holding, options.fine_interpolation,
-                             options.torque_feedforward, speed_lead, torque_lead)
+        log = _core.simulate(dyn._core, cascade_table(robot, tuning, options), robot.lower, robot.upper, q, v, a,
+                             times.current, times.speed, times.position, INTEGRATORS[options.integrator],
+                             options.substeps, options.log_every, options.settle_time, options.start_from_holding,
+                             options.fine_interpolation, options.torque_feedforward, speed_lead, torque_lead)
     except ValueError as exc:
         raise ServoarmError(str(exc)) from None
     error = log.pop("error")

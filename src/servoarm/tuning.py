@@ -74,8 +74,8 @@ def tune_axis(J: float, times: SampleTimes, preset: str = "consistent", damping:
         raise ServoarmError(f"speed rule {speed_rule!r} is unknown; allowed: {', '.join(SPEED_RULES)}")
     if not (math.isfinite(J) and J > 0):
         raise ServoarmError(f"inertia J = {J!r} kg m^2 must be positive")
-    if damping is not None and not (math.isfinite(damping) and damping > 0):
-        raise ServoarmError(f"--damping {damping!r}: must be a positive number")
+    if damping is not None and not (math.isfinite(damping) and 1e-3 <= damping <= 1e3):
+        raise ServoarmError(f"damping {damping!r}: must lie in [0.001, 1000]")
     T_Ai, T_An, T_Ax = times.current, times.speed, times.position
     rules, notes = {}, []
 
@@ -102,8 +102,9 @@ def tune_axis(J: float, times: SampleTimes, preset: str = "consistent", damping:
         rules["T_Gn"] = "none (no zero to cancel)"
 
     if preset == "paper" or speed_rule == "magnitude":
-        T_En = 4 * SPEED_LOOP_DAMPING ** 2 * T_N
-        rules["T_En"] = f"4 D^2 T_N with D = {SPEED_LOOP_DAMPING} (= 2 T_N, the magnitude-optimum equivalent)"
+        D_n = SPEED_LOOP_DAMPING if preset == "paper" else 1 / math.sqrt(2)  # the paper writes 0.707
+        T_En = 4 * D_n ** 2 * T_N
+        rules["T_En"] = f"4 D^2 T_N with D = {D_n:.6g} (2 T_N, the magnitude-optimum equivalent)"
         if speed_rule == "symmetrical":
             notes.append(f"T_En = 2 T_N = {T_En:.4g} s understates the lag of the symmetrical-optimum loop with "
                          f"its setpoint filter, whose first-order equivalent is 4 T_N = {4 * T_N:.4g} s")
@@ -118,8 +119,8 @@ def tune_axis(J: float, times: SampleTimes, preset: str = "consistent", damping:
                      f"= {T_Gn + T_En + 1.5 * T_Ax:.4g} s, the textbook T_En + 2 T_Ax = {T_En + 2 * T_Ax:.4g} s")
         D = PAPER_POSITION_DAMPING if damping is None else damping
     else:
-        T_x = T_En + 2 * T_Ax
-        rules["T_x"] = "T_En + T_Ax (dead time) + T_Ax/2 (hold) + T_Ax/2 (measurement)"
+        T_x = T_En + 1.5 * T_Ax
+        rules["T_x"] = "T_En + T_Ax (dead time) + T_Ax/2 (hold; the angle is sampled, not averaged)"
         D = 1 / math.sqrt(2) if damping is None else damping
     K_v = 1 / (4 * D ** 2 * T_x)
     rules["K_v"] = f"1 / (4 D^2 T_x) with damping D = {D:g}"

@@ -7,6 +7,9 @@ frame 6), the TCP and a payload are fixed links. URDF joint angles are then the 
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr  # user text in the file is escaped
 
@@ -40,13 +43,28 @@ def _inertial(body: Body, placement: np.ndarray) -> str:
             f'iyz="{_num(i[1, 2])}" izz="{_num(i[2, 2])}"/></inertial>')
 
 
+def _breaks_triangle_inequality(body: Body) -> bool:
+    moments = np.linalg.eigvalsh(body.inertia)
+    return bool(np.any(2 * moments > moments.sum() * (1 + 1e-9)))
+
+
 def urdf_text(robot: Robot) -> str:
-    """The robot as URDF text: DH joint angles, SI units; inertias if the robot has dynamics."""
+    """The robot as URDF text: DH joint angles, SI units; inertias if the robot has dynamics.
+
+    MuJoCo loads only physically consistent inertias (each principal moment at most the sum of
+    the other two) and moving links with mass; the file says so in a comment where it matters."""
     dyn = robot.dynamics
     fixed = [robot.chain.link(i, 0.0) for i in range(6)]  # DH row i at theta = 0
     lines = ['<?xml version="1.0"?>', f"<robot name={quoteattr(robot.name)}>",
              f"  <!-- {escape(robot.description)}; written by servoarm from {escape(robot.source)} -->",
              '  <link name="base_link"/>']
+    if dyn is None:
+        lines.insert(3, "  <!-- no inertial data: simulators such as MuJoCo need masses for the moving links -->")
+    else:
+        odd = [i + 1 for i, body in enumerate(dyn.links) if _breaks_triangle_inequality(body)]
+        if odd:
+            lines.insert(3, f"  <!-- the inertias of links {odd} break the triangle inequality: MuJoCo refuses them "
+                            "unless its compiler balances them (balanceinertia) -->")
     for i in range(6):
         inertial = _inertial(dyn.links[i], fixed[i]) if dyn else ""
         lines.append(f'  <link name="link_{i + 1}">{inertial}</link>')
@@ -86,8 +104,11 @@ def link_bodies_from_urdf(robot: Robot, path, angles: str = "dh") -> list[Body]:
 
     if angles not in ("dh", "controller"):
         raise ServoarmError(f"angles {angles!r} is unknown; allowed: dh, controller")
+    if not Path(path).is_file():
+        raise ServoarmError(f"{path}: no such URDF file")
     try:
-        model = pin.buildModelFromUrdf(str(path))
+        with _quiet_stderr():  # urdfdom prints its complaints; the error below says what matters
+            model = pin.buildModelFromUrdf(str(path))
     except (ValueError, RuntimeError, OSError) as exc:
         raise ServoarmError(f"{path}: cannot read URDF ({exc})") from None
     revolute = [j for j in model.joints[1:] if j.shortname() in ("JointModelRZ", "JointModelRevoluteUnaligned",
@@ -110,5 +131,22 @@ def link_bodies_from_urdf(robot: Robot, path, angles: str = "dh") -> list[Body]:
     for i in range(6):
         x = transforms[0][i]
         inertia = pin.SE3(x[:3, :3], x[:3, 3]).act(model.inertias[i + 1])
+        if not inertia.mass > 0:
+            raise ServoarmError(f"{path}: the links that joint {i + 1} ({model.names[i + 1]}) moves have no mass "
+                                "(no <inertial> data)")
         bodies.append(Body(float(inertia.mass), np.array(inertia.lever), np.array(inertia.inertia)))
     return bodies
+
+
+@contextlib.contextmanager
+def _quiet_stderr():
+    """Silence what C++ libraries write to file descriptor 2."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)

@@ -26,7 +26,7 @@ struct PositionController {
 };
 
 /// Speed PI controller in velocity form with a PT1 setpoint filter (T_Gn), a torque limit and
-/// anti-windup by keeping the clamped output.
+/// anti-windup: the PI part keeps what remains of the clamped total after the feedforward.
 struct SpeedController {
     double K_P = 0.0;           ///< [Nm s/rad]
     double T_n = 0.0;           ///< reset time [s]; 0 = no integral action (P only)
@@ -37,7 +37,7 @@ struct SpeedController {
     // State.
     double filtered = 0.0;  ///< filtered setpoint [rad/s]
     double error = 0.0;     ///< last control error [rad/s]
-    double output = 0.0;    ///< last (clamped) torque [Nm]
+    double output = 0.0;    ///< last PI part of the (clamped) torque [Nm]
     bool saturated = false; ///< the last output hit the torque limit
 
     void reset(double speed, double torque) {
@@ -47,15 +47,18 @@ struct SpeedController {
         saturated = false;
     }
 
-    double update(double w_ref, double w) {
+    /// The torque command [Nm] for setpoint w_ref and measured speed w [rad/s], with a torque
+    /// feedforward [Nm] added before the limit.
+    double update(double w_ref, double w, double feedforward = 0.0) {
         filtered = T_Gn > 0.0 ? filtered + (1.0 - std::exp(-T / T_Gn)) * (w_ref - filtered) : w_ref;
         const double e = filtered - w;
         // Velocity form: the P part acts on the change of the error, the I part on the error.
-        double m = T_n > 0.0 ? output + K_P * ((e - error) + (T / T_n) * e) : K_P * e;
+        const double pi = T_n > 0.0 ? output + K_P * ((e - error) + (T / T_n) * e) : K_P * e;
+        double m = pi + feedforward;
         saturated = torque_limit > 0.0 && std::fabs(m) > torque_limit;
         if (saturated) m = std::copysign(torque_limit, m);
         error = e;
-        output = m;
+        output = m - feedforward;
         return m;
     }
 };

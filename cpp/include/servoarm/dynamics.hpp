@@ -28,7 +28,7 @@ struct GearFriction {
     double coulomb = 0.0;          ///< [Nm]
     double stribeck = 0.0;         ///< extra breakaway torque [Nm]
     double stribeck_speed = 1.0;   ///< [rad/s]
-    double smoothing_speed = 0.01; ///< width of the smooth zero crossing [rad/s]
+    double smoothing_speed = 0.1;  ///< width of the smooth zero crossing [rad/s]
 
     /// Friction torque [Nm] at motor speed w [rad/s].
     double torque(double w) const;

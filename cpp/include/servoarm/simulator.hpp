@@ -12,6 +12,7 @@
 
 #include "servoarm/drive.hpp"
 #include "servoarm/dynamics.hpp"
+#include "servoarm/ik.hpp"
 
 namespace servoarm {
 
@@ -24,9 +25,10 @@ struct AxisCascade {
 struct SimulationOptions {
     enum Integrator { kEuler = 0, kRK4 = 1 };
     double T_Ai = 125e-6, T_An = 125e-6, T_Ax = 4e-3;  ///< sample times [s]
-    /// kEuler: semi-implicit Euler for the mechanics (one ABA per step); kRK4: classic
-    /// Runge-Kutta (four). The current is integrated exactly in both, and the mechanics see its
-    /// mean over each step.
+    /// kEuler: semi-implicit Euler for the mechanics (one ABA per step), which sees the mean
+    /// current over each step; kRK4: classic Runge-Kutta (four), with the current at the stage
+    /// times. The current is integrated exactly in both (for the explicit loop with the back-EMF
+    /// of the step's start).
     Integrator integrator = kEuler;
     int substeps = 1;                ///< integration steps per T_Ai
     int log_every = 1;               ///< log every n-th speed-controller sample
@@ -45,27 +47,33 @@ struct SimulationOptions {
 };
 
 /// Bits of SimulationLog::saturation, per axis and sample.
-enum Saturation : std::uint8_t { kTorqueLimit = 1, kVoltageLimit = 2, kSpeedLimit = 4 };
+enum Saturation : std::uint8_t { kTorqueLimit = 1, kVoltageLimit = 2, kSpeedLimit = 4, kJointLimit = 8 };
 
 /// The log: `samples` rows; per-axis channels are (samples, 6), row-major.
 struct SimulationLog {
     std::size_t samples = 0;
     std::vector<double> t;                // [s]
-    std::vector<double> q, v, a;          // joint angle, speed, acceleration [rad, rad/s, rad/s^2]
-    std::vector<double> q_ref;            // joint target in use [rad]
+    std::vector<double> q, v;             // joint angle and speed [rad, rad/s]
+    std::vector<double> a;                // joint acceleration of the step that ended at t (0 at t = 0) [rad/s^2]
+    std::vector<double> q_ref;            // the target at t, linear between its samples [rad]
     std::vector<double> following_error;  // q_ref - q [rad]
     std::vector<double> motor_torque;     // K_m i [Nm]
     std::vector<double> current;          // [A]
-    std::vector<double> speed_ref;        // motor speed setpoint after the filter [rad/s]
-    std::vector<double> motor_speed;      // measured motor speed [rad/s]
+    std::vector<double> speed_ref;        // motor speed setpoint from the position controller, before the filter [rad/s]
+    std::vector<double> motor_speed;      // measured motor speed (encoder difference) [rad/s]
+    std::vector<double> torque_command;   // the speed controller's output, feedforward included [Nm]
     std::vector<std::uint8_t> saturation; // Saturation bits
     std::string error;                    // empty, or why the run stopped early (the log goes up to then)
 };
 
 class Simulator {
 public:
-    /// Throws std::invalid_argument if the sample times are not whole multiples of each other.
-    Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>& axes, const SimulationOptions& options);
+    /// Throws std::invalid_argument if the sample times are not whole multiples of each other,
+    /// or if an axis' friction is too stiff for the integration step (its Coulomb law's slope
+    /// over the rotor inertia times the step must stay below 1: more substeps, or a wider smooth
+    /// zero crossing). Joint angles outside `limits` are flagged kJointLimit, not stopped.
+    Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>& axes, const SimulationOptions& options,
+              const JointLimits& limits);
 
     /// Run with joint targets (n, 6) at T_Ax [rad] and, optionally (may be null), their speeds
     /// [rad/s] and accelerations [rad/s^2] for the feedforward. Starts at rest at the first
@@ -77,6 +85,7 @@ private:
     Dynamics& dyn_;
     std::array<AxisCascade, kJoints> axes_;
     SimulationOptions opt_;
+    JointLimits limits_;
     int current_per_speed_ = 1, speed_per_position_ = 1;
 };
 

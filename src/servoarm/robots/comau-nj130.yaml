@@ -3,7 +3,7 @@
 format: servoarm-robot/1
 name: comau-nj130
 description: Comau NJ 130-2.0 (NJ130 2.05), 130 kg payload, 2050 mm reach
-units: {length: m, angle: deg}   # every angle in this file is in degrees (speeds in deg/s, ...)
+units: {length: m, angle: deg}   # angles in degrees (joint speeds in deg/s, ...); the dynamics block is SI (rad/s)
 
 kinematics:
   # Table 3 of the paper, with the theta_2 offset of -90 deg that puts the zero pose of
@@ -82,9 +82,9 @@ dynamics:
     - {gear_ratio: 222.9961, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 428.1, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 0.82, voltage_limit: 390}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
     - {gear_ratio: 182.916, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 351.2, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 0.82, voltage_limit: 390}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
     - {gear_ratio: 179.549, rotor_inertia: 2.0e-3, torque_constant: 1.23, max_current: 30, max_torque: 36.9, max_speed: 344.7, circuit: {resistance: 0.6, inductance: 6.0e-3, back_emf_constant: 0.82, voltage_limit: 390}, friction: {viscous: 1.0e-3, coulomb: 0.3}}
-    - {gear_ratio: 37.152, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 123.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.4, voltage_limit: 390}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
-    - {gear_ratio: 34.4473, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 114.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.4, voltage_limit: 390}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
-    - {gear_ratio: 80, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 15, max_torque: 9.0, max_speed: 321.1, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.4, voltage_limit: 390}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 37.152, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 20, max_torque: 12.0, max_speed: 123.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.4, voltage_limit: 390}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 34.4473, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 20, max_torque: 12.0, max_speed: 114.2, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.4, voltage_limit: 390}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
+    - {gear_ratio: 80, rotor_inertia: 3.0e-4, torque_constant: 0.6, max_current: 20, max_torque: 12.0, max_speed: 321.1, circuit: {resistance: 2.0, inductance: 10.0e-3, back_emf_constant: 0.4, voltage_limit: 390}, friction: {viscous: 2.0e-4, coulomb: 0.1}}
 
 sources:
   kinematics: paper, Table 3; the same lengths as RoboDK's NJ 130-2.0 model (comau-nj130-data.md 2.1)
