@@ -201,7 +201,7 @@ def report(cpp: dict, py: dict, loop: dict, plan: dict, n: int, repeats: int, co
     lines += [
         "",
         f"Answers checked: servoarm returned {py['servoarm_branches']:,} branches that reach the pose, "
-        f"{py['servoarm_failures']} of them off by more than {POSE_TOL_M:g} m.",
+        f"{py['servoarm_failures']} of them off by more than {POSE_TOL_M:g} m or rad.",
     ]
     if py.get("peer"):
         lines.append(f"Peer: {py['peer']} (Rust, `Robot.reach`, all 8 branches, threads=1), "

@@ -23,4 +23,6 @@ def test_benchmark_smoke(tmp_path):
     assert proc.returncode == 0, proc.stderr
     text = out.read_text()
     assert "IK, all 8 branches per pose, C++ loop" in text
-    assert " 0 of them off by more than 1e-09 m or rad" in text  # servoarm's answers are all right
+    servoarm_line = next(line for line in text.splitlines() if line.startswith("Answers checked: servoarm"))
+    assert " 0 of them off by more than 1e-09 m or rad" in servoarm_line  # servoarm's answers are all right
+    assert "planning and IK of the whole move" in text and "one control step" in text
