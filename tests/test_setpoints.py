@@ -140,7 +140,7 @@ def test_a_move_too_fast_for_the_joints_is_slowed_or_refused(nj130):
 
 def test_unreachable_paths_are_refused(nj130):
     far = Pose(P1_POSE.position + [2.0, 0, 0], P1_POSE.rotation)
-    with pytest.raises(ServoarmError, match="no IK solution inside the joint limits .*beyond_reach.*leaves the workspace"):
+    with pytest.raises(ServoarmError, match=r"is out of reach \(beyond_reach\): the path leaves the workspace"):
         Planner(nj130).plan([Lin(far)], start_at_p1(nj130))
 
 
@@ -201,7 +201,7 @@ def test_time_stamped_path_is_followed_as_stamped(nj130, tmp_path):
     here = nj130.fk(start)
     x, y, z = (float(v) for v in here.position)
     a, b, c = (repr(float(v)) for v in here.angles("paper"))
-    stamps = np.linspace(0, 1, 51)
+    stamps = np.linspace(0, 1, 251)  # every 4 ms, the sample time
     ys = y + 0.1 * (stamps - np.sin(2 * np.pi * stamps) / (2 * np.pi))  # starts and ends at rest
     rows = ["t_s,x_m,y_m,z_m,a_rad,b_rad,c_rad"] + [f"{float(t)!r},{x!r},{float(v)!r},{z!r},{a},{b},{c}"
                                                     for t, v in zip(stamps, ys)]
@@ -211,7 +211,7 @@ def test_time_stamped_path_is_followed_as_stamped(nj130, tmp_path):
     plan = Planner(nj130).plan([PathMove(poses, times)], start)
     assert plan.events == [] and plan.t[-1] == pytest.approx(1.0)
     for k in (50, 125, 250):  # samples at the stamps 0.2, 0.5 and 1.0 s
-        assert plan.pose[k, 1, 3] == pytest.approx(ys[int(round(plan.t[k] * 50))], abs=1e-12)
+        assert plan.pose[k, 1, 3] == pytest.approx(ys[k], abs=1e-12)
 
 
 @pytest.mark.parametrize("edit,needle", [
@@ -267,14 +267,17 @@ def test_blended_lins_round_the_corner_without_stopping(nj130):
     p = blend.pose[:, :3, 3]
     gap = np.linalg.norm(p - corner, axis=1)
     k = int(np.argmin(gap))
-    # A 90-degree corner blended with radius r passes it at r / (2 sqrt 2) (the Bezier's midpoint).
+    # A 90-degree corner blended with radius r passes it at r / (2 sqrt 2) (the Bezier's midpoint),
+    # at the speed whose centripetal acceleration v^2 kappa is half the limit (kappa = sqrt(2) / r).
+    kappa = np.sqrt(2) / 0.05
+    v_corner = min(0.3, np.sqrt(0.5 * 2.0 / kappa))
     assert gap[k] == pytest.approx(0.05 / (2 * np.sqrt(2)), abs=5e-4)
-    assert blend.s_dot[k] == pytest.approx(0.3) and blend.t[-1] < stop.t[-1]
-    # No jump in the TCP velocity: per sample it changes by at most the path acceleration (2 m/s^2)
-    # plus the centripetal v^2 kappa, kappa <= sqrt(2) / r for this Bezier.
+    assert blend.s_dot[k] == pytest.approx(v_corner, rel=1e-6)  # no stop at the corner
+    assert np.min(stop.s_dot[(stop.t > 0.5) & (stop.t < stop.t[-1] - 0.5)]) < 1e-3  # where the unblended one stops
+    # No jump in the TCP velocity: per sample it changes by at most the path acceleration plus the
+    # centripetal acceleration (at most half the limit), i.e. 1.5 times the limit of 2 m/s^2.
     v = np.diff(p, axis=0) / 4e-3
-    bound = (2.0 + 0.3**2 * np.sqrt(2) / 0.05) * 4e-3
-    assert np.linalg.norm(np.diff(v, axis=0), axis=1).max() < 1.05 * bound
+    assert np.linalg.norm(np.diff(v, axis=0), axis=1).max() < 1.5 * 2.0 * 4e-3 * (1 + 1e-3)
     assert np.abs(blend.pose[-1] - b.matrix).max() < 1e-12
     with pytest.raises(ServoarmError, match="exceeds half of a line"):
         planner.plan([Lin(a, blend=0.2), Lin(b)], start)

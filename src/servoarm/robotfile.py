@@ -26,8 +26,25 @@ Positive = Annotated[FiniteFloat, Field(gt=0)]
 _ANGLE_EXPRESSION = re.compile(r"^\s*(deg|rad)\(\s*([-+]?[0-9.]+(?:[eE][-+]?[0-9]+)?)\s*\)\s*$")
 
 
+MAGNITUDE_LIMIT = 1e9  # larger numbers in a robot or task file are no physical data (and overflow)
+
+
+def _check_magnitude(value):
+    if isinstance(value, float) and abs(value) > MAGNITUDE_LIMIT:
+        raise ValueError(f"{value!r} is beyond +-{MAGNITUDE_LIMIT:g}, no physical value")
+    if isinstance(value, list):
+        for v in value:
+            _check_magnitude(v)
+    return value
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _physical_magnitude(cls, value):
+        return _check_magnitude(value)
 
 
 class UnitsSpec(_Strict):

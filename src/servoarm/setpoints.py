@@ -89,7 +89,7 @@ def trapezoid_profile(length: float, v: float, a: float) -> Profile:
         return Profile(0.0, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1))
     v = min(v, np.sqrt(length * a))  # a triangle if the top speed is not reached
     t_acc = v / a
-    t_const = length / v - t_acc
+    t_const = max(length / v - t_acc, 0.0)
     s_acc = 0.5 * a * t_acc**2
     return Profile(float(length), np.array([t_acc, t_const, t_acc]), np.zeros(3), np.array([0.0, s_acc, length - s_acc]),
                    np.array([0.0, v, v]), np.array([a, 0.0, -a]))
@@ -175,16 +175,22 @@ class _CartesianPath:
     """Positions and rotations as functions of s in [0, length]."""
 
     length: float
-    angle: float  # total rotation [rad]; subclasses define poses(s) -> (N, 4, 4)
+    angle: float             # total rotation [rad]; subclasses define poses(s) -> (N, 4, 4)
+    angle_rate: float = 0.0  # the largest rotation per length on the path [rad/m]
+    curvature: float = 0.0   # the largest curvature of the path [1/m]
 
     def parameter_limits(self, limits: CartesianLimits, speed: Optional[float]) -> tuple[float, float, float]:
-        """Limits of s', s'', s''' from the Cartesian limits (s is arc length, or the angle)."""
-        v = min(limits.speed, speed) if speed else limits.speed
-        if self.length <= 1e-12:  # a pure reorientation: s is the angle
-            scale = limits.orientation_speed / v
+        """Limits of the derivatives of s (speed, acceleration, jerk) from the Cartesian limits
+        (s is arc length, or the angle): the path speed, the orientation speed on the
+        fastest-turning stretch, and on curves half the acceleration limit for v^2 kappa."""
+        if self.length <= 1e-12:  # a pure reorientation: s is the angle, scaled like the path
+            scale = limits.orientation_speed / limits.speed
             return limits.orientation_speed, limits.acceleration * scale, limits.jerk * scale
-        if self.angle > 0:
-            v = min(v, limits.orientation_speed * self.length / self.angle)
+        v = min(limits.speed, speed) if speed else limits.speed
+        if self.angle_rate > 0:
+            v = min(v, limits.orientation_speed / self.angle_rate)
+        if self.curvature > 0:
+            v = min(v, float(np.sqrt(0.5 * limits.acceleration / self.curvature)))
         return v, limits.acceleration, limits.jerk
 
 
@@ -193,6 +199,7 @@ class _LinPath(_CartesianPath):
         self.p0, self.p1, self.r0, self.r1 = start.position, end.position, start.rotation, end.rotation
         self.length = float(np.linalg.norm(self.p1 - self.p0))
         self.angle = float(rotation_angle(self.r0, self.r1))
+        self.angle_rate = self.angle / self.length if self.length > 1e-12 else 0.0
 
     def poses(self, s):
         total = self.length if self.length > 1e-12 else self.angle
@@ -216,10 +223,12 @@ class _CircPath(_CartesianPath):
         def angle_of(p):
             d = p - centre
             return np.arctan2(d @ self.w, d @ self.u) % (2 * np.pi)
-        self.sweep = float(angle_of(c)) or 2 * np.pi
+        self.sweep = float(angle_of(c))
         self.length = self.radius * self.sweep
         self.r0, self.r1 = start.rotation, end.rotation
         self.angle = float(rotation_angle(self.r0, self.r1))
+        self.angle_rate = self.angle / self.length
+        self.curvature = 1.0 / self.radius
 
     def poses(self, s):
         f = np.clip(s / self.length, 0, 1)
@@ -261,11 +270,12 @@ class _BlendedPath(_CartesianPath):
             else:
                 entry_point, entry_rot = b, rots[i]
         self.pieces = []
-        offset = 0.0
+        offset, rates, curvatures = 0.0, [], []
         for kind, data in pieces:
             if kind == "line":
                 length = float(np.linalg.norm(data[1] - data[0]))
                 self.pieces.append((kind, data, offset, length, None))
+                rates.append(rotation_angle(data[2], data[3]) / length if length > 0 else 0.0)
             else:  # arc length of the Bezier from a dense table, inverted with a spline
                 from scipy.interpolate import CubicSpline
                 u = np.linspace(0, 1, 2001)
@@ -274,9 +284,15 @@ class _BlendedPath(_CartesianPath):
                 arc = np.concatenate([[0.0], np.cumsum((speed[1:] + speed[:-1]) / 2 * np.diff(u))])
                 length = float(arc[-1])
                 self.pieces.append((kind, data, offset, length, CubicSpline(arc, u)))
+                second = 2 * (p2 - 2 * p1 + p0)  # constant; the curvature is |B' x B''| / |B'|^3
+                first = 2 * (1 - u)[:, None] * (p1 - p0) + 2 * u[:, None] * (p2 - p1)
+                curvatures.append(float(np.max(np.linalg.norm(np.cross(first, second), axis=1) / speed**3)))
+                rates.append(rotation_angle(data[3], data[4]) / length)
             offset += length
         self.length = offset
         self.angle = float(sum(rotation_angle(r0, r1) for r0, r1 in zip(rots[:-1], rots[1:])))
+        self.angle_rate = max(rates)
+        self.curvature = max(curvatures, default=0.0)
         self.end_rotation = rots[-1]
 
     def poses(self, s):
@@ -348,15 +364,15 @@ class Plan:
         return BRANCH_FLAGS[self.branch]
 
 
-def _derivatives(q: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # noqa: D401
-    """Speeds, accelerations and jerks of samples q (N, 6) every T [s] by central differences
-    (second order inside, first order at the ends)."""
-    if len(q) < 2:
-        z = np.zeros_like(q)
-        return z, z, z
-    qd = np.gradient(q, T, axis=0)
-    qdd = np.gradient(qd, T, axis=0)
-    return qd, qdd, np.gradient(qdd, T, axis=0)
+def _derivatives(q: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Speeds, accelerations and jerks of samples q (N, 6) every T [s] of a move that starts and
+    ends at rest, by the narrowest central differences (second order), with the rest before and
+    after as padding."""
+    x = np.concatenate([q[:1], q[:1], q, q[-1:], q[-1:]])
+    qd = (x[3:-1] - x[1:-3]) / (2 * T)
+    qdd = (x[3:-1] - 2 * x[2:-2] + x[1:-3]) / T**2
+    qddd = (x[4:] - 2 * x[3:-1] + 2 * x[1:-3] - x[:-4]) / (2 * T**3)
+    return qd, qdd, qddd
 
 
 @dataclass(frozen=True)
@@ -368,10 +384,20 @@ class _BlendedLins:
     dwell: float
 
 
+MOVE_TYPES = (Lin, Circ, Ptp, PathMove)
+
+
 def _group_blends(moves: Sequence) -> list:
-    """The moves with each run of LINs that blend into a following LIN made one move."""
+    """(index of the first move, move) pairs, each run of LINs that blend into a following LIN
+    made one move."""
+    if len(moves) == 0:
+        raise ServoarmError("no moves to plan")
     out, run = [], []
     for i, move in enumerate(moves):
+        if not isinstance(move, MOVE_TYPES):
+            raise ServoarmError(f"move {i + 1}: {type(move).__name__} is no move (Lin, Circ, Ptp, PathMove)")
+        if not (isinstance(move.dwell, (int, float)) and np.isfinite(move.dwell) and move.dwell >= 0):
+            raise ServoarmError(f"move {i + 1}: dwell {move.dwell!r} s must be >= 0")
         blend = getattr(move, "blend", 0.0)
         if not (np.isfinite(blend) and blend >= 0):
             raise ServoarmError(f"move {i + 1}: blend radius {blend!r} m must be >= 0")
@@ -383,10 +409,10 @@ def _group_blends(moves: Sequence) -> list:
             run.append(move)
             if blend == 0:
                 speeds = [m.speed for m in run if m.speed is not None]
-                out.append(_BlendedLins(tuple(run), min(speeds) if speeds else None, run[-1].dwell))
+                out.append((i + 1 - len(run), _BlendedLins(tuple(run), min(speeds) if speeds else None, run[-1].dwell)))
                 run = []
             continue
-        out.append(move)
+        out.append((i, move))
     if run:
         raise ServoarmError(f"move {len(moves)}: the last move cannot blend (it has no successor)")
     return out
@@ -409,13 +435,25 @@ class _Segment:
         return self.t_start + self.profile.duration
 
 
+class _TrackingJump(ServoarmError):
+    """The IK would jump between two samples: the move passes (near) a singularity too fast."""
+
+
+MAX_SAMPLES = 5_000_000  # setpoints of one plan (5.5 hours at 4 ms)
+
+
+def joint_jerk_limits(robot: Robot) -> np.ndarray:
+    """The robot's joint jerk limits [rad/s^3], or, where its file has none, the acceleration
+    limit reached in 50 ms."""
+    return robot.jerk if robot.jerk is not None else robot.acceleration / 0.05
+
+
 class Planner:
     """Plans a sequence of moves for one robot, sampled every T_Ax of its drives (4 ms if none).
 
     on_joint_limit: "slow" stretches a move in time (its profile limits scaled down) until no
-    joint speed, acceleration or jerk limit is broken; "refuse" raises an error that names the
-    joint, the limit and the place on the path. A robot without jerk limits gets, for the joint
-    check and PTP, its acceleration limit reached in 50 ms.
+    joint speed, acceleration or jerk limit is broken and the IK can follow it; "refuse" raises
+    an error that names the joint, the limit and the place on the path.
     """
 
     def __init__(self, robot: Robot, limits: CartesianLimits = CartesianLimits(), profile: str = "ruckig",
@@ -428,11 +466,11 @@ class Planner:
             raise ServoarmError(f"robot {robot.name}: planning needs the analytic IK ({robot.analytic_ik_reason})")
         for name in ("speed", "acceleration", "jerk", "orientation_speed"):
             value = getattr(limits, name)
-            if not (np.isfinite(value) and value > 0):
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise ServoarmError(f"Cartesian limit {name} = {value!r} must be positive")
         self.robot, self.limits, self.profile, self.on_joint_limit = robot, limits, profile, on_joint_limit
         self.T = robot.dynamics.sample_times.position if robot.dynamics else 4e-3
-        self.jerk = robot.jerk if robot.jerk is not None else robot.acceleration / 0.05
+        self.jerk = joint_jerk_limits(robot)
         # A joint step beyond four samples at full speed means the IK left the continuous branch.
         self.max_step = float(4 * np.max(robot.velocity) * self.T)
 
@@ -441,40 +479,50 @@ class Planner:
         q_now = self.robot.checked_joints(start, "start", single=True)
         if not np.all(self.robot.within_limits(q_now)):
             raise ServoarmError(f"start joints {np.degrees(q_now).round(3).tolist()} deg are outside the joint limits")
-        segments, samples, events, t0 = [], [], [], 0.0
-        for index, move in enumerate(_group_blends(moves)):
+        grouped = _group_blends(moves)
+        samples, events, t0 = [], [], 0.0
+        for number, (index, move) in enumerate(grouped):
+            last = number == len(grouped) - 1
             slow = 1.0
-            for attempt in range(6):
+            for attempt in range(8):
                 segment = self._segment(index, move, t0, q_now, slow)
-                grid = np.arange(np.ceil(t0 / self.T - 1e-9), np.floor(segment.t_end / self.T + 1e-9) + 1) * self.T
-                piece = self._sample(segment, np.append(grid, segment.t_end))  # and its exact end
+                # The grid points of this move and of its dwell (and, for the last, one at its end).
+                end = segment.t_end + move.dwell
+                k1 = np.ceil(end / self.T - 1e-9) if last else np.floor(end / self.T + 1e-9)
+                k0 = np.ceil(t0 / self.T - 1e-9)
+                if k1 - k0 > MAX_SAMPLES:
+                    raise ServoarmError(f"move {index + 1}: {k1 - k0:.3g} setpoints (more than {MAX_SAMPLES:.0e}); "
+                                        "it lasts too long at this sample time")
+                try:
+                    piece = self._sample(segment, np.arange(k0, k1 + 1) * self.T)
+                except _TrackingJump as exc:
+                    if self.on_joint_limit == "refuse" or attempt == 7:
+                        raise ServoarmError(str(exc)) from None
+                    slow *= 2.0
+                    continue
                 factor = self._joint_limit_factor(index, piece, exact_scaling=attempt == 0)
                 if factor == 1.0:
                     break
                 slow *= factor
             else:
-                raise ServoarmError(f"move {index + 1}: slowing it down did not keep the joint limits")
+                raise ServoarmError(f"move {index + 1}: slowing it down {slow:.3g} times did not keep the joint limits")
             if slow > 1.0:
                 events.append(f"move {index + 1} slowed down {slow:.3f} times to keep the joint limits")
-            segments.append(segment)
-            t0 = segment.t_end + move.dwell
-            q_now = piece["q"][-1]
-        t = np.arange(0, np.ceil(t0 / self.T - 1e-9) + 1) * self.T
-        owner = np.clip(np.searchsorted([s.t_start for s in segments], t + 1e-12, side="right") - 1, 0, None)
-        for k, segment in enumerate(segments):
-            samples.append(self._sample(segment, t[owner == k]))
+            samples.append(piece)
+            q_now = self._end_joints(segment, piece)
+            t0 = end
         return self._assemble(samples, events)
 
     def _segment(self, index, move, t0, q_start, slow) -> _Segment:
-        if not (np.isfinite(move.dwell) and move.dwell >= 0):
-            raise ServoarmError(f"move {index + 1}: dwell {move.dwell!r} s must be >= 0")
         if isinstance(move, Ptp):
+            if (move.to is None) == (move.joints is None):
+                raise ServoarmError(f"move {index + 1}: a Ptp needs either 'to' (a Pose) or 'joints'")
             q_end = (self.robot.checked_joints(move.joints, f"move {index + 1} joints", single=True)
-                     if move.joints is not None else self._nearest(move.to, q_start, index))
+                     if move.joints is not None else self._in_configuration(move.to, q_start, index))
             if not np.all(self.robot.within_limits(q_end)):
                 raise ServoarmError(f"move {index + 1}: target joints {np.degrees(q_end).round(3).tolist()} deg are "
                                     "outside the joint limits")
-            if not (np.isfinite(move.speed_factor) and 0 < move.speed_factor <= 1):
+            if not (isinstance(move.speed_factor, (int, float)) and 0 < move.speed_factor <= 1):
                 raise ServoarmError(f"move {index + 1}: speed_factor {move.speed_factor!r} must lie in (0, 1]")
             delta = q_end - q_start
             span = np.abs(delta)
@@ -488,84 +536,126 @@ class Planner:
                 profile = make_profile(self.profile, 0.0, 1.0, 1.0, 1.0)
             return _Segment(index, profile, t0, move.dwell, q_start, delta=delta)
         start = self.robot.fk(q_start)
-        if isinstance(move, PathMove) and move.times is not None:
-            return _Segment(index, self._stamped_profile(index, move, start, slow), t0, move.dwell, q_start,
-                            path=_PolylinePath(move.poses))
-        if isinstance(move, _BlendedLins):
+        for target in ([m.to for m in move.lins] if isinstance(move, _BlendedLins) else
+                       [move.to] if isinstance(move, (Lin, Circ)) else []):
+            if not isinstance(target, Pose):
+                raise ServoarmError(f"move {index + 1}: 'to' must be a Pose, not {type(target).__name__}")
+            reach = self.robot.ik(target).reach
+            if reach != "reachable":
+                raise ServoarmError(f"move {index + 1}: the target {target.xyzabc('paper').round(6).tolist()} (paper "
+                                    f"angle set) is out of reach ({reach})")
+        speed = move.speed
+        if speed is not None and not (isinstance(speed, (int, float)) and np.isfinite(speed) and speed > 0):
+            raise ServoarmError(f"move {index + 1}: speed {speed!r} m/s must be positive")
+        if isinstance(move, PathMove):
+            poses = self.robot._poses(move.poses)
+            if move.times is not None:
+                return _Segment(index, self._stamped_profile(index, poses, move.times, start, slow), t0, move.dwell,
+                                q_start, path=_PolylinePath(poses))
+            gap = start.distance(Pose.from_matrix(poses[0]))
+            if gap[0] <= 1e-9:  # the path begins at the TCP: do not count its first pose twice
+                poses = poses[1:]
+            path = _PolylinePath(np.concatenate([start.matrix[None], poses]))
+        elif isinstance(move, _BlendedLins):
             path = _BlendedPath(start, [m.to for m in move.lins], [m.blend for m in move.lins])
         elif isinstance(move, Lin):
             path = _LinPath(start, move.to)
-        elif isinstance(move, Circ):
-            path = _CircPath(start, move.via, move.to)
-        elif isinstance(move, PathMove):
-            path = _PolylinePath(np.concatenate([start.matrix[None], move.poses]))
         else:
-            raise ServoarmError(f"move {index + 1}: {type(move).__name__} is no move (Lin, Circ, Ptp, PathMove)")
-        if move.speed is not None and not (np.isfinite(move.speed) and move.speed > 0):
-            raise ServoarmError(f"move {index + 1}: speed {move.speed!r} m/s must be positive")
-        v, a, j = path.parameter_limits(self.limits, move.speed)
+            via = np.asarray(move.via, float)
+            if via.shape != (3,) or not np.all(np.isfinite(via)):
+                raise ServoarmError(f"move {index + 1}: the CIRC's via point must be 3 finite values [m]")
+            path = _CircPath(start, via, move.to)
+        v, a, j = path.parameter_limits(self.limits, speed)
         length = path.length if path.length > 1e-12 else path.angle
         return _Segment(index, make_profile(self.profile, length, v / slow, a / slow**2, j / slow**3), t0, move.dwell,
                         q_start, path=path)
 
     @staticmethod
-    def _stamped_profile(index, move: PathMove, start: Pose, slow: float) -> Profile:
+    def _stamped_profile(index, poses: np.ndarray, times, start: Pose, slow: float) -> Profile:
         """A time-stamped path is followed as stamped (stretched by `slow`): constant speed between
-        the stamps. It must begin at the current pose, at time 0."""
-        times = np.asarray(move.times, float) - move.times[0]
-        first = Pose.from_matrix(move.poses[0])
-        gap = start.distance(first)
+        the stamps, its first stamp at the start of the move. It must begin at the current pose."""
+        times = np.asarray(times, float)
+        if times.shape != (len(poses),) or len(poses) < 2:
+            raise ServoarmError(f"move {index + 1}: a time-stamped path needs at least 2 poses, each with a time")
+        if not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
+            raise ServoarmError(f"move {index + 1}: the time stamps must be finite and increase")
+        gap = start.distance(Pose.from_matrix(poses[0]))
         if gap[0] > 1e-6 or gap[1] > 1e-6:
             raise ServoarmError(f"move {index + 1}: the time-stamped path starts {gap[0]:.3g} m and {gap[1]:.3g} rad "
                                 "away from the TCP; move there first (a LIN to its first pose)")
-        path = _PolylinePath(move.poses)
+        path = _PolylinePath(poses)
         durations = np.diff(times) * slow
         return Profile(path.length, durations, np.zeros(len(durations)), path.s_points[:-1],
                        np.diff(path.s_points) / durations, np.zeros(len(durations)))
 
-    def _nearest(self, pose: Pose, q_ref, index):
-        sol = self.robot.ik(pose, reference=q_ref).nearest()
+    def _in_configuration(self, pose: Pose, q_ref, index):
+        """The IK of a PTP target in the configuration of q_ref (its ARM, ELBOW, FLIP), nearest."""
+        if not isinstance(pose, Pose):
+            raise ServoarmError(f"move {index + 1}: 'to' must be a Pose, not {type(pose).__name__}")
+        here = self.robot.ik_batch(self.robot.fk(q_ref).matrix[None], q_ref)
+        flags = BRANCH_FLAGS[int(np.argmin(np.sum((here.q[0] - q_ref) ** 2, axis=1)))]
+        result = self.robot.ik(pose, reference=q_ref)
+        sol = result.select(*flags).nearest()
         if sol is None:
             raise ServoarmError(f"move {index + 1}: the target {pose.xyzabc('paper').round(6).tolist()} (paper angle "
-                                "set) has no IK solution inside the joint limits")
+                                f"set) has no IK solution in the configuration {tuple(int(x) for x in flags)} of the "
+                                "start inside the joint limits")
         return sol.joints
+
+    def _end_joints(self, segment: _Segment, piece: dict) -> np.ndarray:
+        """The joints at the move's exact end, continuing from its last sample."""
+        if segment.delta is not None:
+            return segment.q_start + segment.delta
+        before = piece["q"][piece["t"] <= segment.t_end + 1e-12][-1]
+        pose = segment.path.poses(np.array([segment.profile.length]))
+        q, _, _, solved = self.robot._ik.track(np.ascontiguousarray(pose), before, self.max_step)
+        return q[0] if solved else before
 
     def _sample(self, segment: _Segment, t: np.ndarray) -> dict:
         s, sd, sdd, sddd = segment.profile.sample(t - segment.t_start)
         if segment.delta is not None:
             d = segment.delta
             q = segment.q_start + s[:, None] * d
-            out = dict(q=q, qd=sd[:, None] * d, qdd=sdd[:, None] * d, qddd=sddd[:, None] * d,
-                       pose=self.robot.fk_batch(q) if len(t) else np.zeros((0, 4, 4)))
-            batch = self.robot.ik_batch(out["pose"], q) if len(t) else None
-            out["branch"] = (np.argmin(np.sum((batch.q - q[:, None]) ** 2, axis=2), axis=1).astype(np.uint8)
-                             if len(t) else np.zeros(0, np.uint8))
-            out["status"] = (batch.status[np.arange(len(t)), out["branch"]] if len(t) else np.zeros(0, np.uint8))
+            poses = self.robot.fk_batch(q)
+            batch = self.robot.ik_batch(poses, q)
+            branch = np.argmin(np.sum((batch.q - q[:, None]) ** 2, axis=2), axis=1).astype(np.uint8)
+            out = dict(q=q, qd=sd[:, None] * d, qdd=sdd[:, None] * d, qddd=sddd[:, None] * d, pose=poses,
+                       branch=branch, status=batch.status[np.arange(len(t)), branch], cartesian=np.zeros(len(t), bool))
         else:
             poses = segment.path.poses(s)
             q, branch, status, solved = self.robot._ik.track(np.ascontiguousarray(poses), segment.q_start, self.max_step)
             if solved < len(poses):
-                raise ServoarmError(self._tracking_failure(segment, t[solved], s[solved], poses[solved],
-                                                           q[solved - 1] if solved else segment.q_start))
+                self._tracking_failure(segment, t[solved], s[solved], poses[solved],
+                                       q[solved - 1] if solved else segment.q_start)
             qd, qdd, qddd = _derivatives(q, self.T)
-            out = dict(q=q, qd=qd, qdd=qdd, qddd=qddd, pose=poses, branch=branch, status=status)
+            out = dict(q=q, qd=qd, qdd=qdd, qddd=qddd, pose=poses, branch=branch, status=status,
+                       cartesian=np.ones(len(t), bool))
         out.update(t=t, s=s, s_dot=sd, s_ddot=sdd, move=np.full(len(t), segment.index))
         return out
 
-    def _tracking_failure(self, segment: _Segment, t: float, s: float, pose: np.ndarray, q_prev: np.ndarray) -> str:
-        """Why the IK could not follow the path at this sample."""
+    def _tracking_failure(self, segment: _Segment, t: float, s: float, pose: np.ndarray, q_prev: np.ndarray):
+        """Raise why the IK could not follow the path at this sample."""
         where = f"move {segment.index + 1} at t = {t:.4f} s (s = {s:.6g})"
         shown = Pose.from_matrix(pose).xyzabc("paper").round(6).tolist()
-        result = self.robot.ik(pose, reference=q_prev)
+        result = self.robot.ik(pose, reference=q_prev, include_unusable=True)
+        if result.reach != "reachable":
+            raise ServoarmError(f"{where}: the pose {shown} (paper angle set) is out of reach ({result.reach}): "
+                                "the path leaves the workspace")
+        continuous = min(result.solutions, key=lambda x: float(np.sum((x.joints - q_prev) ** 2)))
+        if "out_of_limits" in continuous.flags:
+            r = self.robot
+            j = int(np.argmax((continuous.joints < r.lower - 1e-9) | (continuous.joints > r.upper + 1e-9)))
+            raise ServoarmError(f"{where}: joint {r.joint_names[j]} would leave its range "
+                                f"[{np.degrees(r.lower[j]):.3f}, {np.degrees(r.upper[j]):.3f}] deg (at "
+                                f"{np.degrees(continuous.joints[j]):.3f} deg) to follow the path")
         nearest = result.nearest()
         if nearest is None:
-            return (f"{where}: the pose {shown} (paper angle set) has no IK solution inside the joint limits "
-                    f"({result.reach}): the path leaves the workspace")
+            raise ServoarmError(f"{where}: the pose {shown} (paper angle set) has no IK solution inside the joint limits")
         jump = np.abs(nearest.joints - q_prev)
         j = int(np.argmax(jump))
         why = f" ({', '.join(nearest.flags)})" if nearest.flags else ""
-        return (f"{where}: joint {self.robot.joint_names[j]} would jump by {np.degrees(jump[j]):.2f} deg in one "
-                f"sample to follow the path{why}; it passes (near) a singularity or needs a configuration change")
+        raise _TrackingJump(f"{where}: joint {self.robot.joint_names[j]} would jump by {np.degrees(jump[j]):.2f} deg in "
+                            f"one sample to follow the path{why}; it passes (near) a singularity too fast")
 
     def _joint_limit_factor(self, index: int, piece: dict, exact_scaling: bool = True) -> float:
         """How many times the move must be slowed down (1: not at all); with "refuse" an error.
@@ -573,14 +663,7 @@ class Planner:
         Slowing a smooth move down by f divides its speeds by f, accelerations by f^2 and jerks
         by f^3 (exact_scaling). At a corner of a path the sampled acceleration and jerk fall only
         with 1/f, so later attempts take the ratios as they are."""
-        r, q = self.robot, piece["q"]
-        inside = r.within_limits(q)
-        if not np.all(inside):
-            k = int(np.argmin(inside))
-            j = int(np.argmax((q[k] < r.lower - 1e-9) | (q[k] > r.upper + 1e-9)))
-            raise ServoarmError(f"move {index + 1} at t = {piece['t'][k]:.4f} s: joint {r.joint_names[j]} at "
-                                f"{np.degrees(q[k, j]):.3f} deg leaves its range [{np.degrees(r.lower[j]):.3f}, "
-                                f"{np.degrees(r.upper[j]):.3f}] deg")
+        r = self.robot
         ratios = [np.abs(piece["qd"]) / r.velocity, np.abs(piece["qdd"]) / r.acceleration,
                   np.abs(piece["qddd"]) / self.jerk]
         if exact_scaling:
@@ -602,16 +685,24 @@ class Planner:
 
     def _assemble(self, samples: list[dict], events: list[str]) -> Plan:
         data = {k: np.concatenate([p[k] for p in samples]) for k in samples[0]}
+        cartesian = data.pop("cartesian")
         plan = Plan(**data, events=events)
-        for name, bit in (("wrist", 1), ("shoulder", 2), ("elbow", 4)):
-            singular = np.flatnonzero(plan.status & bit)
-            if len(singular):
-                plan.events.append(f"{name} singularity on the path: {len(singular)} samples from t = "
-                                   f"{plan.t[singular[0]]:.4f} s")
+        # A singularity passed: sin(theta5 + offset5) or the elbow's measure changes sign between
+        # samples of a Cartesian move, or a sample lies on it.
+        theta5 = plan.q[:, 4] + self.robot.dh[4, 3]
+        crossing = np.flatnonzero(np.diff(np.sign(np.sin(theta5))) != 0)
+        near = np.flatnonzero(plan.status & 1)
+        for k in sorted(set(crossing[cartesian[crossing]].tolist()) | set(near[cartesian[near]].tolist())):
+            plan.events.append(f"wrist singularity (theta5 = 0) passed at t = {plan.t[k]:.4f} s in move {plan.move[k] + 1}")
+        for name, bit in (("shoulder", 2), ("elbow", 4)):
+            hit = np.flatnonzero((plan.status & bit) & cartesian)
+            if len(hit):
+                plan.events.append(f"{name} singularity on the path: {len(hit)} samples from t = "
+                                   f"{plan.t[hit[0]]:.4f} s in move {plan.move[hit[0]] + 1}")
         for k in np.flatnonzero(np.diff(plan.branch.astype(int)) != 0):
             before, after = BRANCH_FLAGS[plan.branch[k]], BRANCH_FLAGS[plan.branch[k + 1]]
-            plan.events.append(f"configuration change at t = {plan.t[k + 1]:.4f} s: (ARM, ELBOW, FLIP) "
-                               f"{tuple(int(x) for x in before)} -> {tuple(int(x) for x in after)}")
+            plan.events.append(f"configuration change at t = {plan.t[k + 1]:.4f} s in move {plan.move[k + 1] + 1}: "
+                               f"(ARM, ELBOW, FLIP) {tuple(int(x) for x in before)} -> {tuple(int(x) for x in after)}")
         return plan
 
 
@@ -623,7 +714,7 @@ def plot_joint_kinematics(plan: Plan, robot: Robot, title: str = ""):
     import matplotlib.pyplot as plt
 
     deg = 180 / np.pi
-    jerk = robot.jerk if robot.jerk is not None else robot.acceleration / 0.05
+    jerk = joint_jerk_limits(robot)
     rows = (("angle [deg]", plan.q, None), ("speed [deg/s]", plan.qd, robot.velocity),
             ("acceleration [deg/s^2]", plan.qdd, robot.acceleration), ("jerk [deg/s^3]", plan.qddd, jerk))
     fig, axes = plt.subplots(len(rows), 1, figsize=(11, 11), sharex=True)

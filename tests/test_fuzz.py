@@ -1,0 +1,113 @@
+"""Fault hunting: random damage to robot and task files may only give the documented error
+(ServoarmError with a message), never another exception, a crash or a NaN."""
+
+import copy
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from servoarm.errors import ServoarmError
+from servoarm.robot import Robot, bundled_robot_files
+from servoarm.robotfile import parse_robot_spec
+
+NJ130 = yaml.safe_load(open(bundled_robot_files()["comau-nj130"]).read())
+
+junk = st.one_of(st.none(), st.booleans(), st.text(max_size=8), st.floats(allow_nan=True, allow_infinity=True),
+                 st.integers(-10**6, 10**6), st.lists(st.floats(-1e3, 1e3), max_size=8), st.just({}),
+                 st.just([[1, 2], [3]]), st.sampled_from([-1, 0, 1e-300, 1e300, "deg(1)", "rad(x)"]))
+
+
+def paths(node, prefix=()):
+    """Every path to a value in a YAML tree."""
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from paths(v, prefix + (k,))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from paths(v, prefix + (i,))
+
+
+ALL_PATHS = [p for p in paths(NJ130) if p]
+
+
+def damaged(tree, path, value, delete):
+    tree = copy.deepcopy(tree)
+    node = tree
+    for key in path[:-1]:
+        node = node[key]
+    if delete:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return tree
+
+
+def check_robot(robot):
+    """A robot that loads must give finite answers."""
+    q = np.zeros(6)
+    assert np.all(np.isfinite(robot.fk(q).matrix))
+    result = robot.ik(robot.fk(q))
+    for s in result.solutions:
+        assert np.all(np.isfinite(s.joints))
+    if robot.dynamics is not None:
+        assert np.all(np.isfinite(robot.dynamics.holding_torque(q)))
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(ALL_PATHS), junk, st.booleans())
+def test_damaged_robot_files_give_only_clear_errors(path, value, delete):
+    text = yaml.safe_dump(damaged(NJ130, path, value, delete))
+    try:
+        robot = Robot(parse_robot_spec(text, "fuzz.yaml"), "fuzz.yaml")
+    except ServoarmError as exc:
+        assert str(exc).startswith("fuzz.yaml") or "robot" in str(exc) or str(exc)
+        return
+    check_robot(robot)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.binary(max_size=200))
+def test_random_bytes_as_a_robot_file(data):
+    with pytest.raises(ServoarmError):
+        Robot(parse_robot_spec(data.decode("utf-8", "replace"), "bytes.yaml"))
+
+
+TASK = {"format": "servoarm-task/1", "units": {"length": "m", "angle": "rad"}, "angle_set": "paper",
+        "start": {"pose": [1.3975, 0, 1.3469, 0, 1.5708, 0], "config": [-1, -1, 1]},
+        "limits": {"path_speed": 0.5, "path_acceleration": 2.0, "path_jerk": 20.0, "orientation_speed": 1.0},
+        "moves": [{"type": "lin", "to": [1.3975, 0.2, 1.3469, 0, 1.5708, 0], "blend": 0.05},
+                  {"type": "lin", "to": [1.2, 0.2, 1.3469, 0, 1.5708, 0]},
+                  {"type": "ptp", "joints": [0, 0, 0.3, 0, -0.3, 0]},
+                  {"type": "circ", "via": [1.3, 0.1, 1.4], "to": [1.2, 0.0, 1.45, 0, 1.5708, 0]}]}
+TASK_PATHS = [p for p in paths(TASK) if p]
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(st.sampled_from(TASK_PATHS), junk, st.booleans())
+def test_damaged_task_files_give_only_clear_errors(tmp_path, path, value, delete):
+    from servoarm.setpoints import Planner
+    from servoarm.task import read_task
+    robot = Robot.load("comau-nj130")
+    file = tmp_path / "task.yaml"
+    file.write_text(yaml.safe_dump(damaged(TASK, path, value, delete)))
+    try:
+        task = read_task(file, robot)
+        plan = Planner(robot, task.limits, task.spec.profile, task.spec.on_joint_limit).plan(task.moves, task.start)
+    except ServoarmError:
+        return
+    for name in ("q", "qd", "qdd", "qddd", "pose"):
+        assert np.all(np.isfinite(getattr(plan, name)))
+
+
+def test_the_undamaged_task_plans():
+    from servoarm.setpoints import Planner
+    from servoarm.task import Task, TaskSpec
+    robot = Robot.load("comau-nj130")
+    task = Task(TaskSpec.model_validate(TASK), robot)
+    plan = Planner(robot, task.limits).plan(task.moves, task.start)
+    assert len(plan.t) > 100
