@@ -140,8 +140,12 @@ def test_a_move_too_fast_for_the_joints_is_slowed_or_refused(nj130):
 
 def test_unreachable_paths_are_refused(nj130):
     far = Pose(P1_POSE.position + [2.0, 0, 0], P1_POSE.rotation)
-    with pytest.raises(ServoarmError, match=r"is out of reach \(beyond_reach\): the path leaves the workspace"):
+    with pytest.raises(ServoarmError, match=r"move 1: the target .* is out of reach \(beyond_reach\)"):
         Planner(nj130).plan([Lin(far)], start_at_p1(nj130))
+    # Both ends reachable, but the line runs through the robot's own axis 1 and out of reach.
+    behind = Pose(P1_POSE.position * [-1, 1, 1], P1_POSE.rotation)
+    with pytest.raises(ServoarmError, match=r"move 1 at t = .*(out of reach|leave its range|would jump)"):
+        Planner(nj130).plan([Lin(behind)], start_at_p1(nj130))
 
 
 def test_circ_runs_on_its_circle_through_the_via_point(nj130):
@@ -220,6 +224,8 @@ def test_time_stamped_path_is_followed_as_stamped(nj130, tmp_path):
     (lambda t: t.replace("speed_factor: 0.5", "speed_factor: 2"), "moves[2].speed_factor"),
     (lambda t: t.replace("config: [-1, -1, 1]", "config: [-1, 0, 1]"), "start.config[1]"),
     (lambda t: t.replace("path.csv", "missing.csv"), "cannot read the path CSV"),
+    (lambda t: "robot: kuka-kr6-r700-sixx\n" + t, "field 'robot' = 'kuka-kr6-r700-sixx', but the robot given is"),
+    (lambda t: t.replace("to: [1397.5, 200", "to: [1e12, 200"), "beyond +-1e+09"),
 ])
 def test_bad_task_files(nj130, tmp_path, edit, needle):
     (tmp_path / "task.yaml").write_text(edit(TASK))
@@ -285,3 +291,12 @@ def test_blended_lins_round_the_corner_without_stopping(nj130):
         planner.plan([Lin(a, blend=0.05)], start)
     with pytest.raises(ServoarmError, match="a blend needs a LIN to follow"):
         planner.plan([Lin(a, blend=0.05), Ptp(joints=start)], start)
+
+
+def test_limits_left_out_are_si_defaults_whatever_the_units(nj130, tmp_path):
+    text = TASK.replace("limits: {path_speed: 500, path_acceleration: 2000, path_jerk: 20000, orientation_speed: 60}\n",
+                        "limits: {path_speed: 250}\n")
+    (tmp_path / "task.yaml").write_text(text)
+    (tmp_path / "path.csv").write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n\n1397.5,250,1346.9,0,90,0\n\n")
+    task = read_task(tmp_path / "task.yaml", nj130)
+    assert task.limits == CartesianLimits(speed=0.25)  # 250 mm/s given, the rest SI defaults

@@ -41,12 +41,13 @@ class StartSpec(_Strict):
 
 
 class LimitsSpec(_Strict):
-    """Cartesian limits, in the task's length and angle units per second."""
+    """Cartesian limits, in the task's length and angle units per second. Those left out take
+    servoarm's defaults (CartesianLimits: 0.5 m/s, 2 m/s^2, 20 m/s^3, 1 rad/s), whatever the units."""
 
-    path_speed: Positive = 0.5
-    path_acceleration: Positive = 2.0
-    path_jerk: Positive = 20.0
-    orientation_speed: Positive = 1.0
+    path_speed: Optional[Positive] = None
+    path_acceleration: Optional[Positive] = None
+    path_jerk: Optional[Positive] = None
+    orientation_speed: Optional[Positive] = None
 
 
 class MoveSpec(_Strict):
@@ -97,6 +98,8 @@ class Task:
 
     def __init__(self, spec: TaskSpec, robot: Robot, source: str = "<task>", folder: Path = Path(".")):
         self.spec, self.source = spec, source
+        if spec.robot is not None and spec.robot != robot.name:
+            raise ServoarmError(f"{source}: field 'robot' = {spec.robot!r}, but the robot given is {robot.name!r}")
         length = 1e-3 if spec.units.length == "mm" else 1.0
         angle = np.pi / 180 if spec.units.angle == "deg" else 1.0
 
@@ -115,9 +118,12 @@ class Task:
                 raise ServoarmError(f"{source}: field 'start': the pose has no IK solution in the configuration "
                                     f"{st.config} inside the joint limits ({result.reach})")
             self.start = found[0].joints
-        lim = spec.limits
-        self.limits = CartesianLimits(lim.path_speed * length, lim.path_acceleration * length, lim.path_jerk * length,
-                                      lim.orientation_speed * angle)
+        lim, default = spec.limits, CartesianLimits()
+        self.limits = CartesianLimits(
+            default.speed if lim.path_speed is None else lim.path_speed * length,
+            default.acceleration if lim.path_acceleration is None else lim.path_acceleration * length,
+            default.jerk if lim.path_jerk is None else lim.path_jerk * length,
+            default.orientation_speed if lim.orientation_speed is None else lim.orientation_speed * angle)
         self.moves = []
         for i, m in enumerate(spec.moves):
             speed = None if m.speed is None else m.speed * length
@@ -136,9 +142,11 @@ class Task:
 def read_task(path, robot: Robot) -> Task:
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise ServoarmError(f"{path}: cannot read task file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ServoarmError(f"{path}: not a UTF-8 text file") from None
     data = load_yaml(text, str(path))
     if not isinstance(data, dict):
         raise ServoarmError(f"{path}: a task file must be a YAML mapping with 'format: {FORMAT}'")
@@ -161,17 +169,20 @@ def read_path_csv(path, angle_set: str, what: str = "path") -> tuple[np.ndarray,
     if angle_set not in ANGLE_SETS:
         raise ServoarmError(f"{what}: angle set {angle_set!r} is unknown")
     try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = list(csv.reader(f))
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            rows = [row for row in csv.reader(f) if any(cell.strip() for cell in row)]  # blank lines skipped
     except OSError as exc:
         raise ServoarmError(f"{path}: cannot read the path CSV ({exc.strerror})") from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise ServoarmError(f"{path}: not a readable CSV text file ({exc})") from None
     if len(rows) < 2:
         raise ServoarmError(f"{path}: needs a header and at least one pose")
     header = [h.strip() for h in rows[0]]
     scale, columns = {}, {}
     for i, h in enumerate(header):
         name, _, unit = h.partition("_")
-        table = _LENGTH if name in "xyz" else _ANGLE if name in "abc" else {"s": 1.0} if name == "t" else None
+        table = (_LENGTH if name in ("x", "y", "z") else _ANGLE if name in ("a", "b", "c")
+                 else {"s": 1.0} if name == "t" else None)
         if not name or table is None or unit not in table or name in columns:
             raise ServoarmError(f"{path}: column {i + 1} '{h}' is not one of t_s, x_m|x_mm, y_.., z_.., "
                                 f"a_rad|a_deg, b_.., c_.. (each once)")
@@ -191,16 +202,27 @@ def read_path_csv(path, angle_set: str, what: str = "path") -> tuple[np.ndarray,
         raise ServoarmError(f"{path}: holds a non-finite value")
     xyzabc = np.stack([values[:, columns[n]] * scale[n] for n in "xyzabc"], axis=1)
     times = values[:, columns["t"]] if "t" in columns else None
-    if times is not None and np.any(np.diff(times) <= 0):
-        raise ServoarmError(f"{path}: the times in t_s must increase")
+    if times is not None and (len(times) < 2 or np.any(np.diff(times) <= 0)):
+        raise ServoarmError(f"{path}: the times in t_s must increase, over at least two poses")
     return matrices_from_xyzabc(xyzabc, angle_set), times
 
 
 def plan_columns(plan, robot: Robot, angle_set: str) -> dict[str, np.ndarray]:
     """The plan as named columns with units (SI, DH joints), for CSV and Parquet."""
     from .poses import angles_from_rotation
+    from .poses import rotation_angle
+    T = plan.t[1] - plan.t[0] if len(plan.t) > 1 else 1.0
+    step = np.zeros(len(plan.t))
+    turn = np.zeros(len(plan.t))
+    if len(plan.t) > 1:  # TCP speeds by central differences (one-sided at the ends)
+        p = plan.pose[:, :3, 3]
+        step = np.linalg.norm(np.gradient(p, T, axis=0), axis=1)
+        angle = rotation_angle(plan.pose[:-1, :3, :3], plan.pose[1:, :3, :3]) / T
+        turn = np.concatenate([[angle[0]], (angle[1:] + angle[:-1]) / 2, [angle[-1]]])
+    # The path parameter s is in m for LIN, CIRC and paths, in rad for a pure turn, a fraction for PTP.
     cols = {"t_s": plan.t, "move": plan.move, "s": plan.s, "s_dot": plan.s_dot, "s_ddot": plan.s_ddot,
-            "x_m": plan.pose[:, 0, 3], "y_m": plan.pose[:, 1, 3], "z_m": plan.pose[:, 2, 3]}
+            "x_m": plan.pose[:, 0, 3], "y_m": plan.pose[:, 1, 3], "z_m": plan.pose[:, 2, 3],
+            "tcp_speed_m_s": step, "tcp_angular_speed_rad_s": turn}
     angles = angles_from_rotation(plan.pose[:, :3, :3], angle_set)
     for i, name in enumerate("abc"):
         cols[f"{name}_{angle_set}_rad"] = angles[:, i]
