@@ -8,7 +8,6 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from conftest import make_robot
 from servoarm.dynamics import Body
 from servoarm.errors import ServoarmError
 from servoarm.robot import Robot

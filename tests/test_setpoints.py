@@ -12,7 +12,7 @@ from ruckig import InputParameter, Ruckig, Trajectory
 from servoarm.cli import main
 from servoarm.errors import ServoarmError
 from servoarm.paper import P0_CONFIG, P1, P2
-from servoarm.poses import Pose, rotation_angle
+from servoarm.poses import Pose
 from servoarm.setpoints import (CartesianLimits, Circ, Lin, PathMove, Planner, Ptp, ruckig_profile,
                                 trapezoid_profile)
 from servoarm.task import read_task
@@ -154,10 +154,9 @@ def test_circ_runs_on_its_circle_through_the_via_point(nj130):
     via, end = a + [-0.2, 0.2, 0.05], a + [-0.4, 0.0, 0.1]
     plan = Planner(nj130, CartesianLimits(speed=0.3)).plan([Circ(via, Pose(end, P1_POSE.rotation))], start)
     p = plan.pose[:, :3, 3]
-    centre_guess = p.mean(axis=0)
     seg = Planner(nj130)._segment(0, Circ(via, Pose(end, P1_POSE.rotation)), 0, start, 1.0)
     r = np.linalg.norm(p - seg.path.centre, axis=1)
-    assert np.abs(r - seg.path.radius).max() < 1e-9 and centre_guess is not None
+    assert np.abs(r - seg.path.radius).max() < 1e-9
     assert np.abs((p - seg.path.centre) @ seg.path.normal).max() < 1e-9         # in its plane
     assert np.linalg.norm(p - via, axis=1).min() < 0.3 * 4e-3                   # passes the via point
     assert np.abs(plan.pose[-1, :3, 3] - end).max() < 1e-12

@@ -51,7 +51,10 @@ def step_metrics(t: np.ndarray, y: np.ndarray, final: float, start_time: float =
     y = np.asarray(y, float) / final
     after = t >= start_time
     t, y = t[after] - start_time, y[after]
-    reached = lambda level: t[np.argmax(y >= level)] if np.any(y >= level) else np.nan  # noqa: E731
+
+    def reached(level):
+        return t[np.argmax(y >= level)] if np.any(y >= level) else np.nan
+
     outside = np.flatnonzero(np.abs(y - 1.0) > 0.02)
     if not len(outside):
         settling = 0.0

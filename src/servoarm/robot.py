@@ -279,7 +279,9 @@ class Robot:
 
     # -- inverse kinematics -------------------------------------------------------------------
 
-    def _poses(self, poses, single=False) -> np.ndarray:
+    def checked_poses(self, poses, single=False) -> np.ndarray:
+        """poses (Pose, (4, 4) or (N, 4, 4)) as a contiguous (N, 4, 4) array of proper transforms,
+        or (1, 4, 4) if single; a ServoarmError otherwise."""
         if isinstance(poses, Pose):
             return poses.matrix[None]
         try:
@@ -303,18 +305,27 @@ class Robot:
         `reference` (6,) or (N, 6) [rad] (default 0) inside the limits."""
         if not self.analytic:
             raise ServoarmError(f"robot {self.name}: no analytic IK ({self.analytic_ik_reason}); use ik()")
-        t = self._poses(poses)
+        t = self.checked_poses(poses)
         ref = np.zeros((1, 6)) if reference is None else self.checked_joints(reference, "reference").reshape(-1, 6)
         if len(ref) not in (1, len(t)):
             raise ServoarmError(f"reference: {len(ref)} rows for {len(t)} poses; give 1 or {len(t)}")
         q, status, reach = self._ik.solve_batch(t, np.ascontiguousarray(ref))
         return IKBatch(q, status, reach, np.broadcast_to(ref, (len(t), 6)))
 
+    def ik_track(self, poses, start, max_step: float):
+        """IK along a path of poses (N, 4, 4) from the DH joints `start` [rad]: each pose takes the
+        usable solution nearest the previous one. Returns q (N, 6) [rad], branch (N,), status (N,)
+        and the number of poses solved (fewer than N where none is usable, or where the nearest
+        one jumps by more than max_step [rad] in a joint)."""
+        if not self.analytic:
+            raise ServoarmError(f"robot {self.name}: no analytic IK ({self.analytic_ik_reason})")
+        return self._ik.track(self.checked_poses(poses), self.checked_joints(start, "start", single=True), max_step)
+
     def ik(self, pose, reference=None, include_unusable: bool = False) -> IKResult:
         """IK of one pose (Pose or 4x4): every solution that reaches it inside the joint limits
         (all 8 branches with include_unusable), in branch order. `reference` [rad] picks the
         2*pi turns and, at singularities, the free angle; default 0."""
-        pose = self._poses(pose, single=True)
+        pose = self.checked_poses(pose, single=True)
         reference = np.zeros(6) if reference is None else self.checked_joints(reference, "reference", single=True)
         if not self.analytic:
             return self._ik_numeric(pose, reference)
@@ -336,7 +347,7 @@ class Robot:
     def ik_numeric(self, pose, q0, max_iterations: int = 200, tolerance: float = 1e-12):
         """Damped least squares IK from q0 [rad], for any DH chain: returns (q [rad], converged,
         iterations, position error [m], rotation error [rad])."""
-        t = self._poses(pose, single=True)[0]
+        t = self.checked_poses(pose, single=True)[0]
         return _core.solve_numeric(self.chain, self.lower, self.upper, t, self.checked_joints(q0, "q0", single=True),
                                    max_iterations, tolerance)
 

@@ -548,7 +548,7 @@ class Planner:
         if speed is not None and not (isinstance(speed, (int, float)) and np.isfinite(speed) and speed > 0):
             raise ServoarmError(f"move {index + 1}: speed {speed!r} m/s must be positive")
         if isinstance(move, PathMove):
-            poses = self.robot._poses(move.poses)
+            poses = self.robot.checked_poses(move.poses)
             if move.times is not None:
                 return _Segment(index, self._stamped_profile(index, poses, move.times, start, slow), t0, move.dwell,
                                 q_start, path=_PolylinePath(poses))
@@ -608,7 +608,7 @@ class Planner:
             return segment.q_start + segment.delta
         before = piece["q"][piece["t"] <= segment.t_end + 1e-12][-1]
         pose = segment.path.poses(np.array([segment.profile.length]))
-        q, _, _, solved = self.robot._ik.track(np.ascontiguousarray(pose), before, self.max_step)
+        q, _, _, solved = self.robot.ik_track(np.ascontiguousarray(pose), before, self.max_step)
         return q[0] if solved else before
 
     def _sample(self, segment: _Segment, t: np.ndarray) -> dict:
@@ -623,7 +623,7 @@ class Planner:
                        branch=branch, status=batch.status[np.arange(len(t)), branch], cartesian=np.zeros(len(t), bool))
         else:
             poses = segment.path.poses(s)
-            q, branch, status, solved = self.robot._ik.track(np.ascontiguousarray(poses), segment.q_start, self.max_step)
+            q, branch, status, solved = self.robot.ik_track(np.ascontiguousarray(poses), segment.q_start, self.max_step)
             if solved < len(poses):
                 self._tracking_failure(segment, t[solved], s[solved], poses[solved],
                                        q[solved - 1] if solved else segment.q_start)
