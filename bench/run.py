@@ -158,6 +158,33 @@ def planning_benchmark(robot, repeats: int, seconds: float) -> dict:
     return {"duration_s": float(plan.t[-1]), "samples": len(plan.t), "ms": summary([w * 1e3 for w in walls])}
 
 
+def ik_round_trips(n: int) -> list[dict]:
+    """IK of FK of n random joint vectors inside the limits of every bundled robot: does a usable
+    branch give the joints back (mod 2 pi, 1e-8 rad), and does every reaching branch give the
+    pose back (1e-9 m and rad)?"""
+    from servoarm import _core
+    from servoarm.poses import rotation_angle
+    from servoarm.robot import Robot, bundled_robot_files
+
+    rows = []
+    for name in sorted(bundled_robot_files()):
+        robot = Robot.load(name)
+        rng = np.random.default_rng(1)
+        missed = wrong = 0
+        for chunk in range(0, n, 100_000):
+            q = rng.uniform(robot.lower, robot.upper, (min(100_000, n - chunk), 6))
+            t = robot.fk_batch(q)
+            batch = robot.ik_batch(t)
+            dq = np.abs((batch.q - q[:, None] + np.pi) % (2 * np.pi) - np.pi).max(axis=2)
+            missed += int(np.sum(np.where(batch.usable, dq, np.inf).min(axis=1) > 1e-8))
+            back = robot.fk_batch(batch.q.reshape(-1, 6)).reshape(-1, 8, 4, 4)
+            err = np.maximum(np.linalg.norm(back[..., :3, 3] - t[:, None, :3, 3], axis=-1),
+                             rotation_angle(t[:, None, :3, :3], back[..., :3, :3]))
+            wrong += int(np.sum(err[(batch.status & _core.BRANCH_UNREACHABLE) == 0] > 1e-9))
+        rows.append({"robot": name, "n": n, "not_recovered": missed, "wrong_pose": wrong})
+    return rows
+
+
 def _version(dist: str) -> str:
     from importlib.metadata import PackageNotFoundError, version
     try:
@@ -170,7 +197,7 @@ def fmt(s: dict, scale: float = 1.0, digits: int = 0) -> str:
     return f"{s['median'] * scale:,.{digits}f} [{s['min'] * scale:,.{digits}f}, {s['max'] * scale:,.{digits}f}]"
 
 
-def report(cpp: dict, py: dict, loop: dict, plan: dict, n: int, repeats: int, command: str) -> str:
+def report(cpp: dict, py: dict, loop: dict, plan: dict, trips: list, n: int, repeats: int, command: str) -> str:
     lines = [
         "# servoarm benchmarks",
         "",
@@ -230,6 +257,16 @@ def report(cpp: dict, py: dict, loop: dict, plan: dict, n: int, repeats: int, co
         "| measure | servoarm |",
         "|---|---|",
         f"| planning and IK of the whole move [ms] (aim: under 10) | {fmt(plan['ms'], digits=2)} |",
+        "",
+        "## IK round trips",
+        "",
+        "Random joint vectors inside each robot's limits: FK, then IK (all branches). Not recovered: no usable",
+        "branch gives the joints back within 1e-8 rad (mod 2 pi; near singularities only the pose is determined).",
+        "Wrong pose: a branch that reaches the pose but misses it by more than 1e-9 m or rad.",
+        "",
+        "| robot | round trips | not recovered | wrong pose |",
+        "|---|---|---|---|",
+        *(f"| {r['robot']} | {r['n']:,} | {r['not_recovered']} | {r['wrong_pose']} |" for r in trips),
     ]
     return "\n".join(lines) + "\n"
 
@@ -247,8 +284,9 @@ def main() -> int:
     py = python_benchmarks(robot, n, repeats)
     loop = closed_loop_benchmark(robot, repeats, 0.5 if args.smoke else 3.0)
     plan = planning_benchmark(robot, repeats, 1.0 if args.smoke else 10.0)
+    trips = ik_round_trips(2_000 if args.smoke else 1_000_000)
     command = "python bench/run.py" + (" --smoke" if args.smoke else "")
-    text = report(cpp, py, loop, plan, n, repeats, command)
+    text = report(cpp, py, loop, plan, trips, n, repeats, command)
     print(text)
     output = args.output or (None if args.smoke else ROOT / "bench" / "RESULTS.md")
     if output is not None:

@@ -7,6 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from servoarm.dynamics import Body
 from servoarm.errors import ServoarmError
@@ -268,3 +270,31 @@ def test_urdf_export_opens_in_mujoco_with_the_same_dynamics(nj130, tmp_path):
         m = np.zeros((6, 6))
         mujoco.mj_fullM(model, data, m)
         assert np.abs(m - nj130.dynamics.mass_matrix(q)).max() < 1e-9
+
+
+bodies = st.fixed_dictionaries({
+    "mass": st.floats(0.1, 200.0),
+    "com": st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3),
+    "inertia": st.tuples(st.floats(0.01, 5.0), st.floats(0.01, 5.0), st.floats(0.01, 5.0)).map(
+        lambda m: {"ixx": m[1] + m[2], "iyy": m[0] + m[2], "izz": m[0] + m[1]}),  # physical moments
+})
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(bodies, min_size=6, max_size=6), st.lists(st.floats(10.0, 300.0), min_size=6, max_size=6),
+       st.floats(-0.3, 0.3), st.floats(0.2, 1.2), st.floats(0.2, 1.2))
+def test_aba_and_rnea_agree_on_random_robots(links, gears, b, c2, c3):
+    spec = yaml.safe_load((DATA / "puma560.yaml").read_text())
+    spec["kinematics"] = {"opw": {"opw_kinematics_geometric_parameters":
+                                  {"a1": 0.2, "a2": -0.1, "b": b, "c1": 0.5, "c2": c2, "c3": c3, "c4": 0.1}}}
+    spec["dynamics"]["links"] = links
+    for drive, g in zip(spec["dynamics"]["drives"], gears):
+        drive.update(gear_ratio=g, rotor_inertia=1e-4)
+    robot = Robot(parse_robot_spec(yaml.safe_dump(spec), "random"))
+    dyn = robot.dynamics
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q, v, a = rng.uniform(-3, 3, 6), rng.uniform(-2, 2, 6), rng.uniform(-5, 5, 6)
+        scale = 1.0 + np.abs(a).max()
+        assert np.abs(dyn.forward_dynamics(q, v, dyn.inverse_dynamics(q, v, a)) - a).max() < 1e-9 * scale
+        assert np.abs(dyn.forward_dynamics_motor(q, v, dyn.motor_torque(q, v, a)) - a).max() < 1e-9 * scale

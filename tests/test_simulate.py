@@ -213,3 +213,12 @@ def test_bad_options_are_refused(nj130):
         simulate(nj130, None, q, options=SimulationOptions(substeps=0))
     with pytest.raises(ServoarmError, match="has no 'dynamics' block"):
         simulate(__import__("servoarm.robot").robot.Robot.load("abb-irb2400"), None, q)
+
+
+def test_runs_are_bit_identical(nj130):
+    q, v, a = _quintic_move(nj130, seconds=0.5, total=0.6)
+    opts = SimulationOptions(velocity_feedforward=1.0, torque_feedforward=1.0)
+    first = simulate(nj130, None, q, opts, v_targets=v, a_targets=a)
+    second = simulate(nj130, None, q, opts, v_targets=v, a_targets=a)
+    for name in ("q", "v", "a", "motor_torque", "current", "torque_command"):
+        assert np.array_equal(getattr(first, name), getattr(second, name)), name
