@@ -80,6 +80,16 @@ def test_trapezoid_profile():
     assert short.duration == pytest.approx(2 * np.sqrt(0.01 / 4.0))
 
 
+def test_quintic_profile_meets_its_tightest_limit():
+    from servoarm.setpoints import quintic_profile
+    for v, a, j in ((0.5, 100, 1e4), (100, 1.0, 1e4), (100, 100, 5.0)):
+        p = quintic_profile(1.0, v, a, j)
+        t = np.linspace(0, p.duration, 200001)
+        s, sd, sdd, sddd = p.sample(t)
+        peaks = (np.abs(sd).max() / v, np.abs(sdd).max() / a, np.abs(sddd).max() / j)
+        assert max(peaks) == pytest.approx(1.0, rel=1e-4) and s[-1] == pytest.approx(1.0)  # sampled peaks
+
+
 def test_profiles_sample_exactly():
     p = ruckig_profile(1.0, 0.5, 1.0, 5.0)
     t = np.linspace(-0.1, p.duration + 0.1, 2001)
@@ -93,7 +103,7 @@ def test_profiles_sample_exactly():
 
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6), st.floats(0.1, 1.0),
-       st.sampled_from(["ruckig", "trapezoid"]))
+       st.sampled_from(["ruckig", "trapezoid", "quintic"]))
 def test_random_ptp_moves_keep_the_limits_and_arrive(target, factor, profile):
     from servoarm.robot import Robot
     robot = Robot.load("comau-nj130")
@@ -103,7 +113,7 @@ def test_random_ptp_moves_keep_the_limits_and_arrive(target, factor, profile):
     assert np.abs(plan.q[-1] - goal).max() < 1e-12
     assert np.all(np.abs(plan.qd) <= factor * robot.velocity * (1 + 1e-9))
     assert np.all(np.abs(plan.qdd) <= factor**2 * robot.acceleration * (1 + 1e-9))
-    if profile == "ruckig":
+    if profile != "trapezoid":  # its jerk is impulses, not sampled
         assert np.all(np.abs(plan.qddd) <= factor**3 * planner.jerk * (1 + 1e-9))
 
 

@@ -19,7 +19,7 @@ from .errors import ServoarmError
 from .poses import Pose, rotation_angle
 from .robot import BRANCH_FLAGS, Robot
 
-PROFILES = ("ruckig", "trapezoid")
+PROFILES = ("ruckig", "trapezoid", "quintic")
 
 
 # -- profiles -------------------------------------------------------------------------------
@@ -95,11 +95,45 @@ def trapezoid_profile(length: float, v: float, a: float) -> Profile:
                    np.array([0.0, v, v]), np.array([a, 0.0, -a]))
 
 
-def make_profile(kind: str, length: float, v: float, a: float, jerk: float) -> Profile:
+@dataclass(frozen=True)
+class QuinticProfile:
+    """The rest-to-rest quintic s = L (10 x^3 - 15 x^4 + 6 x^5), x = t / duration: smooth in
+    acceleration and jerk-limited, but not time-optimal. Its duration is the shortest that keeps
+    the peaks 1.875 L/T, (10/sqrt 3) L/T^2 and 60 L/T^3 within the limits."""
+
+    length: float
+    duration: float
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        t = np.asarray(t, float)
+        if self.duration == 0:
+            z = np.zeros_like(t)
+            return np.full_like(t, self.length), z, z, z
+        T, L = self.duration, self.length
+        x = np.clip(t / T, 0.0, 1.0)
+        inside = (t > 0) & (t < T)
+        s = L * (10 * x**3 - 15 * x**4 + 6 * x**5)
+        v = L / T * (30 * x**2 - 60 * x**3 + 30 * x**4)
+        a = L / T**2 * (60 * x - 180 * x**2 + 120 * x**3)
+        j = L / T**3 * (60 - 360 * x + 360 * x**2)
+        return s, np.where(inside, v, 0.0), np.where(inside, a, 0.0), np.where(inside, j, 0.0)
+
+
+def quintic_profile(length: float, v: float, a: float, jerk: float) -> QuinticProfile:
+    _check_limits(length, v, a, jerk)
+    duration = max(1.875 * length / v, np.sqrt(10 / np.sqrt(3) * length / a), np.cbrt(60 * length / jerk))
+    return QuinticProfile(float(length), float(duration))
+
+
+def make_profile(kind: str, length: float, v: float, a: float, jerk: float):
+    """A rest-to-rest profile over `length` under the limits: "ruckig" (time-optimal,
+    jerk-limited), "trapezoid" (acceleration-limited), "quintic" (jerk-limited, smooth)."""
     if kind == "ruckig":
         return ruckig_profile(length, v, a, jerk)
     if kind == "trapezoid":
         return trapezoid_profile(length, v, a)
+    if kind == "quintic":
+        return quintic_profile(length, v, a, jerk)
     raise ServoarmError(f"profile {kind!r} is unknown; allowed: {', '.join(PROFILES)}")
 
 

@@ -88,7 +88,7 @@ class TaskSpec(_Strict):
     angle_set: Literal["paper", "kuka", "zyz"]
     start: StartSpec
     limits: LimitsSpec = LimitsSpec()
-    profile: Literal["ruckig", "trapezoid"] = "ruckig"
+    profile: Literal["ruckig", "trapezoid", "quintic"] = "ruckig"
     on_joint_limit: Literal["slow", "refuse"] = "slow"
     moves: Annotated[list[MoveSpec], Field(min_length=1)]
 
