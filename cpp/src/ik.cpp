@@ -60,6 +60,7 @@ AnalyticIK::AnalyticIK(const DHChain& chain, const JointLimits& limits, const IK
     if (!why.empty()) throw std::invalid_argument(why);
     const auto& r = chain.rows();
     base_inv_ = chain.base().inverse();
+    base_is_identity_ = chain.base().matrix().isIdentity(0.0);
     tool_inv_ = chain.tool().inverse();
     s1_ = sign_of_sin(r[0].alpha);
     s3_ = sign_of_sin(r[2].alpha);
@@ -100,7 +101,8 @@ double AnalyticIK::to_limits(int j, double theta, double reference, bool& inside
 
 void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, IKSolutions& out) const {
     const auto& r = chain_.rows();
-    const Eigen::Isometry3d flange = base_inv_ * tcp * tool_inv_;  // DH frame 6 in DH frame 0
+    // DH frame 6 in DH frame 0 (most robots stand at the world origin: no product with the base).
+    const Eigen::Isometry3d flange = base_is_identity_ ? tcp * tool_inv_ : base_inv_ * tcp * tool_inv_;
     const Eigen::Matrix3d& r06 = flange.linear();
     const Eigen::Vector3d wc = flange.translation() - r[5].d * (r06 * wrist_axis_in_6_);
 
@@ -119,7 +121,6 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
     // joint 2 at (u, v), links of lengths a2 and L with the forearm turned by forearm_angle_.
     const double v = s1_ * (wc.z() - r[0].d);
     double phi1[2], cos1[2], sin1[2], u[2], cos_gamma[2];
-    const double phi_wc = std::atan2(wc.y(), wc.x());
     for (int a = 0; a < 2; ++a) {
         const int arm = a == 0 ? -1 : 1;
         const double x1 = -arm * front_sign_ * x1_abs;
@@ -127,11 +128,11 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
             phi1[a] = phi1_ref + (a == 0 ? 0.0 : kPi);
             cos1[a] = std::cos(phi1[a]);
             sin1[a] = std::sin(phi1[a]);
-        } else {  // phi1 = phi_wc - atan2(y1, x1), with |(x1, y1)| = rho up to the clamping above
-            phi1[a] = phi_wc - std::atan2(y1, x1);
+        } else {  // Rz(phi1) (x1, y1) points at the wrist centre; |(x1, y1)| = rho up to the clamping above
             const double norm = std::sqrt(rho2 * (x1 * x1 + y1 * y1));
             cos1[a] = (wc.x() * x1 + wc.y() * y1) / norm;
             sin1[a] = (wc.y() * x1 - wc.x() * y1) / norm;
+            phi1[a] = std::atan2(sin1[a], cos1[a]);
         }
         u[a] = x1 - r[0].a;
         cos_gamma[a] = (u[a] * u[a] + v * v - upper_arm_ * upper_arm_ - forearm_ * forearm_) /

@@ -94,6 +94,7 @@ private:
     JointLimits limits_;
     IKTolerances tol_;
     Eigen::Isometry3d base_inv_, tool_inv_;
+    bool base_is_identity_ = false;
     int s1_, s3_, s4_, s5_;           // signs of sin(alpha_i)
     double lateral_;                  // wrist centre offset along z1 [m]
     double upper_arm_, forearm_, forearm_angle_;  // planar two-link arm [m, m, rad]
