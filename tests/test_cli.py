@@ -95,6 +95,11 @@ def test_paper_json(capsys):
     assert code == 0
     assert np.allclose(data["fk_zero"][:3], P0[:3], atol=1e-5)
     assert np.abs(data["ik_p0"]).max() < 1e-9
+    assert len(data["controller"]["axes"]) == 6 and data["controller"]["axes"][0]["K_P"] == pytest.approx(6.3934, abs=5e-5)
+    assert np.allclose(data["holding_torque_p0"], [0, -6, -5.741, 0, -1.572, 0], rtol=0.01, atol=1e-9)
+    dev = data["trajectory"]["max_deviation_mm"]
+    # With feedforward the axes follow to micrometres; the paper's own model showed 0.3 mm.
+    assert set(dev) == {"x", "y", "z"} and 0 < max(dev.values()) < 0.3
 
 
 def test_holding_json(capsys):

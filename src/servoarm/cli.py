@@ -305,6 +305,18 @@ def cmd_paper(args) -> int:
                                                   r["holding_torque_p0_paper_robot"])):
             print(f"  {i + 1}    {ours:9.3f}   {sim:12.3f}       {real:12.3f}")
         print("  (servoarm's gear ratios of axes 2, 3, 5 are calibrated to the simulation column; see the robot file)")
+        a1 = r["controller"]["axes"][0]
+        print("\nTable 2, axis 1 (preset paper; `servoarm tune comau-nj130 --preset paper` for every axis and rule)")
+        for name, printed in (("T_Ei", "3.6e-04"), ("T_En", "0.0012"), ("T_N", "6.1e-04"), ("K_P", "6.3934"),
+                              ("T_n", "0.0024"), ("T_Gn", "0.0024"), ("T_x", "0.0096"), ("K_v", "0.5210")):
+            print(f"  {name:5} servoarm {a1[name]:.5g}   paper {printed}")
+        tr = r["trajectory"]
+        d = tr["max_deviation_mm"]
+        print(f"\nLIN P1 -> P2 through the closed loop (path speed {tr['path_speed_m_s']} m/s, the paper gives none; "
+              f"preset {tr['preset']} with feedforward), {tr['duration_s']:.2f} s")
+        print(f"  largest deviation of the actual from the target TCP at equal times: x {d['x']:.4f} mm, "
+              f"y {d['y']:.4f} mm, z {d['z']:.4f} mm, orientation {tr['max_orientation_deviation_deg']:.5f} deg")
+        print(f"  paper (Figure 6): x {tr['paper_max_deviation_mm']['x']} mm, y {tr['paper_max_deviation_mm']['y']} mm")
     return 0
 
 

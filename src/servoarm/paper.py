@@ -30,6 +30,33 @@ def pose_difference(a: np.ndarray, b: Pose) -> dict:
             "rotation_rad": float(rotation_angle(target.rotation, b.rotation))}
 
 
+# The paper gives no speed for its P1 -> P2 move; servoarm runs it at this path speed.
+PAPER_MOVE_SPEED = 0.5  # m/s
+PAPER_DEVIATION_MM = {"x": 0.3, "y": 0.3}
+
+
+def paper_move(robot: Robot, preset: str = "consistent") -> dict:
+    """The P1 -> P2 LIN through the closed loop: deviation of the actual from the target TCP at
+    equal times [mm] per base axis, and in orientation [deg]. Controllers tuned by `preset`, with
+    speed and torque feedforward and the speed setpoint interpolated."""
+    from .setpoints import CartesianLimits, Lin, Planner
+    from .simulate import SimulationOptions, simulate
+    from .tuning import tune_robot
+
+    p1, p2 = Pose.from_xyzabc(P1, "paper"), Pose.from_xyzabc(P2, "paper")
+    start = robot.ik(p1).select(*P0_CONFIG).solutions[0].joints
+    plan = Planner(robot, CartesianLimits(speed=PAPER_MOVE_SPEED)).plan([Lin(p2)], start)
+    options = SimulationOptions(velocity_feedforward=1.0, torque_feedforward=1.0, fine_interpolation=True,
+                                settle_time=0.5)
+    result = simulate(robot, tune_robot(robot, preset), plan.q, options, v_targets=plan.qd, a_targets=plan.qdd)
+    target, actual = robot.fk_batch(result.q_ref), robot.fk_batch(result.q)
+    gap = np.abs(actual[:, :3, 3] - target[:, :3, 3]).max(axis=0) * 1e3
+    turn = float(np.degrees(rotation_angle(target[:, :3, :3], actual[:, :3, :3]).max()))
+    return {"preset": preset, "path_speed_m_s": PAPER_MOVE_SPEED, "duration_s": float(plan.t[-1]),
+            "max_deviation_mm": {"x": float(gap[0]), "y": float(gap[1]), "z": float(gap[2])},
+            "max_orientation_deviation_deg": turn, "paper_max_deviation_mm": PAPER_DEVIATION_MM}
+
+
 def reproduce(robot: Robot | None = None) -> dict:
     """The paper's kinematic results as a JSON-ready dict (SI units, radians)."""
     robot = robot or Robot.load(ROBOT)
@@ -53,7 +80,10 @@ def reproduce(robot: Robot | None = None) -> dict:
         result[f"ik_{name}_fk_difference"] = pose_difference(pose, robot.fk(q))
     result["ik_p0_paper"] = [0.0] * 6
     if robot.dynamics is not None:
+        from .tuning import tune_robot
+        result["controller"] = {"axes": [a.to_dict() for a in tune_robot(robot, "paper")]}
         result["holding_torque_p0"] = robot.dynamics.motor_holding_torque(np.zeros(6)).tolist()
         result["holding_torque_p0_paper_simulation"] = TABLE4_SIMULATION
         result["holding_torque_p0_paper_robot"] = TABLE4_ROBOT
+        result["trajectory"] = paper_move(robot)
     return result
