@@ -309,3 +309,19 @@ def test_limits_left_out_are_si_defaults_whatever_the_units(nj130, tmp_path):
     (tmp_path / "path.csv").write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n\n1397.5,250,1346.9,0,90,0\n\n")
     task = read_task(tmp_path / "task.yaml", nj130)
     assert task.limits == CartesianLimits(speed=0.25)  # 250 mm/s given, the rest SI defaults
+
+
+def test_slowed_down_only_where_needed(nj130, monkeypatch):
+    fast = CartesianLimits(speed=5.0, acceleration=50.0, jerk=500.0)
+    local = Planner(nj130, fast).plan([Lin(P2_POSE)], start_at_p1(nj130))
+    assert any("where needed" in e for e in local.events)
+    assert_within_joint_limits(nj130, local, Planner(nj130, fast), slack=1.0 + 1e-6)
+    assert np.abs(local.pose[-1] - P2_POSE.matrix).max() < 1e-12 and np.allclose(np.diff(local.t), 4e-3)
+    # The same move slowed down as a whole takes longer.
+    monkeypatch.setattr(Planner, "_slow_where_needed", lambda *args: None)
+    whole = Planner(nj130, fast).plan([Lin(P2_POSE)], start_at_p1(nj130))
+    assert any("slowed down" in e and "where needed" not in e for e in whole.events)
+    assert local.t[-1] < 0.9 * whole.t[-1]
+    p = local.pose[:, :3, 3]  # and still on the straight line
+    d = (P2_POSE.position - P1_POSE.position) / np.linalg.norm(P2_POSE.position - P1_POSE.position)
+    assert np.linalg.norm(np.cross(p - P1_POSE.position, d), axis=1).max() < 1e-9

@@ -125,6 +125,38 @@ def quintic_profile(length: float, v: float, a: float, jerk: float) -> QuinticPr
     return QuinticProfile(float(length), float(duration))
 
 
+@dataclass(frozen=True)
+class WarpedProfile:
+    """A profile run slower where needed: at its own time tau it runs k(tau) >= 1 times slower,
+    so real time is t(tau) = integral of k. tau [s] and k on a grid; k varies slowly (its
+    envelope is smoothed), so the speeds scale by 1/k and the accelerations nearly by 1/k^2."""
+
+    base: object
+    tau: np.ndarray
+    k: np.ndarray
+
+    @property
+    def length(self) -> float:
+        return self.base.length
+
+    @property
+    def _t(self) -> np.ndarray:
+        return np.concatenate([[0.0], np.cumsum((self.k[1:] + self.k[:-1]) / 2 * np.diff(self.tau))])
+
+    @property
+    def duration(self) -> float:
+        return float(self._t[-1] + max(self.base.duration - self.tau[-1], 0.0))
+
+    def sample(self, t):
+        t = np.asarray(t, float)
+        times = self._t
+        inside = t <= times[-1]
+        tau = np.where(inside, np.interp(t, times, self.tau), self.tau[-1] + (t - times[-1]))
+        k = np.where(inside, np.interp(t, times, self.k), 1.0)
+        s, sd, sdd, sddd = self.base.sample(tau)
+        return s, sd / k, sdd / k**2, sddd / k**3
+
+
 def make_profile(kind: str, length: float, v: float, a: float, jerk: float):
     """A rest-to-rest profile over `length` under the limits: "ruckig" (time-optimal,
     jerk-limited), "trapezoid" (acceleration-limited), "quintic" (jerk-limited, smooth)."""
@@ -485,9 +517,10 @@ def joint_jerk_limits(robot: Robot) -> np.ndarray:
 class Planner:
     """Plans a sequence of moves for one robot, sampled every T_Ax of its drives (4 ms if none).
 
-    on_joint_limit: "slow" stretches a move in time (its profile limits scaled down) until no
-    joint speed, acceleration or jerk limit is broken and the IK can follow it; "refuse" raises
-    an error that names the joint, the limit and the place on the path.
+    on_joint_limit: "slow" slows a Cartesian move down where it breaks a joint speed,
+    acceleration or jerk limit (its profile warped in time), else, or where the IK cannot follow,
+    the whole move (its profile limits scaled down); "refuse" raises an error that names the
+    joint, the limit and the place on the path.
     """
 
     def __init__(self, robot: Robot, limits: CartesianLimits = CartesianLimits(), profile: str = "ruckig",
@@ -536,6 +569,13 @@ class Planner:
                     continue
                 factor = self._joint_limit_factor(index, piece, exact_scaling=attempt == 0)
                 if factor == 1.0:
+                    break
+                local = self._slow_where_needed(segment, piece, k0, k1 - k0, last) if slow == 1.0 else None
+                if local is not None:
+                    segment, piece = local
+                    events.append(f"move {index + 1} slowed down where needed (up to {segment.profile.k.max():.3f} "
+                                  "times) to keep the joint limits")
+                    end = segment.t_end + move.dwell
                     break
                 slow *= factor
             else:
@@ -691,6 +731,52 @@ class Planner:
         raise _TrackingJump(f"{where}: joint {self.robot.joint_names[j]} would jump by {np.degrees(jump[j]):.2f} deg in "
                             f"one sample to follow the path{why}; it passes (near) a singularity too fast")
 
+    def _needed_slowing(self, piece: dict) -> np.ndarray:
+        """Per sample, how many times slower the move must run there to keep the joint limits."""
+        r = self.robot
+        ratios = np.stack([np.abs(piece["qd"]) / r.velocity, np.sqrt(np.abs(piece["qdd"]) / r.acceleration),
+                           np.cbrt(np.abs(piece["qddd"]) / self.jerk)])
+        return np.maximum(ratios.max(axis=(0, 2)), 1.0)
+
+    def _slow_where_needed(self, segment: _Segment, piece: dict, k0: float, count: float, last: bool):
+        """A Cartesian move slowed down only where it breaks a joint limit: its profile warped in
+        time by a smooth factor k(tau) >= the need at each sample (an envelope over 0.1 s). Returns
+        (segment, piece), or None if a few rounds do not keep the limits (then the caller slows
+        the whole move)."""
+        from scipy.ndimage import maximum_filter1d, uniform_filter1d
+
+        if segment.path is None or isinstance(segment.profile, WarpedProfile):
+            return None
+        base = segment.profile
+        tau = np.clip(piece["t"] - segment.t_start, 0.0, base.duration)
+        k = np.ones_like(tau)
+        width = 2 * max(3, int(round(0.1 / self.T))) + 1
+        for round_ in range(8):
+            need = self._needed_slowing(piece)
+            if need.max() <= 1.0 + 1e-6:
+                return warped, piece
+            # The need at real time t belongs to tau(t); carry it onto the tau grid. Later rounds
+            # add a margin: the change of k itself adds a little acceleration.
+            need_tau = np.interp(tau, piece["tau"], need) if "tau" in piece else need
+            margin = 1.001 if round_ == 0 else 1.01
+            envelope = maximum_filter1d(k * np.where(need_tau > 1.0, need_tau * margin, 1.0), size=width,
+                                        mode="nearest")
+            k = np.maximum(uniform_filter1d(envelope, size=width, mode="nearest"), 1.0)
+            warped_profile = WarpedProfile(base, tau, k)
+            warped = _Segment(segment.index, warped_profile, segment.t_start, segment.dwell, segment.q_start,
+                              path=segment.path)
+            end = warped.t_end + segment.dwell
+            k1 = np.ceil(end / self.T - 1e-9) if last else np.floor(end / self.T + 1e-9)
+            if k1 - k0 > MAX_SAMPLES:
+                return None
+            try:
+                piece = self._sample(warped, np.arange(k0, k1 + 1) * self.T)
+            except _TrackingJump:
+                return None
+            times = warped_profile._t
+            piece["tau"] = np.interp(piece["t"] - segment.t_start, times, tau)
+        return None
+
     def _joint_limit_factor(self, index: int, piece: dict, exact_scaling: bool = True) -> float:
         """How many times the move must be slowed down (1: not at all); with "refuse" an error.
 
@@ -718,6 +804,8 @@ class Planner:
         return max(worst) * (1 + 1e-3)
 
     def _assemble(self, samples: list[dict], events: list[str]) -> Plan:
+        for piece in samples:
+            piece.pop("tau", None)
         data = {k: np.concatenate([p[k] for p in samples]) for k in samples[0]}
         cartesian = data.pop("cartesian")
         plan = Plan(**data, events=events)
