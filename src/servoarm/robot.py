@@ -29,6 +29,7 @@ _FLAGS = (
 )
 _REACH = ("reachable", "beyond_reach", "inside_reach", "inside_shoulder_offset")
 _UNUSABLE = _core.BRANCH_UNREACHABLE | _core.OUT_OF_LIMITS
+MAX_JOINT_ANGLE = 1e4  # [rad], 1600 turns: beyond it sines lose their digits
 # Branch b of the C++ solver: ARM = +1 if b & 4, ELBOW = +1 if b & 2, FLIP = +1 if b & 1.
 BRANCH_FLAGS = np.array([[1 if b & 4 else -1, 1 if b & 2 else -1, 1 if b & 1 else -1] for b in range(8)])
 
@@ -258,6 +259,8 @@ class Robot:
             raise ServoarmError(f"{name}: shape {arr.shape} must end in 6 joint angles")
         if not np.all(np.isfinite(arr)):
             raise ServoarmError(f"{name}: has a non-finite value (NaN or Inf)")
+        if np.abs(arr).max(initial=0.0) > MAX_JOINT_ANGLE:
+            raise ServoarmError(f"{name}: {np.abs(arr).max():g} rad is beyond +-{MAX_JOINT_ANGLE:g} rad, no joint angle")
         return arr
 
     def fk(self, q) -> Pose:

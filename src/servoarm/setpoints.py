@@ -465,8 +465,8 @@ def _group_blends(moves: Sequence) -> list:
         if not (isinstance(move.dwell, (int, float)) and np.isfinite(move.dwell) and move.dwell >= 0):
             raise ServoarmError(f"move {i + 1}: dwell {move.dwell!r} s must be >= 0")
         blend = getattr(move, "blend", 0.0)
-        if not (np.isfinite(blend) and blend >= 0):
-            raise ServoarmError(f"move {i + 1}: blend radius {blend!r} m must be >= 0")
+        if not (np.isfinite(blend) and (blend == 0 or blend >= 1e-6)):
+            raise ServoarmError(f"move {i + 1}: blend radius {blend!r} m must be 0 or at least 1e-6 m")
         if run and not isinstance(move, Lin):
             raise ServoarmError(f"move {i}: a blend needs a LIN to follow, not a {type(move).__name__}")
         if isinstance(move, Lin) and (blend > 0 or run):
