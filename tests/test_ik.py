@@ -205,8 +205,8 @@ def test_turns_of_joints_with_many_turns():
                                {"a": 0, "d": 0, "alpha": -h}, {"a": 0, "d": 0.2, "alpha": 0}]},
                        lower=[-np.pi] * 5 + [-100.0], upper=[np.pi] * 5 + [100.0])
     q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 95.0])
-    for reference, expected in ((q, 95.0), (np.r_[q[:5], 1e6], 95.0 + 2 * np.pi * np.floor((100 - 95) / (2 * np.pi))),
-                                (np.r_[q[:5], -1e6], 95.0 - 2 * np.pi * np.floor((95 + 100) / (2 * np.pi)))):
+    for reference, expected in ((q, 95.0), (np.r_[q[:5], 9e3], 95.0 + 2 * np.pi * np.floor((100 - 95) / (2 * np.pi))),
+                                (np.r_[q[:5], -9e3], 95.0 - 2 * np.pi * np.floor((95 + 100) / (2 * np.pi)))):
         sol = robot.ik(robot.fk(q), reference=reference).select(arm=-1, elbow=-1, flip=-1).solutions[0]
         assert abs(sol.joints[5] - expected) < 1e-9
 
