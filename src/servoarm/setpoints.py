@@ -57,15 +57,15 @@ class Profile:
 
 def _check_limits(length, v, a, jerk=None):
     for name, value in (("speed", v), ("acceleration", a), ("jerk", jerk)):
-        if value is not None and not (np.isfinite(value) and value > 0):
-            raise ServoarmError(f"profile {name} limit {value!r} must be positive")
+        if value is not None and not (np.isfinite(value) and 1e-9 <= value <= 1e12):
+            raise ServoarmError(f"profile {name} limit {value!r} must lie in [1e-9, 1e12]")
     if not (np.isfinite(length) and length >= 0):
         raise ServoarmError(f"profile length {length!r} must be finite and >= 0")
 
 
 def ruckig_profile(length: float, v: float, a: float, jerk: float) -> Profile:
     """The time-optimal jerk-limited rest-to-rest profile (Ruckig) over `length`."""
-    from ruckig import InputParameter, Result, Ruckig, Trajectory
+    from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
 
     _check_limits(length, v, a, jerk)
     if length == 0:
@@ -74,7 +74,11 @@ def ruckig_profile(length: float, v: float, a: float, jerk: float) -> Profile:
     inp.current_position, inp.target_position = [0.0], [float(length)]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = [float(v)], [float(a)], [float(jerk)]
     traj = Trajectory(1)
-    result = Ruckig(1).calculate(inp, traj)
+    try:
+        result = Ruckig(1).calculate(inp, traj)
+    except RuckigError as exc:  # limits it cannot work with
+        raise ServoarmError(f"Ruckig found no profile for length {length:g} with limits {v:g}, {a:g}, {jerk:g} "
+                            f"({str(exc).strip() or type(exc).__name__})") from None
     if result not in (Result.Working, Result.Finished):
         raise ServoarmError(f"Ruckig found no profile for length {length:g} with limits {v:g}, {a:g}, {jerk:g} ({result})")
     p = traj.profiles[0][0]
