@@ -120,11 +120,10 @@ def closed_loop_benchmark(robot, repeats: int, seconds: float) -> dict:
     """The six-axis cascade at 125 us / 4 ms on the rigid multi-body model: a rest-to-rest
     quintic joint move between the paper's P1 and P2 (IK in the P0 configuration)."""
     from servoarm import _core
-    from servoarm.paper import P0_CONFIG, P1, P2
-    from servoarm.poses import Pose
+    from servoarm.paper import P1, P2, joints_at
     from servoarm.simulate import SimulationOptions, simulate
 
-    ends = [robot.ik(Pose.from_xyzabc(p, "paper")).select(*P0_CONFIG).solutions[0].joints for p in (P1, P2)]
+    ends = [joints_at(robot, p) for p in (P1, P2)]
     T = robot.dynamics.sample_times.position
     t = np.arange(int(round(seconds / T)) + 1) * T
     x = np.clip(t / (0.8 * seconds), 0, 1)
@@ -145,11 +144,11 @@ def closed_loop_benchmark(robot, repeats: int, seconds: float) -> dict:
 
 def planning_benchmark(robot, repeats: int, seconds: float) -> dict:
     """Planning and IK of one LIN of `seconds` sampled at T_Ax (issue 5)."""
-    from servoarm.paper import P0_CONFIG, P1, P2
+    from servoarm.paper import P1, P2, joints_at
     from servoarm.poses import Pose
     from servoarm.setpoints import CartesianLimits, Lin, Planner
 
-    start = robot.ik(Pose.from_xyzabc(P1, "paper")).select(*P0_CONFIG).solutions[0].joints
+    start = joints_at(robot, P1)
     p2 = Pose.from_xyzabc(P2, "paper")
     length = float(np.linalg.norm(p2.position - robot.fk(start).position))
     planner = Planner(robot, CartesianLimits(speed=length / seconds, acceleration=2.0, jerk=20.0))

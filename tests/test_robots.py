@@ -167,17 +167,12 @@ def test_bad_opw_offset_expression():
 
 
 def test_controller_map_is_refused_with_opw():
-    text = GOOD.replace("""kinematics:
-  dh:
-    - {a: 400, d: 550, alpha: -90}
-    - {a: 860, d: 0, alpha: 0, theta_offset: -90}
-    - {a: 210, d: 0, alpha: -90}
-    - {a: 0, d: 761.5773, alpha: 90}
-    - {a: 0, d: 0, alpha: -90}
-    - {a: 0, d: 210, alpha: 0}""", """kinematics:
-  opw:
-    opw_kinematics_geometric_parameters: {a1: 100, a2: 0, b: 0, c1: 500, c2: 600, c3: 600, c4: 100}""")
-    text += "controller_joints: {sign: [1, 1, 1, 1, 1, 1], offset: [0, 0, 0, 0, 0, 0]}\n"
+    import yaml
+    data = yaml.safe_load(GOOD)
+    data["kinematics"] = {"opw": {"opw_kinematics_geometric_parameters":
+                                  {"a1": 100, "a2": 0, "b": 0, "c1": 500, "c2": 600, "c3": 600, "c4": 100}}}
+    data["controller_joints"] = {"sign": [1] * 6, "offset": [0] * 6}
+    text = yaml.safe_dump(data)
     with pytest.raises(ServoarmError, match="'controller_joints' must be left out with 'opw' kinematics"):
         parse_robot_spec(text, "x.yaml")
 

@@ -11,33 +11,28 @@ import numpy as np
 from .errors import ServoarmError
 
 
-def write_text_atomically(path, text: str) -> None:
-    """Write `text` (UTF-8) to `path` through a temporary file beside it and a rename."""
+def _replace_from_temporary(path, write) -> None:
+    """Call write(temporary path) for a file beside `path`, then rename it to `path`; an
+    OSError on the way becomes one message naming `path`, and no temporary file is left."""
     path = Path(path)
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as exc:
         raise ServoarmError(f"{path}: cannot write ({exc.strerror})") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        os.unlink(tmp)
-        raise ServoarmError(f"{path}: cannot write ({exc.strerror})") from None
-
-
-def _replace_from_temporary(path: Path, write) -> None:
-    """Call write(temporary path), then rename the temporary file to `path`."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
         write(tmp)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise ServoarmError(f"{path}: cannot write ({exc.strerror or exc})") from None
         raise
+
+
+def write_text_atomically(path, text: str) -> None:
+    """Write `text` (UTF-8) to `path` through a temporary file beside it and a rename."""
+    _replace_from_temporary(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
 
 def write_table(columns: dict, csv_path=None, parquet_path=None) -> None:
@@ -47,13 +42,10 @@ def write_table(columns: dict, csv_path=None, parquet_path=None) -> None:
     import pyarrow.parquet as pq
 
     table = pa.table({name: np.asarray(values) for name, values in columns.items()})
-    try:
-        if csv_path is not None:
-            _replace_from_temporary(csv_path, lambda tmp: pacsv.write_csv(table, tmp))
-        if parquet_path is not None:
-            _replace_from_temporary(parquet_path, lambda tmp: pq.write_table(table, tmp))
-    except OSError as exc:
-        raise ServoarmError(f"cannot write {csv_path or parquet_path} ({exc.strerror or exc})") from None
+    if csv_path is not None:
+        _replace_from_temporary(csv_path, lambda tmp: pacsv.write_csv(table, tmp))
+    if parquet_path is not None:
+        _replace_from_temporary(parquet_path, lambda tmp: pq.write_table(table, tmp))
 
 
 def save_figure(figure, path, dpi: int = 100) -> None:

@@ -35,6 +35,11 @@ PAPER_MOVE_SPEED = 0.5  # m/s
 PAPER_DEVIATION_MM = {"x": 0.3, "y": 0.3}
 
 
+def joints_at(robot: Robot, pose) -> np.ndarray:
+    """The DH joints [rad] of a paper pose row [X Y Z A B C] in the configuration of P0."""
+    return robot.ik(Pose.from_xyzabc(pose, "paper")).select(*P0_CONFIG).solutions[0].joints
+
+
 def paper_move(robot: Robot, preset: str = "consistent") -> dict:
     """The P1 -> P2 LIN through the closed loop: deviation of the actual from the target TCP at
     equal times [mm] per base axis, and in orientation [deg]. Controllers tuned by `preset`, with
@@ -43,9 +48,8 @@ def paper_move(robot: Robot, preset: str = "consistent") -> dict:
     from .simulate import SimulationOptions, simulate
     from .tuning import tune_robot
 
-    p1, p2 = Pose.from_xyzabc(P1, "paper"), Pose.from_xyzabc(P2, "paper")
-    start = robot.ik(p1).select(*P0_CONFIG).solutions[0].joints
-    plan = Planner(robot, CartesianLimits(speed=PAPER_MOVE_SPEED)).plan([Lin(p2)], start)
+    plan = Planner(robot, CartesianLimits(speed=PAPER_MOVE_SPEED)).plan([Lin(Pose.from_xyzabc(P2, "paper"))],
+                                                                          joints_at(robot, P1))
     options = SimulationOptions(velocity_feedforward=1.0, torque_feedforward=1.0, fine_interpolation=True,
                                 settle_time=0.5)
     result = simulate(robot, tune_robot(robot, preset), plan.q, options, v_targets=plan.qd, a_targets=plan.qdd)

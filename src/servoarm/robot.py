@@ -315,6 +315,14 @@ class Robot:
         q, status, reach = self._ik.solve_batch(t, np.ascontiguousarray(ref))
         return IKBatch(q, status, reach, np.broadcast_to(ref, (len(t), 6)))
 
+    def branches_of(self, q, poses=None) -> tuple[np.ndarray, np.ndarray]:
+        """For DH joint vectors q (N, 6) [rad] (and their TCP poses, if known): the IK branch each
+        lies on (an index into BRANCH_FLAGS) and that branch's status bits."""
+        q = self.checked_joints(q, "q").reshape(-1, 6)
+        batch = self.ik_batch(self.fk_batch(q) if poses is None else poses, q)
+        branch = np.argmin(np.sum((batch.q - q[:, None]) ** 2, axis=2), axis=1).astype(np.uint8)
+        return branch, batch.status[np.arange(len(q)), branch]
+
     def ik_track(self, poses, start, max_step: float):
         """IK along a path of poses (N, 4, 4) from the DH joints `start` [rad]: each pose takes the
         usable solution nearest the previous one. Returns q (N, 6) [rad], branch (N,), status (N,)

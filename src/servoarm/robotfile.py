@@ -371,24 +371,32 @@ def _describe(error: dict, source: str, lines: dict[tuple, int]) -> str:
     return f"{where}: field '{field}'{shown}: {msg}"
 
 
-def parse_robot_spec(text: str, source: str) -> RobotSpec:
-    """Validate the YAML text of a robot file; `source` names it in error messages."""
+def validate_yaml(model, text: str, source: str, kind: str, format_: str):
+    """The YAML text as `model` (a pydantic model); errors name `source`, the line and the field."""
     data = load_yaml(text, source)
     if not isinstance(data, dict):
-        raise ServoarmError(f"{source}: a robot file must be a YAML mapping with 'format: {FORMAT}'")
+        raise ServoarmError(f"{source}: a {kind} file must be a YAML mapping with 'format: {format_}'")
     try:
-        return RobotSpec.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
         lines = _line_numbers(text)
-        messages = [_describe(e, source, lines) for e in exc.errors()]
-        raise ServoarmError("\n".join(messages)) from None
+        raise ServoarmError("\n".join(_describe(e, source, lines) for e in exc.errors())) from None
+
+
+def read_text_file(path, kind: str) -> str:
+    """A UTF-8 text file (a byte-order mark allowed), or one message naming it."""
+    try:
+        return Path(path).read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise ServoarmError(f"{path}: cannot read {kind} file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ServoarmError(f"{path}: not a UTF-8 text file") from None
+
+
+def parse_robot_spec(text: str, source: str) -> RobotSpec:
+    """Validate the YAML text of a robot file; `source` names it in error messages."""
+    return validate_yaml(RobotSpec, text, source, "robot", FORMAT)
 
 
 def read_robot_spec(path: Path) -> RobotSpec:
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ServoarmError(f"{path}: cannot read robot file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise ServoarmError(f"{path}: not a UTF-8 text file") from None
-    return parse_robot_spec(text, str(path))
+    return parse_robot_spec(read_text_file(path, "robot"), str(path))

@@ -670,8 +670,7 @@ class Planner:
         """The IK of a PTP target in the configuration of q_ref (its ARM, ELBOW, FLIP), nearest."""
         if not isinstance(pose, Pose):
             raise ServoarmError(f"move {index + 1}: 'to' must be a Pose, not {type(pose).__name__}")
-        here = self.robot.ik_batch(self.robot.fk(q_ref).matrix[None], q_ref)
-        flags = BRANCH_FLAGS[int(np.argmin(np.sum((here.q[0] - q_ref) ** 2, axis=1)))]
+        flags = BRANCH_FLAGS[int(self.robot.branches_of(q_ref)[0][0])]
         result = self.robot.ik(pose, reference=q_ref)
         sol = result.select(*flags).nearest()
         if sol is None:
@@ -695,10 +694,9 @@ class Planner:
             d = segment.delta
             q = segment.q_start + s[:, None] * d
             poses = self.robot.fk_batch(q)
-            batch = self.robot.ik_batch(poses, q)
-            branch = np.argmin(np.sum((batch.q - q[:, None]) ** 2, axis=2), axis=1).astype(np.uint8)
+            branch, status = self.robot.branches_of(q, poses)
             out = dict(q=q, qd=sd[:, None] * d, qdd=sdd[:, None] * d, qddd=sddd[:, None] * d, pose=poses,
-                       branch=branch, status=batch.status[np.arange(len(t)), branch], cartesian=np.zeros(len(t), bool))
+                       branch=branch, status=status, cartesian=np.zeros(len(t), bool))
         else:
             poses = segment.path.poses(s)
             q, branch, status, solved = self.robot.ik_track(np.ascontiguousarray(poses), segment.q_start, self.max_step)
@@ -755,6 +753,7 @@ class Planner:
         tau = np.clip(piece["t"] - segment.t_start, 0.0, base.duration)
         k = np.ones_like(tau)
         width = 2 * max(3, int(round(0.1 / self.T))) + 1
+        warped = segment  # until the first round warps it
         for round_ in range(8):
             need = self._needed_slowing(piece)
             if need.max() <= 1.0 + 1e-6:

@@ -12,12 +12,12 @@ from pathlib import Path
 from typing import Annotated, Literal, Optional
 
 import numpy as np
-from pydantic import Field, FiniteFloat, ValidationError, model_validator
+from pydantic import Field, FiniteFloat, model_validator
 
 from .errors import ServoarmError
 from .poses import ANGLE_SETS, Pose, matrices_from_xyzabc
 from .robot import BRANCH_FLAGS, Robot
-from .robotfile import NonNegative, Positive, UnitsSpec, _describe, _line_numbers, _Strict, load_yaml
+from .robotfile import NonNegative, Positive, UnitsSpec, _Strict, read_text_file, validate_yaml
 from .setpoints import CartesianLimits, Circ, Lin, PathMove, Ptp
 
 FORMAT = "servoarm-task/1"
@@ -141,20 +141,7 @@ class Task:
 
 def read_task(path, robot: Robot) -> Task:
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise ServoarmError(f"{path}: cannot read task file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise ServoarmError(f"{path}: not a UTF-8 text file") from None
-    data = load_yaml(text, str(path))
-    if not isinstance(data, dict):
-        raise ServoarmError(f"{path}: a task file must be a YAML mapping with 'format: {FORMAT}'")
-    try:
-        spec = TaskSpec.model_validate(data)
-    except ValidationError as exc:
-        lines = _line_numbers(text)
-        raise ServoarmError("\n".join(_describe(e, str(path), lines) for e in exc.errors())) from None
+    spec = validate_yaml(TaskSpec, read_text_file(path, "task"), str(path), "task", FORMAT)
     return Task(spec, robot, str(path), path.parent)
 
 
