@@ -326,17 +326,30 @@ NB_MODULE(_core, m) {
                                                  checked_vector(tau, "tau_motor"));
              }, "q"_a, "v"_a, "tau_motor"_a, "Joint accelerations [rad/s^2] under motor torques [Nm].");
 
-    m.def("time_forward_dynamics_motor", [](Dynamics& dyn, const Vector6d& q, const Vector6d& v, const Vector6d& tau,
-                                            int calls) {
-              if (calls < 1) throw std::invalid_argument("calls must be >= 1");
-              nb::gil_scoped_release release;
-              Vector6d sink = Vector6d::Zero();
-              const auto t0 = std::chrono::steady_clock::now();
-              for (int i = 0; i < calls; ++i) sink += dyn.forward_dynamics_motor(q, v, tau + 1e-12 * sink);
-              const auto t1 = std::chrono::steady_clock::now();
-              return std::chrono::duration<double>(t1 - t0).count() / calls + 0.0 * sink.sum();
+    // Seconds per call of a forward dynamics of `dyn`, timed in C++ over `calls` calls (benchmarks);
+    // each call's input depends on the last result, so that none is optimised away.
+    auto seconds_per_call = [](Dynamics& dyn, auto forward, const Vector6d& q, const Vector6d& v, const Vector6d& tau,
+                               int calls) {
+        if (calls < 1) throw std::invalid_argument("calls must be >= 1");
+        nb::gil_scoped_release release;
+        Vector6d sink = Vector6d::Zero();
+        const auto t0 = std::chrono::steady_clock::now();
+        for (int i = 0; i < calls; ++i) sink += (dyn.*forward)(q, v, tau + 1e-12 * sink);
+        const auto t1 = std::chrono::steady_clock::now();
+        return std::chrono::duration<double>(t1 - t0).count() / calls + 0.0 * sink.sum();
+    };
+    m.def("time_forward_dynamics_motor", [seconds_per_call](Dynamics& dyn, const Vector6d& q, const Vector6d& v,
+                                                            const Vector6d& tau, int calls) {
+              return seconds_per_call(dyn, &Dynamics::forward_dynamics_motor, q, v, tau, calls);
           }, "dynamics"_a, "q"_a, "v"_a, "tau"_a, "calls"_a,
-          "Seconds per call of the motor-side forward dynamics (one Pinocchio ABA), timed in C++ (benchmarks).");
+          "Seconds per call of the motor-side forward dynamics (one Pinocchio ABA with the rotor inertias as armature, "
+          "and the gear friction), timed in C++ (benchmarks).");
+    m.def("time_forward_dynamics", [seconds_per_call](Dynamics& dyn, const Vector6d& q, const Vector6d& v,
+                                                      const Vector6d& tau, int calls) {
+              return seconds_per_call(dyn, &Dynamics::forward_dynamics, q, v, tau, calls);
+          }, "dynamics"_a, "q"_a, "v"_a, "tau"_a, "calls"_a,
+          "Seconds per call of the link-side forward dynamics (one plain pinocchio::aba, no rotors, no friction; "
+          "the balancer torque if the robot has one), timed in C++ (benchmarks).");
     m.attr("TORQUE_LIMIT") = int(kTorqueLimit);
     m.attr("VOLTAGE_LIMIT") = int(kVoltageLimit);
     m.attr("SPEED_LIMIT") = int(kSpeedLimit);
