@@ -359,7 +359,8 @@ NB_MODULE(_core, m) {
                          const std::optional<JointArray>& v_targets, const std::optional<JointArray>& a_targets,
                          double T_Ai, double T_An, double T_Ax, int integrator, int substeps, int log_every,
                          double settle_time, bool start_from_holding, bool fine_interpolation,
-                         double torque_feedforward, double speed_feedforward_lead, double torque_feedforward_lead) {
+                         double torque_feedforward, double speed_feedforward_lead, double torque_feedforward_lead,
+                         nb::object progress) {
               check_joints(q_targets, "q_targets");
               const std::size_t n = q_targets.shape(0);
               const double* v = optional_targets(v_targets, n, "v_targets");
@@ -369,11 +370,26 @@ NB_MODULE(_core, m) {
                                     settle_time, start_from_holding, fine_interpolation, torque_feedforward,
                                     speed_feedforward_lead, torque_feedforward_lead};
               Simulator sim(dyn, cascades_from(cascade), opt, make_limits(lower, upper));
+              // Every few samples: take the GIL, let Ctrl-C through, and tell `progress` (if given) the
+              // simulated time; a Python exception there stops the run and is raised here.
+              const ProgressFunction keep_going = [&progress](double t) {
+                  nb::gil_scoped_acquire acquire;
+                  if (PyErr_CheckSignals() != 0) return false;
+                  if (progress.is_none()) return true;
+                  try {
+                      progress(t);
+                  } catch (nb::python_error& e) {
+                      e.restore();
+                      return false;
+                  }
+                  return true;
+              };
               SimulationLog log;
               {
                   nb::gil_scoped_release release;
-                  log = sim.run(q_targets.data(), v, a, n);
+                  log = sim.run(q_targets.data(), v, a, n, keep_going);
               }
+              if (PyErr_Occurred()) throw nb::python_error();
               const std::size_t rows = log.samples;
               nb::dict out;
               out["t"] = adopt(std::move(log.t), rows, 0);
@@ -389,11 +405,12 @@ NB_MODULE(_core, m) {
               out["torque_command"] = adopt(std::move(log.torque_command), rows, kJoints);
               out["saturation"] = adopt(std::move(log.saturation), rows, kJoints);
               out["error"] = log.error;
+              out["interrupted"] = log.interrupted;
               return out;
           }, "dynamics"_a, "cascade"_a, "lower"_a, "upper"_a, "q_targets"_a, "v_targets"_a.none(), "a_targets"_a.none(), "T_Ai"_a, "T_An"_a,
           "T_Ax"_a, "integrator"_a = 0, "substeps"_a = 1, "log_every"_a = 1, "settle_time"_a = 0.0,
           "start_from_holding"_a = true, "fine_interpolation"_a = false, "torque_feedforward"_a = 0.0,
-          "speed_feedforward_lead"_a = 0.0, "torque_feedforward_lead"_a = 0.0,
+          "speed_feedforward_lead"_a = 0.0, "torque_feedforward_lead"_a = 0.0, "progress"_a = nb::none(),
           "The closed loop; see servoarm.simulate for the meaning. Returns a dict of log arrays.");
 
     m.def("solve_numeric", [](const DHChain& chain, const Vector6d& lower, const Vector6d& upper,

@@ -59,7 +59,7 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
 }
 
 SimulationLog Simulator::run(const double* q_targets, const double* v_targets, const double* a_targets,
-                             std::size_t n_targets) {
+                             std::size_t n_targets, const ProgressFunction& keep_going) {
     if (n_targets == 0) throw std::invalid_argument("at least one joint target is needed");
     const auto& drives = dyn_.drives();
     const std::size_t ticks_per_position = std::size_t(current_per_speed_) * speed_per_position_;
@@ -114,6 +114,15 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
             }
             const std::size_t phase = k % ticks_per_position;
             const std::size_t index = std::min(k / ticks_per_position, n_targets - 1);
+            if (phase == 0 && keep_going && (k / ticks_per_position) % kProgressEvery == 0 &&
+                !keep_going(double(k) * opt_.T_Ai)) {
+                std::ostringstream msg;
+                msg << "the simulation was stopped at t = " << double(k) * opt_.T_Ai << " s";
+                log.error = msg.str();
+                log.interrupted = true;
+                log.samples = row;
+                return log;
+            }
             if (phase == 0) {
                 // The position controller's output of one T_Ax ago takes effect now.
                 speed_from = speed_active;

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ServoarmError
+from .files import json_safe, json_text, output_folder, write_text_atomically
 from .poses import ANGLE_SETS, Pose
 
 DEG = 180.0 / np.pi
@@ -36,26 +37,6 @@ def _joints_from(args, robot) -> np.ndarray:
     """The DH joint vector [rad] that the arguments of _add_joint_arguments give."""
     q = robot.checked_joints(np.array(args.q) / (DEG if args.deg else 1.0), "q", single=True)
     return robot.dh_from_controller(q) if args.controller else q
-
-
-def _json_safe(value):
-    """NaN and infinities (which JSON lacks) as null."""
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
-def _output_folder(path) -> Path:
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ServoarmError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
-    return out
 
 
 def cmd_robots(args) -> int:
@@ -181,14 +162,13 @@ def cmd_import_urdf(args) -> int:
 
 def cmd_tune(args) -> int:
     from .robot import Robot
-    from .tuning import UNITS, tune_robot
+    from .tuning import UNITS, tune_robot, tuning_report
     robot = Robot.load(args.robot)
     at = None if args.at is None else np.array(args.at) / (DEG if args.deg else 1.0)
-    axes = tune_robot(robot, args.preset, args.damping, args.speed_rule, at)
     if args.json:
-        _print_json({"robot": robot.name, "preset": args.preset, "speed_rule": args.speed_rule,
-                     "sample_times": vars(robot.dynamics.sample_times), "axes": [a.to_dict() for a in axes]})
+        _print_json(tuning_report(robot, args.preset, args.damping, args.speed_rule, at))
         return 0
+    axes = tune_robot(robot, args.preset, args.damping, args.speed_rule, at)
     t = robot.dynamics.sample_times
     print(f"robot {robot.name}, preset {args.preset}, speed controller by the {args.speed_rule} optimum; "
           f"T_Ai = {t.current:g} s, T_An = {t.speed:g} s, T_Ax = {t.position:g} s")
@@ -205,7 +185,7 @@ def cmd_tune(args) -> int:
 
 def cmd_axis(args) -> int:
     from . import axis as single
-    from .files import save_figure, write_text_atomically
+    from .files import save_figure
     from .robot import Robot
     from .tuning import tune_robot
     robot = Robot.load(args.robot)
@@ -213,7 +193,7 @@ def cmd_axis(args) -> int:
         raise ServoarmError(f"--axis {args.axis}: must be 1 to 6")
     tuning = tune_robot(robot, args.preset, args.damping)[args.axis - 1]
     times = robot.dynamics.sample_times
-    out = _output_folder(args.out)
+    out = output_folder(args.out)
     settle = single.position_step_duration(tuning)
     if settle > 60.0:
         raise ServoarmError(f"the position loop (K_v = {tuning.K_v:.4g} 1/s) needs {settle:.0f} s to settle; "
@@ -228,7 +208,7 @@ def cmd_axis(args) -> int:
                "position_loop": {"phase_margin_deg": freq.position_phase_margin,
                                  "crossover_rad_s": freq.position_crossover}}
     stem = out / f"axis-{args.axis}"
-    write_text_atomically(stem.with_suffix(".json"), json.dumps(_json_safe(summary), indent=2) + "\n")
+    write_text_atomically(stem.with_suffix(".json"), json_text(summary))
     fig = single.plot_axis_analysis(tuning, tuning.J, times, f"{robot.name} axis {args.axis}, preset {args.preset}",
                                     steps)
     save_figure(fig, stem.with_suffix(".png"), dpi=90)
@@ -243,7 +223,7 @@ def cmd_axis(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    from .files import save_figure, write_table, write_text_atomically
+    from .files import save_figure, write_table
     from .robot import Robot
     from .setpoints import Planner, plot_joint_kinematics
     from .task import plan_columns, read_task
@@ -251,7 +231,7 @@ def cmd_plan(args) -> int:
     task = read_task(args.task, robot)
     spec = task.spec
     plan = Planner(robot, task.limits, spec.profile, spec.on_joint_limit).plan(task.moves, task.start)
-    out = _output_folder(args.out)
+    out = output_folder(args.out)
     columns = plan_columns(plan, robot, spec.angle_set)
     write_table(columns, out / "setpoints.csv", out / "setpoints.parquet")
     summary = {"robot": robot.name, "task": str(args.task), "samples": len(plan.t), "duration_s": float(plan.t[-1]),
@@ -260,7 +240,7 @@ def cmd_plan(args) -> int:
                "peak_joint_speed_rad_s": np.abs(plan.qd).max(axis=0).tolist(),
                "peak_joint_acceleration_rad_s2": np.abs(plan.qdd).max(axis=0).tolist(),
                "peak_joint_jerk_rad_s3": np.abs(plan.qddd).max(axis=0).tolist()}
-    write_text_atomically(out / "plan.json", json.dumps(summary, indent=2) + "\n")
+    write_text_atomically(out / "plan.json", json_text(summary))
     save_figure(plot_joint_kinematics(plan, robot, f"{robot.name}: {args.task}"), out / "joint_kinematics.png")
     if not args.quiet:
         print(f"planned {len(task.moves)} moves, {plan.t[-1]:.3f} s, {len(plan.t)} setpoints every "
@@ -272,10 +252,16 @@ def cmd_plan(args) -> int:
 
 
 def cmd_paper(args) -> int:
-    from .paper import P0, P0_CONFIG, reproduce
-    r = reproduce()
+    from .paper import P0, P0_CONFIG, TABLE2_AXIS1, report_sections, reproduce
+    r, run = reproduce()
+    if args.out is not None:
+        from .job import write_results
+        out = output_folder(args.out)
+        written = write_results(run, out, "servoarm: the paper reproduced", report_sections(r), "run-summary.json")
+        write_text_atomically(out / "summary.json", json_text(r))
+        written.append("summary.json")
     if args.json:
-        _print_json(r)
+        _print_json(json_safe(r))
         return 0
     print(f"servoarm reproduces: Schleinitz et al., 6DoF robot model, robot {r['robot']}")
     print("poses [X Y Z (m), A B C (rad)] in the paper's angle set, R = Rz(C) Ry(B) Rx(A)\n")
@@ -305,18 +291,24 @@ def cmd_paper(args) -> int:
                                                   r["holding_torque_p0_paper_robot"])):
             print(f"  {i + 1}    {ours:9.3f}   {sim:12.3f}       {real:12.3f}")
         print("  (servoarm's gear ratios of axes 2, 3, 5 are calibrated to the simulation column; see the robot file)")
-        a1 = r["controller"]["axes"][0]
-        print("\nTable 2, axis 1 (preset paper; `servoarm tune comau-nj130 --preset paper` for every axis and rule)")
-        for name, printed in (("T_Ei", "3.6e-04"), ("T_En", "0.0012"), ("T_N", "6.1e-04"), ("K_P", "6.3934"),
-                              ("T_n", "0.0024"), ("T_Gn", "0.0024"), ("T_x", "0.0096"), ("K_v", "0.5210")):
-            print(f"  {name:5} servoarm {a1[name]:.5g}   paper {printed}")
+        axes = r["controller"]["axes"]
+        print("\nTable 2: controller parameters, preset paper (SI units; the paper prints axis 1)")
+        print("  " + " " * 6 + f"{'paper':>11}" + "".join(f"{f'axis {j + 1}':>11}" for j in range(6)))
+        for name, printed in TABLE2_AXIS1.items():
+            print(f"  {name:5} {printed:11.5g}" + "".join(f"{a[name]:11.5g}" for a in axes))
+        for note in axes[0]["notes"]:
+            print(f"  note: {note}")
         tr = r["trajectory"]
-        d = tr["max_deviation_mm"]
-        print(f"\nLIN P1 -> P2 through the closed loop (path speed {tr['path_speed_m_s']} m/s, the paper gives none; "
-              f"preset {tr['preset']} with feedforward), {tr['duration_s']:.2f} s")
-        print(f"  largest deviation of the actual from the target TCP at equal times: x {d['x']:.4f} mm, "
-              f"y {d['y']:.4f} mm, z {d['z']:.4f} mm, orientation {tr['max_orientation_deviation_deg']:.5f} deg")
-        print(f"  paper (Figure 6): x {tr['paper_max_deviation_mm']['x']} mm, y {tr['paper_max_deviation_mm']['y']} mm")
+        print(f"\nLIN P1 -> P2 through the closed loop (path speed {tr['path_speed_m_s']} m/s, the paper gives none), "
+              f"{tr['duration_s']:.2f} s; largest deviation of the actual from the target TCP at equal times [mm]")
+        for name, t in [(f"servoarm, preset {tr['preset']} with feedforward", tr), *r["trajectory_variants"].items()]:
+            d = t["max_deviation_mm"]
+            print(f"  x {d['x']:8.4f}  y {d['y']:8.4f}  z {d['z']:8.4f}   start transient {t['start']['peak_deviation_mm']:8.4f}"
+                  f"   {name}")
+        print(f"  x {tr['paper_max_deviation_mm']['x']:8.4f}  y {tr['paper_max_deviation_mm']['y']:8.4f}"
+              "                start transient: 'oscillations at the beginning'   paper (Figure 6)")
+    if args.out is not None:
+        print(f"\nwrote {out}/: {', '.join(written)}")
     return 0
 
 
@@ -403,6 +395,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("paper", help="reproduce the paper's results beside its own values")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")
+    p.add_argument("--out", help="folder for summary.json, report.html, PNG figures and the P1 -> P2 time series")
     p.set_defaults(func=cmd_paper)
     return parser
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -9,6 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ServoarmError
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 
 
 def _replace_from_temporary(path, write) -> None:
@@ -22,6 +26,7 @@ def _replace_from_temporary(path, write) -> None:
     os.close(fd)
     try:
         write(tmp)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # as open() would have made it (mkstemp makes 0600)
         os.replace(tmp, path)
     except BaseException as exc:
         os.unlink(tmp)
@@ -51,3 +56,29 @@ def write_table(columns: dict, csv_path=None, parquet_path=None) -> None:
 def save_figure(figure, path, dpi: int = 100) -> None:
     """Save a matplotlib figure as PNG, atomically."""
     _replace_from_temporary(path, lambda tmp: figure.savefig(tmp, dpi=dpi, format="png"))
+
+
+def output_folder(path, what: str = "--out") -> Path:
+    """The folder `path`, created if needed; `what` names it in the error message."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ServoarmError(f"{what} {out}: cannot create the folder ({exc.strerror})") from None
+    return out
+
+
+def json_safe(value):
+    """NaN and infinities (which JSON lacks) as None, in nested dicts and lists."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def json_text(data) -> str:
+    """Indented JSON of `data`, NaN and infinities as null."""
+    return json.dumps(json_safe(data), indent=2) + "\n"

@@ -33,6 +33,17 @@ def pose_difference(a: np.ndarray, b: Pose) -> dict:
 # The paper gives no speed for its P1 -> P2 move; servoarm runs it at this path speed.
 PAPER_MOVE_SPEED = 0.5  # m/s
 PAPER_DEVIATION_MM = {"x": 0.3, "y": 0.3}
+# Table 2 (axis 1) as printed.
+TABLE2_AXIS1 = {"T_Ei": 3.6e-4, "T_En": 0.0012, "T_N": 6.1e-4, "K_P": 6.3934, "T_n": 0.0024, "T_Gn": 0.0024,
+                "T_x": 0.0096, "K_v": 0.5210}
+# How servoarm runs the move: the consistent tuning with speed and torque feedforward.
+PAPER_SIMULATION = {"velocity_feedforward": 1.0, "torque_feedforward": 1.0, "fine_interpolation": True,
+                    "settle_time": 0.5}
+# Other ways to run it, to show what each part of the controller does.
+PAPER_VARIANTS = {
+    "without feedforward (a plain P-PI cascade)": {"velocity_feedforward": 0.0, "torque_feedforward": 0.0},
+    "starting from zero torque (the robot first sags)": {"start_from_holding": False},
+}
 
 
 def joints_at(robot: Robot, pose) -> np.ndarray:
@@ -40,29 +51,32 @@ def joints_at(robot: Robot, pose) -> np.ndarray:
     return robot.ik(Pose.from_xyzabc(pose, "paper")).select(*P0_CONFIG).solutions[0].joints
 
 
-def paper_move(robot: Robot, preset: str = "consistent") -> dict:
-    """The P1 -> P2 LIN through the closed loop: deviation of the actual from the target TCP at
-    equal times [mm] per base axis, and in orientation [deg]. Controllers tuned by `preset`, with
-    speed and torque feedforward and the speed setpoint interpolated."""
-    from .setpoints import CartesianLimits, Lin, Planner
-    from .simulate import SimulationOptions, simulate
-    from .tuning import tune_robot
-
-    plan = Planner(robot, CartesianLimits(speed=PAPER_MOVE_SPEED)).plan([Lin(Pose.from_xyzabc(P2, "paper"))],
-                                                                          joints_at(robot, P1))
-    options = SimulationOptions(velocity_feedforward=1.0, torque_feedforward=1.0, fine_interpolation=True,
-                                settle_time=0.5)
-    result = simulate(robot, tune_robot(robot, preset), plan.q, options, v_targets=plan.qd, a_targets=plan.qdd)
-    target, actual = robot.fk_batch(result.q_ref), robot.fk_batch(result.q)
-    gap = np.abs(actual[:, :3, 3] - target[:, :3, 3]).max(axis=0) * 1e3
-    turn = float(np.degrees(rotation_angle(target[:, :3, :3], actual[:, :3, :3]).max()))
-    return {"preset": preset, "path_speed_m_s": PAPER_MOVE_SPEED, "duration_s": float(plan.t[-1]),
-            "max_deviation_mm": {"x": float(gap[0]), "y": float(gap[1]), "z": float(gap[2])},
-            "max_orientation_deviation_deg": turn, "paper_max_deviation_mm": PAPER_DEVIATION_MM}
+def paper_job(robot: Robot, preset: str = "consistent", **simulation):
+    """The P1 -> P2 LIN as a job: from IK(P1) in the configuration of P0, at PAPER_MOVE_SPEED,
+    controllers tuned by `preset`, simulated with PAPER_SIMULATION updated by `simulation`."""
+    from .job import Job, JobSpec
+    spec = JobSpec.model_validate({
+        "format": "servoarm-job/1", "name": "paper: LIN P1 -> P2", "robot": robot.name,
+        "task": {"angle_set": "paper", "start": {"joints": joints_at(robot, P1).tolist()},
+                 "limits": {"path_speed": PAPER_MOVE_SPEED}, "moves": [{"type": "lin", "to": P2.tolist()}]},
+        "controller": {"preset": preset}, "simulation": {**PAPER_SIMULATION, **simulation}})
+    return Job(spec, "paper", robot=robot)
 
 
-def reproduce(robot: Robot | None = None) -> dict:
-    """The paper's kinematic results as a JSON-ready dict (SI units, radians)."""
+def trajectory_summary(run) -> dict:
+    """The paper's Figure 6 quantities of a run of paper_job: deviations at equal times [mm,
+    deg] and the transients at the start and end of the move."""
+    tcp, move = run.summary["tcp"], run.summary["moves"][0]
+    return {"preset": run.job.spec.controller.preset, "path_speed_m_s": PAPER_MOVE_SPEED,
+            "duration_s": float(run.plan.t[-1]), "max_deviation_mm": tcp["max_deviation_mm"],
+            "rms_deviation_mm": tcp["rms_deviation_mm"],
+            "max_orientation_deviation_deg": tcp["max_orientation_deviation_deg"],
+            "start": move["start"], "end": move["end"], "paper_max_deviation_mm": PAPER_DEVIATION_MM}
+
+
+def reproduce(robot: Robot | None = None):
+    """The paper's results as a JSON-ready dict (SI units, radians; labelled mm and deg where
+    the paper uses them), and the run of the P1 -> P2 move (None for a robot without dynamics)."""
     robot = robot or Robot.load(ROBOT)
     fk0 = robot.fk(np.zeros(6))
     result = {
@@ -83,11 +97,62 @@ def reproduce(robot: Robot | None = None) -> dict:
         result[f"ik_{name}_controller"] = found[0].controller_joints.tolist()
         result[f"ik_{name}_fk_difference"] = pose_difference(pose, robot.fk(q))
     result["ik_p0_paper"] = [0.0] * 6
+    run = None
     if robot.dynamics is not None:
-        from .tuning import tune_robot
-        result["controller"] = {"axes": [a.to_dict() for a in tune_robot(robot, "paper")]}
+        from .job import run_job
+        from .tuning import tuning_report
+        result["controller"] = tuning_report(robot, "paper")
         result["holding_torque_p0"] = robot.dynamics.motor_holding_torque(np.zeros(6)).tolist()
         result["holding_torque_p0_paper_simulation"] = TABLE4_SIMULATION
         result["holding_torque_p0_paper_robot"] = TABLE4_ROBOT
-        result["trajectory"] = paper_move(robot)
-    return result
+        result["table2_axis1_paper"] = TABLE2_AXIS1
+        run = run_job(paper_job(robot))
+        result["trajectory"] = trajectory_summary(run)
+        result["trajectory_variants"] = {name: trajectory_summary(run_job(paper_job(robot, **change)))
+                                         for name, change in PAPER_VARIANTS.items()}
+    return result, run
+
+
+def report_sections(result: dict) -> list[tuple[str, str]]:
+    """The paper's values beside servoarm's, as report sections (heading, escaped HTML)."""
+    from .report import html_table
+    deg = 180 / np.pi
+    names = ["X [m]", "Y [m]", "Z [m]", "A [rad]", "B [rad]", "C [rad]"]
+    d = result["fk_zero_difference"]
+    sections = [("Forward transformation FK(0) (paper: P0)",
+                 html_table(["", "servoarm", "paper"], [[n, a, b] for n, a, b in
+                                                        zip(names, result["fk_zero"], result["fk_zero_paper"])]) +
+                 f"<p>difference {d['position_m'] * 1e3:.4f} mm, {d['rotation_rad'] * deg:.5f} deg "
+                 "(the paper prints P0 to 5 digits)</p>")]
+    rows = [[f"theta{j + 1} [deg]", *(None if result[f"ik_{p}"] is None else result[f"ik_{p}"][j] * deg
+                                      for p in ("p0", "p1", "p2")), 0.0] for j in range(6)]
+    sections.append((f"Inverse transformation, configuration ARM, ELBOW, FLIP = {P0_CONFIG} (DH joints)",
+                     html_table(["", "IK(P0)", "IK(P1)", "IK(P2)", "paper IK(P0)"], rows)))
+    if "controller" not in result:
+        return sections
+    axes = result["controller"]["axes"]
+    params = list(TABLE2_AXIS1)
+    rows = [[p, TABLE2_AXIS1[p], *(a[p] for a in axes)] for p in params]
+    notes = "".join(f"<li>{n}</li>" for n in axes[0]["notes"])
+    sections.append(("Table 2: controller parameters (preset paper; SI units)",
+                     html_table(["", "paper (axis 1)", *(f"axis {j + 1}" for j in range(6))], rows) +
+                     f"<ul>{notes}</ul>"))
+    rows = [[j + 1, a, b, c] for j, (a, b, c) in enumerate(zip(result["holding_torque_p0"],
+                                                              result["holding_torque_p0_paper_simulation"],
+                                                              result["holding_torque_p0_paper_robot"]))]
+    sections.append(("Table 4: motor torques holding P0 [Nm]",
+                     html_table(["axis", "servoarm", "paper simulation", "real Comau NJ130 2.05"], rows) +
+                     "<p>servoarm's gear ratios of axes 2, 3, 5 are calibrated to the paper's simulation column "
+                     "(see the robot file).</p>"))
+    rows = []
+    for name, tr in [("servoarm (consistent preset, feedforward)", result["trajectory"]),
+                     *result["trajectory_variants"].items()]:
+        m = tr["max_deviation_mm"]
+        rows.append([name, m["x"], m["y"], m["z"], tr["start"]["peak_deviation_mm"], tr["end"]["overshoot_mm"]])
+    p = result["trajectory"]["paper_max_deviation_mm"]
+    rows.append(["paper (Figure 6)", p["x"], p["y"], None, None, None])
+    sections.append((f"LIN P1 -> P2 at {PAPER_MOVE_SPEED} m/s (the paper gives no speed): largest deviation of the "
+                     "actual from the target TCP at equal times",
+                     html_table(["run", "x [mm]", "y [mm]", "z [mm]", "start: peak deviation [mm]",
+                                 "end: overshoot [mm]"], rows)))
+    return sections

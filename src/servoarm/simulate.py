@@ -138,11 +138,12 @@ MAX_LOG_ROWS = 20_000_000  # about 10 GB of log at 11 channels of 6 doubles
 
 
 def simulate(robot, controllers: Optional[list[AxisTuning]], targets, options: SimulationOptions = SimulationOptions(),
-             v_targets=None, a_targets=None) -> SimulationResult:
+             v_targets=None, a_targets=None, progress=None) -> SimulationResult:
     """Run the closed loop on joint targets (N, 6) [rad] sampled at the robot's T_Ax, starting at
     rest at the first target. controllers: the per-axis tuning (None: the ``consistent`` preset at
     the zero pose). v_targets, a_targets (N, 6) [rad/s, rad/s^2]: the targets' speeds and
-    accelerations, which the speed and torque feedforward need."""
+    accelerations, which the speed and torque feedforward need. progress: called with the
+    simulated time [s] every 0.1 s or so (an exception it raises, or Ctrl-C, stops the run)."""
     dyn = robot.require_dynamics()
     if not isinstance(options, SimulationOptions):
         raise ServoarmError(f"options: {type(options).__name__} given, a SimulationOptions is needed")
@@ -182,10 +183,12 @@ def simulate(robot, controllers: Optional[list[AxisTuning]], targets, options: S
         log = _core.simulate(dyn._core, cascade_table(robot, tuning, options), robot.lower, robot.upper, q, v, a,
                              times.current, times.speed, times.position, INTEGRATORS[options.integrator],
                              options.substeps, options.log_every, options.settle_time, options.start_from_holding,
-                             options.fine_interpolation, options.torque_feedforward, speed_lead, torque_lead)
+                             options.fine_interpolation, options.torque_feedforward, speed_lead, torque_lead,
+                             progress)
     except ValueError as exc:
         raise ServoarmError(str(exc)) from None
     error = log.pop("error")
+    log.pop("interrupted")  # only by an exception in `progress` or a signal, which is raised above
     result = SimulationResult(**log, tuning=tuning)
     if error:
         raise SimulationDiverged(error, result)

@@ -81,8 +81,9 @@ class MoveSpec(_Strict):
         return self
 
 
-class TaskSpec(_Strict):
-    format: Literal["servoarm-task/1"]
+class TaskBody(_Strict):
+    """A task's fields; a task file adds 'format', a job may hold the body inline."""
+
     robot: Optional[str] = None
     units: UnitsSpec = UnitsSpec()
     angle_set: Literal["paper", "kuka", "zyz"]
@@ -93,10 +94,14 @@ class TaskSpec(_Strict):
     moves: Annotated[list[MoveSpec], Field(min_length=1)]
 
 
+class TaskSpec(TaskBody):
+    format: Literal["servoarm-task/1"]
+
+
 class Task:
     """A loaded task in SI units: start joints (DH, rad), limits, profile and moves."""
 
-    def __init__(self, spec: TaskSpec, robot: Robot, source: str = "<task>", folder: Path = Path(".")):
+    def __init__(self, spec: TaskBody, robot: Robot, source: str = "<task>", folder: Path = Path(".")):
         self.spec, self.source = spec, source
         if spec.robot is not None and spec.robot != robot.name:
             raise ServoarmError(f"{source}: field 'robot' = {spec.robot!r}, but the robot given is {robot.name!r}")

@@ -138,3 +138,11 @@ def tune_robot(robot, preset: str = "consistent", damping: float | None = None, 
     q = np.zeros(6) if at is None else robot.checked_joints(at, "at", single=True)
     inertias = dyn.motor_side_inertia(q)
     return [tune_axis(float(J), dyn.sample_times, preset, damping, speed_rule) for J in inertias]
+
+
+def tuning_report(robot, preset: str = "consistent", damping: float | None = None, speed_rule: str = "symmetrical",
+                  at=None) -> dict:
+    """The tuning of every axis as `servoarm tune --json` prints it (SI units)."""
+    axes = tune_robot(robot, preset, damping, speed_rule, at)
+    return {"robot": robot.name, "preset": preset, "speed_rule": speed_rule,
+            "sample_times": vars(robot.dynamics.sample_times), "axes": [a.to_dict() for a in axes]}

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -64,7 +65,13 @@ struct SimulationLog {
     std::vector<double> torque_command;   // the speed controller's output, feedforward included [Nm]
     std::vector<std::uint8_t> saturation; // Saturation bits
     std::string error;                    // empty, or why the run stopped early (the log goes up to then)
+    bool interrupted = false;             // stopped by the caller's progress function, not by a fault
 };
+
+/// Called with the simulated time [s] every kProgressEvery position-controller samples; the
+/// run stops (log.interrupted) when it returns false.
+using ProgressFunction = std::function<bool(double)>;
+constexpr std::size_t kProgressEvery = 25;
 
 class Simulator {
 public:
@@ -79,7 +86,7 @@ public:
     /// [rad/s] and accelerations [rad/s^2] for the feedforward. Starts at rest at the first
     /// target. If the state diverges the run stops, and the log (up to then) says where.
     SimulationLog run(const double* q_targets, const double* v_targets, const double* a_targets,
-                      std::size_t n_targets);
+                      std::size_t n_targets, const ProgressFunction& keep_going = {});
 
 private:
     Dynamics& dyn_;

@@ -1,0 +1,196 @@
+"""What comes out of a closed-loop run: target against actual TCP, the transients of each move,
+peak joint kinematics, torques and currents, and every limit reached.
+
+All inputs are SI (s, m, rad); the summary labels every value with its unit (lengths in mm and
+orientation in degrees where the key says so, as engineers read path accuracy).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+from .poses import angles_from_rotation, rotation_angle
+
+SATURATIONS = {"torque limit": _core.TORQUE_LIMIT, "voltage limit": _core.VOLTAGE_LIMIT,
+               "speed limit": _core.SPEED_LIMIT, "joint range": _core.JOINT_LIMIT}
+
+
+@dataclass(frozen=True)
+class Tracks:
+    """A run on the log's time grid: t (n,) [s]; target and actual TCP transforms (n, 4, 4);
+    the plan's joint speeds, accelerations and jerks (n, 6) interpolated to t; the actual jerk
+    (n, 6) [rad/s^3] from the logged accelerations."""
+
+    t: np.ndarray
+    target: np.ndarray
+    actual: np.ndarray
+    qd_target: np.ndarray
+    qdd_target: np.ndarray
+    qddd_target: np.ndarray
+    jerk: np.ndarray
+
+    @property
+    def deviation(self) -> np.ndarray:
+        """Actual minus target TCP position (n, 3) [m], at equal times."""
+        return self.actual[:, :3, 3] - self.target[:, :3, 3]
+
+    @property
+    def orientation_deviation(self) -> np.ndarray:
+        """Angle between target and actual TCP orientation (n,) [rad]."""
+        return rotation_angle(self.target[:, :3, :3], self.actual[:, :3, :3])
+
+
+def _interpolate(t_new: np.ndarray, t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    return np.stack([np.interp(t_new, t, values[:, j]) for j in range(values.shape[1])], axis=1)
+
+
+def tracks(robot, plan, sim) -> Tracks:
+    """Target (FK of the interpolated joint targets) and actual (FK of the actual joints) TCP."""
+    jerk = np.gradient(sim.a, sim.t, axis=0) if len(sim.t) > 1 else np.zeros_like(sim.a)
+    return Tracks(sim.t, robot.fk_batch(sim.q_ref), robot.fk_batch(sim.q),
+                  *(_interpolate(sim.t, plan.t, x) for x in (plan.qd, plan.qdd, plan.qddd)), jerk)
+
+
+def timeseries_columns(robot, sim, tr: Tracks, angle_set: str) -> dict[str, np.ndarray]:
+    """The run as named columns with units: DH joints (target, actual, their derivatives,
+    following error), drive quantities (motor side), saturation bits, target and actual TCP."""
+    cols = {"t_s": tr.t}
+    per_axis = (("q_target", sim.q_ref, "rad"), ("qd_target", tr.qd_target, "rad_s"),
+                ("qdd_target", tr.qdd_target, "rad_s2"), ("qddd_target", tr.qddd_target, "rad_s3"),
+                ("q", sim.q, "rad"), ("qd", sim.v, "rad_s"), ("qdd", sim.a, "rad_s2"), ("qddd", tr.jerk, "rad_s3"),
+                ("following_error", sim.following_error, "rad"), ("motor_speed_ref", sim.speed_ref, "rad_s"),
+                ("motor_speed", sim.motor_speed, "rad_s"), ("torque_command", sim.torque_command, "Nm"),
+                ("motor_torque", sim.motor_torque, "Nm"), ("current", sim.current, "A"))
+    for prefix, values, unit in per_axis:
+        for j in range(6):
+            cols[f"{prefix}{j + 1}_{unit}"] = values[:, j]
+    for j in range(6):
+        cols[f"saturation{j + 1}"] = sim.saturation[:, j]
+    for which, T in (("target", tr.target), ("actual", tr.actual)):
+        for i, name in enumerate("xyz"):
+            cols[f"{name}_{which}_m"] = T[:, i, 3]
+        angles = angles_from_rotation(T[:, :3, :3], angle_set)
+        for i, name in enumerate("abc"):
+            cols[f"{name}_{which}_{angle_set}_rad"] = angles[:, i]
+    for i, name in enumerate("xyz"):
+        cols[f"d{name}_m"] = tr.deviation[:, i]
+    cols["orientation_deviation_rad"] = tr.orientation_deviation
+    return cols
+
+
+def deviation_summary(tr: Tracks) -> dict:
+    """Maximum and RMS deviation of the actual from the target TCP at equal times, per base axis
+    [mm] and in orientation [deg]."""
+    d, turn = tr.deviation * 1e3, np.degrees(tr.orientation_deviation)
+    axes = "xyz"
+    return {"max_deviation_mm": {a: float(np.abs(d[:, i]).max()) for i, a in enumerate(axes)},
+            "rms_deviation_mm": {a: float(np.sqrt(np.mean(d[:, i] ** 2))) for i, a in enumerate(axes)},
+            "max_distance_mm": float(np.linalg.norm(d, axis=1).max()),
+            "max_orientation_deviation_deg": float(turn.max()),
+            "rms_orientation_deviation_deg": float(np.sqrt(np.mean(turn ** 2)))}
+
+
+def _settling_time(t: np.ndarray, distance: np.ndarray, band: float, t_from: float):
+    """Time after t_from [s] from which `distance` stays within `band`; None if it does not
+    within the samples given."""
+    outside = np.nonzero(distance > band)[0]
+    if len(outside) == 0:
+        return 0.0
+    if outside[-1] == len(t) - 1:
+        return None
+    return float(t[outside[-1] + 1] - t_from)
+
+
+def move_transients(plan, sim, tr: Tracks, band: float) -> list[dict]:
+    """Per move, the start (the actual TCP's delay and its largest deviation while the target
+    speeds up, the joints' speed overshoot) and the end (how far the TCP overshoots the end
+    point along the last direction of motion, how long until it stays within `band` [m], each
+    joint's overshoot beyond its end angle)."""
+    out = []
+    moves = np.unique(plan.move)
+    for number, m in enumerate(moves):
+        k = np.nonzero(plan.move == m)[0]
+        moving = k[np.abs(plan.s_dot[k]) > 1e-12]
+        k_end = int(moving[-1]) + 1 if len(moving) else int(k[0])
+        k_end = min(k_end, len(plan.t) - 1)
+        t0, t_end = float(plan.t[k[0]]) + 0.0, float(plan.t[k_end])  # + 0.0: no -0.0
+        t_next = float(plan.t[np.nonzero(plan.move == moves[number + 1])[0][0]]) if number + 1 < len(moves) else np.inf
+        # Start: until the target's path speed first peaks.
+        k_peak = int(k[0] + np.argmax(np.abs(plan.s_dot[k])))
+        start = (tr.t >= t0) & (tr.t <= max(float(plan.t[k_peak]), t0))
+        p_start = plan.pose[k[0], :3, 3]
+        onset = [tr.t[(tr.t >= t0) & (np.linalg.norm(T[:, :3, 3] - p_start, axis=1) > band)]
+                 for T in (tr.target, tr.actual)]
+        delay = float(onset[1][0] - onset[0][0]) if len(onset[0]) and len(onset[1]) else None
+        during = (tr.t >= t0) & (tr.t <= t_end)
+        peak_target = np.abs(tr.qd_target[during]).max(axis=0)
+        peak_actual = np.abs(sim.v[during]).max(axis=0)
+        speed_overshoot = [float(max(0.0, a / p - 1.0)) if p > 1e-6 else None for a, p in zip(peak_actual, peak_target)]
+        # End: from the target's stop to the next move.
+        after = (tr.t >= t_end) & (tr.t < t_next)
+        p_end = plan.pose[k_end, :3, 3]
+        err = tr.actual[after, :3, 3] - p_end
+        direction = p_end - plan.pose[max(k_end - 1, 0), :3, 3]
+        norm = np.linalg.norm(direction)
+        along = err @ (direction / norm) if norm > 1e-12 else np.linalg.norm(err, axis=1)
+        q_move = plan.q[k_end] - plan.q[k[0]]
+        beyond = np.sign(q_move) * (sim.q[after] - plan.q[k_end])
+        out.append({
+            "move": int(m) + 1, "start_s": t0, "end_s": t_end,
+            "start": {"delay_s": delay,
+                      "peak_deviation_mm": float(np.linalg.norm(tr.deviation[start], axis=1).max() * 1e3)
+                      if start.any() else 0.0,
+                      "joint_speed_overshoot": speed_overshoot},
+            "end": {"overshoot_mm": float(max(0.0, along.max()) * 1e3) if len(along) else 0.0,
+                    "settling_time_s": _settling_time(tr.t[after], np.linalg.norm(err, axis=1), band, t_end)
+                    if len(err) else None,
+                    "joint_overshoot_rad": [float(max(0.0, b)) for b in beyond.max(axis=0)] if len(beyond) else
+                    [0.0] * 6},
+        })
+    return out
+
+
+def peaks(sim, tr: Tracks) -> dict:
+    """Largest absolute values per axis, target (the plan) and actual."""
+    def peak(x):
+        return np.abs(x).max(axis=0).tolist()
+    return {"joint_speed_rad_s": {"target": peak(tr.qd_target), "actual": peak(sim.v)},
+            "joint_acceleration_rad_s2": {"target": peak(tr.qdd_target), "actual": peak(sim.a)},
+            "joint_jerk_rad_s3": {"target": peak(tr.qddd_target), "actual": peak(tr.jerk)},
+            "motor_torque_Nm": peak(sim.motor_torque), "current_A": peak(sim.current)}
+
+
+def limits_reached(robot, sim) -> list[dict]:
+    """Every limit that the run reached: the drives' saturations (from the log's bits) and the
+    robot's joint speed limits, per axis, with the first time and how many log samples."""
+    found = []
+
+    def add(what, axis, hit):
+        if hit.any():
+            found.append({"limit": what, "axis": axis + 1, "first_time_s": float(sim.t[np.argmax(hit)]),
+                          "samples": int(hit.sum())})
+
+    for what, bit in SATURATIONS.items():
+        for j in range(6):
+            add(what, j, (sim.saturation[:, j] & bit) != 0)
+    for j in range(6):
+        add("joint speed limit", j, np.abs(sim.v[:, j]) > robot.velocity[j] * (1 + 1e-9))
+    return found
+
+
+def describe_limit(entry: dict) -> str:
+    return (f"axis {entry['axis']} reached its {entry['limit']} at t = {entry['first_time_s']:.4f} s "
+            f"({entry['samples']} log samples)")
+
+
+def summarize(robot, plan, sim, tr: Tracks, band: float) -> dict:
+    """The summary of one run (JSON-ready)."""
+    limits = limits_reached(robot, sim)
+    return {"duration_s": float(tr.t[-1]), "log_samples": int(len(tr.t)),
+            "log_interval_s": float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else None,
+            "tcp": deviation_summary(tr), "moves": move_transients(plan, sim, tr, band),
+            "settle_band_m": band, "peaks": peaks(sim, tr), "limits_reached": limits,
+            "warnings": [describe_limit(e) for e in limits], "plan_events": list(plan.events)}

@@ -1,0 +1,231 @@
+"""Jobs: a robot, its controllers, a task and the simulation options in one YAML file, run
+through the whole chain (setpoints -> IK -> cascades -> multi-body model -> FK) and written out.
+
+    format: servoarm-job/1
+    robot: comau-nj130                     # bundled name or robot file (relative to the job)
+    task_file: lin.yaml                    # or `task:` with a task file's fields inline
+    controller: {preset: consistent}
+    simulation: {velocity_feedforward: 1, torque_feedforward: 1, settle_time: 0.5}
+
+See docs/job-files.md for every field. Units: SI and radians.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Literal, Optional
+
+import numpy as np
+from pydantic import Field, FiniteFloat, model_validator
+
+from . import analysis
+from .errors import ServoarmError
+from .files import json_text, output_folder, write_table, write_text_atomically
+from .robot import Robot
+from .robotfile import BodySpec, NonNegative, Positive, _Strict, read_text_file, validate_yaml
+from .simulate import SimulationDiverged, SimulationOptions, simulate
+from .task import Task, TaskBody, Values6, plan_columns, read_task
+from .tuning import AxisTuning, tune_robot
+
+FORMAT = "servoarm-job/1"
+_DEFAULT = SimulationOptions()
+Fraction = Annotated[FiniteFloat, Field(ge=0, le=1)]
+
+
+class AxisGainsSpec(_Strict):
+    """Controller parameters of one axis that replace the tuned ones (SI: 1/s, Nm s/rad, s)."""
+
+    K_v: Optional[Positive] = None
+    K_P: Optional[Positive] = None
+    T_n: Optional[Positive] = None
+    T_Gn: Optional[NonNegative] = None
+
+
+class ControllerSpec(_Strict):
+    preset: Literal["paper", "consistent"] = "consistent"
+    damping: Optional[Annotated[FiniteFloat, Field(ge=1e-3, le=1e3)]] = None
+    speed_rule: Literal["symmetrical", "magnitude"] = "symmetrical"
+    tuned_at: Optional[Values6] = None
+    axes: Optional[Annotated[list[Optional[AxisGainsSpec]], Field(min_length=6, max_length=6)]] = None
+
+
+class SimulationSpec(_Strict):
+    """servoarm.simulate.SimulationOptions as a file section; settle_time defaults to 0.5 s here."""
+
+    integrator: Literal["euler", "rk4"] = _DEFAULT.integrator
+    substeps: Annotated[int, Field(ge=1, le=1000)] = _DEFAULT.substeps
+    log_every: Annotated[int, Field(ge=1, le=100_000)] = _DEFAULT.log_every
+    settle_time: Annotated[FiniteFloat, Field(ge=0, le=3600)] = 0.5
+    start_from_holding: bool = _DEFAULT.start_from_holding
+    current_model: Literal["equivalent", "explicit"] = _DEFAULT.current_model
+    velocity_feedforward: Fraction = _DEFAULT.velocity_feedforward
+    torque_feedforward: Fraction = _DEFAULT.torque_feedforward
+    speed_feedforward_lead: Optional[Annotated[FiniteFloat, Field(ge=0, le=1)]] = None
+    torque_feedforward_lead: Optional[Annotated[FiniteFloat, Field(ge=0, le=1)]] = None
+    fine_interpolation: bool = _DEFAULT.fine_interpolation
+
+
+class AnalysisSpec(_Strict):
+    settle_band: Annotated[FiniteFloat, Field(gt=0, le=1)] = 5e-5  # m: "settled" = TCP this near its end point
+
+
+class OutputSpec(_Strict):
+    formats: list[Literal["parquet", "csv"]] = Field(default_factory=lambda: ["parquet", "csv"])
+    plots: bool = True
+    report: bool = True
+    animation_frames: Annotated[int, Field(ge=2, le=2000)] = 120
+
+
+class JobSpec(_Strict):
+    format: Literal["servoarm-job/1"]
+    name: str = ""
+    robot: Annotated[str, Field(min_length=1)]
+    task: Optional[TaskBody] = None
+    task_file: Optional[str] = None
+    payload: Optional[BodySpec] = None
+    controller: ControllerSpec = ControllerSpec()
+    simulation: SimulationSpec = SimulationSpec()
+    analysis: AnalysisSpec = AnalysisSpec()
+    output: OutputSpec = OutputSpec()
+
+    @model_validator(mode="after")
+    def _one_task(self):
+        if (self.task is None) == (self.task_file is None):
+            raise ValueError("give either 'task' (a task's fields inline) or 'task_file' (a task file)")
+        return self
+
+
+def _load_robot(name: str, folder: Path, source: str) -> Robot:
+    """A bundled robot, or a robot file relative to the job's folder."""
+    candidate = folder / name
+    robot = Robot.load(str(candidate) if candidate.is_file() else name)
+    if robot.dynamics is None:
+        raise ServoarmError(f"{source}: field 'robot': {robot.name} has no dynamics block, which a job needs")
+    return robot
+
+
+def _apply_gains(tuning: list[AxisTuning], axes, source: str) -> list[AxisTuning]:
+    out = []
+    for j, (t, given) in enumerate(zip(tuning, axes or [None] * 6)):
+        if given is None:
+            out.append(t)
+            continue
+        changes = {k: v for k, v in given.model_dump().items() if v is not None}
+        rules = dict(t.rules, **{k: f"given in {source}, controller.axes[{j}]" for k in changes})
+        out.append(dataclasses.replace(t, **changes, rules=rules))
+    return out
+
+
+class Job:
+    """A loaded job: robot (with the job's payload), controllers, task and simulation options."""
+
+    def __init__(self, spec: JobSpec, source: str = "<job>", folder: Path = Path("."), robot: Robot | None = None):
+        """robot: an already loaded robot to use instead of loading spec.robot."""
+        from .dynamics import Body
+        self.spec, self.source, self.name = spec, source, spec.name or Path(source).stem
+        self.robot = robot if robot is not None else _load_robot(spec.robot, folder, source)
+        if spec.payload is not None:
+            self.robot.dynamics.set_payload(Body.from_spec(spec.payload))
+        if spec.task is not None:
+            self.task = Task(spec.task, self.robot, f"{source}: task", folder)
+        else:
+            self.task = read_task(folder / spec.task_file, self.robot)
+        c = spec.controller
+        at = None if c.tuned_at is None else np.asarray(c.tuned_at, float)
+        self.controllers = _apply_gains(tune_robot(self.robot, c.preset, c.damping, c.speed_rule, at), c.axes, source)
+        self.options = SimulationOptions(**spec.simulation.model_dump())
+
+    @property
+    def angle_set(self) -> str:
+        return self.task.spec.angle_set
+
+
+def job_from_dict(data: dict, source: str = "<job>", folder: Path = Path(".")) -> Job:
+    """A job from its fields as a mapping (as read from YAML)."""
+    from pydantic import ValidationError
+    from .robotfile import _describe
+    try:
+        spec = JobSpec.model_validate(data)
+    except ValidationError as exc:
+        raise ServoarmError("\n".join(_describe(e, source, {}) for e in exc.errors())) from None
+    return Job(spec, source, folder)
+
+
+def read_job(path) -> Job:
+    path = Path(path)
+    spec = validate_yaml(JobSpec, read_text_file(path, "job"), str(path), "job", FORMAT)
+    return Job(spec, str(path), path.parent)
+
+
+@dataclass
+class RunResult:
+    """One run: the job, its plan, the simulation log, target and actual TCP, and the summary.
+    `error` is set (and the log ends early) if the simulation diverged."""
+
+    job: Job
+    plan: object
+    sim: object
+    tracks: analysis.Tracks
+    summary: dict
+    error: Optional[str] = None
+
+
+def _finite_rows(sim):
+    """The log of a diverged run up to its last finite sample."""
+    arrays = {f.name: getattr(sim, f.name) for f in dataclasses.fields(sim) if f.name not in ("t", "tuning")}
+    finite = np.all([np.isfinite(a).all(axis=1) for a in arrays.values()], axis=0)
+    n = int(np.argmin(finite)) if not finite.all() else len(finite)
+    return dataclasses.replace(sim, t=sim.t[:n], **{k: a[:n] for k, a in arrays.items()})
+
+
+def run_job(job: Job, progress=None) -> RunResult:
+    """Plan, simulate and analyse `job`. progress(stage, simulated_s, total_s) is called along."""
+    from .setpoints import Planner
+    spec = job.task.spec
+    if progress:
+        progress("planning", 0.0, 1.0)
+    plan = Planner(job.robot, job.task.limits, spec.profile, spec.on_joint_limit).plan(job.task.moves, job.task.start)
+    total = float(plan.t[-1]) + job.options.settle_time
+    error = None
+    try:
+        sim = simulate(job.robot, job.controllers, plan.q, job.options, v_targets=plan.qd, a_targets=plan.qdd,
+                       progress=(lambda t: progress("simulating", t, total)) if progress else None)
+    except SimulationDiverged as exc:
+        sim, error = _finite_rows(exc.result), str(exc)
+    if len(sim.t) == 0:
+        raise ServoarmError(error or "the simulation logged nothing")
+    if progress:
+        progress("analysing", total, total)
+    tr = analysis.tracks(job.robot, plan, sim)
+    summary = {"job": job.name, "robot": job.robot.name, "angle_set": job.angle_set,
+               "controller": {"preset": job.spec.controller.preset, "axes": [t.to_dict() for t in job.controllers]},
+               "simulation": job.spec.simulation.model_dump(), "error": error,
+               **analysis.summarize(job.robot, plan, sim, tr, job.spec.analysis.settle_band)}
+    return RunResult(job, plan, sim, tr, summary, error)
+
+
+def write_results(result: RunResult, out: Path, title: str = "", extra_sections=(),
+                  summary_name: str = "summary.json") -> list[str]:
+    """Write the run's files into `out` (each atomically); returns their names. extra_sections:
+    (heading, html) pairs placed before the run in the report (already escaped)."""
+    out = output_folder(out)
+    job, spec = result.job, result.job.spec.output
+    written = []
+    columns = analysis.timeseries_columns(job.robot, result.sim, result.tracks, job.angle_set)
+    setpoints = plan_columns(result.plan, job.robot, job.angle_set)
+    for stem, cols in (("timeseries", columns), ("setpoints", setpoints)):
+        paths = {fmt: out / f"{stem}.{fmt}" for fmt in spec.formats}
+        write_table(cols, paths.get("csv"), paths.get("parquet"))
+        written += [p.name for p in paths.values()]
+    write_text_atomically(out / summary_name, json_text(result.summary))
+    written.append(summary_name)
+    if spec.plots:
+        from .figures import save_run_figures
+        written += save_run_figures(result, out, title or job.name)
+    if spec.report:
+        from .report import write_run_report
+        write_run_report(result, out / "report.html", title or job.name, extra_sections)
+        written.append("report.html")
+    return written

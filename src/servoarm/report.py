@@ -1,0 +1,196 @@
+"""The HTML report of a run: one self-contained page (plotly.js inline, no network) with the
+summary, interactive plots and a 3D animation of the robot along its trajectory.
+
+User text (job names, titles, messages) is HTML-escaped; figure data is embedded as JSON with
+'<' escaped, so nothing from an input file can become markup or script.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .files import write_text_atomically
+
+MAX_POINTS = 3000  # per trace; longer series are shown at a coarser stride (the files hold every sample)
+
+
+def html_table(header: list[str], rows: list[list]) -> str:
+    """An HTML table of escaped cells; floats shown with 5 significant digits."""
+    def cell(v):
+        if isinstance(v, float):
+            return f"{v:.5g}"
+        return "" if v is None else str(v)
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(cell(v))}</td>" for v in row) + "</tr>" for row in rows)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _stride(n: int) -> int:
+    return max(1, int(np.ceil(n / MAX_POINTS)))
+
+
+def _time_figure(t, series: list[tuple[str, np.ndarray, str]], ylabel: str, title: str) -> dict:
+    """A plotly figure (as a dict) of named series over t [s]; dash 'dash' for the second style."""
+    k = _stride(len(t))
+    traces = [{"type": "scatter", "mode": "lines", "name": name, "x": t[::k].tolist(), "y": y[::k].tolist(),
+               "line": {"dash": dash, "width": 1.5}} for name, y, dash in series]
+    return {"data": traces, "layout": {"title": {"text": title}, "xaxis": {"title": {"text": "t [s]"}},
+                                       "yaxis": {"title": {"text": ylabel}}, "height": 380,
+                                       "margin": {"l": 70, "r": 20, "t": 50, "b": 50}}}
+
+
+def _box_mesh(points: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (8 m, 3) and triangles (12 m, 3) of square boxes of half-width `width` [m] along
+    the m segments between consecutive `points` (m + 1, 3): the links as simple solids."""
+    vertices, triangles = [], []
+    box = np.array([[0, 1, 2], [1, 3, 2], [4, 6, 5], [5, 6, 7], [0, 4, 1], [1, 4, 5],
+                    [2, 3, 6], [3, 7, 6], [0, 2, 4], [2, 6, 4], [1, 5, 3], [3, 5, 7]])
+    for p0, p1 in zip(points[:-1], points[1:]):
+        d = p1 - p0
+        length = np.linalg.norm(d)
+        axis = d / length if length > 1e-9 else np.array([0.0, 0.0, 1.0])
+        helper = np.eye(3)[np.argmin(np.abs(axis))]
+        u = np.cross(axis, helper)
+        u /= np.linalg.norm(u)
+        v = np.cross(axis, u)
+        corners = [end + width * (su * u + sv * v) for end in (p0, p1) for su in (-1, 1) for sv in (-1, 1)]
+        triangles.append(box + len(vertices))
+        vertices.extend(corners)
+    return np.array(vertices), np.concatenate(triangles)
+
+
+def robot_animation(result, frames: int) -> dict:
+    """A plotly 3D figure with frames: the robot's links as boxes between its joint frames, the
+    target and actual TCP paths, and the TCP moving along them."""
+    robot, sim, tr = result.job.robot, result.sim, result.tracks
+    picks = np.unique(np.linspace(0, len(sim.t) - 1, frames).round().astype(int))
+    origins = [robot.frames(sim.q[i])[:, :3, 3] for i in picks]
+    reach = float(max(np.linalg.norm(o - o[0], axis=1).max() for o in origins))
+    width = 0.025 * reach
+    vertices, triangles = _box_mesh(origins[0], width)
+    k = _stride(len(sim.t))
+    target, actual = tr.target[::k, :3, 3], tr.actual[::k, :3, 3]
+
+    def mesh(o):
+        v = _box_mesh(o, width)[0]
+        return {"type": "mesh3d", "x": v[:, 0].tolist(), "y": v[:, 1].tolist(), "z": v[:, 2].tolist()}
+
+    def tcp(i):
+        p = tr.actual[i, :3, 3]
+        return {"type": "scatter3d", "x": [p[0]], "y": [p[1]], "z": [p[2]]}
+
+    data = [dict(mesh(origins[0]), i=triangles[:, 0].tolist(), j=triangles[:, 1].tolist(), k=triangles[:, 2].tolist(),
+                 color="#f0a030", opacity=1.0, flatshading=True, name="robot"),
+            {"type": "scatter3d", "mode": "lines", "name": "target TCP", "x": target[:, 0].tolist(),
+             "y": target[:, 1].tolist(), "z": target[:, 2].tolist(), "line": {"width": 4, "color": "#1f77b4"}},
+            {"type": "scatter3d", "mode": "lines", "name": "actual TCP", "x": actual[:, 0].tolist(),
+             "y": actual[:, 1].tolist(), "z": actual[:, 2].tolist(),
+             "line": {"width": 3, "color": "#d62728", "dash": "dash"}},
+            dict(tcp(picks[0]), mode="markers", name="TCP", marker={"size": 5, "color": "#000"})]
+    all_points = np.concatenate([np.concatenate(origins), target, actual])
+    low, high = all_points.min(axis=0) - width, all_points.max(axis=0) + width
+    names = [f"{sim.t[i]:.3f}" for i in picks]
+    frame_list = [{"name": n, "data": [mesh(o), tcp(i)], "traces": [0, 3]} for n, o, i in zip(names, origins, picks)]
+    step = {"mode": "immediate", "frame": {"duration": 0, "redraw": True}, "transition": {"duration": 0}}
+    layout = {
+        "title": {"text": "robot along the trajectory (links as boxes between the DH frames)"}, "height": 650,
+        "scene": {"aspectmode": "data", **{f"{a}axis": {"range": [float(low[n]), float(high[n])],
+                                                         "title": {"text": f"{a} [m]"}} for n, a in enumerate("xyz")}},
+        "updatemenus": [{"type": "buttons", "showactive": False, "x": 0.05, "y": 0.05, "buttons": [
+            {"label": "play", "method": "animate",
+             "args": [None, {"frame": {"duration": 40, "redraw": True}, "fromcurrent": True,
+                             "transition": {"duration": 0}}]},
+            {"label": "pause", "method": "animate", "args": [[None], step]}]}],
+        "sliders": [{"currentvalue": {"prefix": "t = ", "suffix": " s"}, "pad": {"t": 30},
+                     "steps": [{"label": n, "method": "animate", "args": [[n], step]} for n in names]}],
+    }
+    return {"data": data, "layout": layout, "frames": frame_list}
+
+
+def run_figures(result) -> dict[str, dict]:
+    """The report's figures by element id."""
+    tr, sim = result.tracks, result.sim
+    figs = {}
+    for i, name in enumerate("xyz"):
+        figs[f"tcp-{name}"] = _time_figure(tr.t, [("target", tr.target[:, i, 3] * 1e3, "solid"),
+                                                  ("actual", tr.actual[:, i, 3] * 1e3, "dash")],
+                                           f"{name} [mm]", f"TCP {name}: target against actual")
+    figs["deviation"] = _time_figure(tr.t, [(f"{n} actual - target", tr.deviation[:, i] * 1e3, "solid")
+                                            for i, n in enumerate("xyz")], "deviation [mm]",
+                                     "TCP deviation at equal times")
+    figs["orientation"] = _time_figure(tr.t, [("orientation", np.degrees(tr.orientation_deviation), "solid")],
+                                       "angle [deg]", "TCP orientation deviation")
+    for key, values, label in (("following-error", np.degrees(sim.following_error), "following error [deg]"),
+                               ("speed", np.degrees(sim.v), "joint speed [deg/s]"),
+                               ("torque", sim.motor_torque, "motor torque [Nm]"),
+                               ("current", sim.current, "current [A]")):
+        figs[key] = _time_figure(sim.t, [(f"axis {j + 1}", values[:, j], "solid") for j in range(6)], label, label)
+    figs["robot3d"] = robot_animation(result, result.job.spec.output.animation_frames)
+    return figs
+
+
+def summary_section(summary: dict) -> str:
+    """The run's key values as tables, its warnings and events as lists (all escaped)."""
+    tcp = summary["tcp"]
+    parts = [html_table(["TCP deviation at equal times", "x", "y", "z"],
+                        [["maximum [mm]", *tcp["max_deviation_mm"].values()],
+                         ["RMS [mm]", *tcp["rms_deviation_mm"].values()]]),
+             html_table(["orientation", "maximum [deg]", "RMS [deg]"],
+                        [["angle target to actual", tcp["max_orientation_deviation_deg"],
+                          tcp["rms_orientation_deviation_deg"]]])]
+    rows = [[m["move"], m["start_s"], m["end_s"], m["start"]["delay_s"], m["start"]["peak_deviation_mm"],
+             m["end"]["overshoot_mm"], m["end"]["settling_time_s"]] for m in summary["moves"]]
+    parts.append(html_table(["move", "start [s]", "end [s]", "start delay [s]", "start peak deviation [mm]",
+                             "end overshoot [mm]", "settling [s]"], rows))
+    p = summary["peaks"]
+    rows = [[j + 1, p["joint_speed_rad_s"]["target"][j], p["joint_speed_rad_s"]["actual"][j],
+             p["joint_acceleration_rad_s2"]["actual"][j], p["joint_jerk_rad_s3"]["actual"][j],
+             p["motor_torque_Nm"][j], p["current_A"][j]] for j in range(6)]
+    parts.append(html_table(["axis", "peak speed target [rad/s]", "actual [rad/s]", "peak acceleration [rad/s^2]",
+                             "peak jerk [rad/s^3]", "peak motor torque [Nm]", "peak current [A]"], rows))
+    for heading, items in (("Limits reached", summary["warnings"]), ("Planner events", summary["plan_events"]),
+                           ("Error", [summary["error"]] if summary.get("error") else [])):
+        if items:
+            parts.append(f"<h3>{html.escape(heading)}</h3><ul>" +
+                         "".join(f"<li>{html.escape(str(x))}</li>" for x in items) + "</ul>")
+    if not summary["warnings"]:
+        parts.append("<p>No limit was reached.</p>")
+    return "\n".join(parts)
+
+
+PAGE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{title}</title>
+<style>body{{font-family:sans-serif;margin:1.5em;max-width:1200px}} table{{border-collapse:collapse;margin:0.6em 0}}
+td,th{{border:1px solid #bbb;padding:3px 8px;text-align:right}} th{{background:#eee}} .plot{{margin:1em 0}}</style>
+<script>{plotly}</script></head>
+<body><h1>{title}</h1>
+{body}
+<script>
+const figures = {figures};
+for (const [id, fig] of Object.entries(figures)) {{
+  Plotly.newPlot(id, fig.data, fig.layout, {{responsive: true}}).then(gd => {{
+    if (fig.frames) Plotly.addFrames(gd, fig.frames);
+  }});
+}}
+</script></body></html>
+"""
+
+
+def write_report(path, title: str, sections: list[tuple[str, str]], figures: dict[str, dict]) -> None:
+    """Write a self-contained page: `sections` (heading, HTML already escaped) and then the
+    `figures` (plotly figure dicts by element id)."""
+    from plotly.offline import get_plotlyjs
+    body = [f"<h2>{html.escape(heading)}</h2>\n{content}" for heading, content in sections]
+    body.append("<h2>Plots</h2>" + "".join(f'<div class="plot" id="{html.escape(i)}"></div>' for i in figures))
+    data = json.dumps(figures, separators=(",", ":"), allow_nan=False).replace("<", "\\u003c")
+    page = PAGE.format(title=html.escape(title), plotly=get_plotlyjs(), body="\n".join(body), figures=data)
+    write_text_atomically(Path(path), page)
+
+
+def write_run_report(result, path, title: str, extra_sections=()) -> None:
+    write_report(path, title, [*extra_sections, ("Summary of the run", summary_section(result.summary))],
+                 run_figures(result))
