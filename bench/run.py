@@ -1,13 +1,19 @@
-"""Kinematics benchmarks: servoarm against the analytic OPW solver on PyPI (py-opw-kinematics),
-measured in the same run, on the comau-nj130 (paper Table 3) and random joint vectors.
+"""Benchmarks of servoarm against the tools users would pick instead, measured in the same run:
+kinematics against the analytic OPW solver on PyPI (py-opw-kinematics); the paper's closed-loop
+job against the same model and cascades in a Python loop on Pinocchio, MuJoCo and Robotics
+Toolbox for Python (bench/peers.py, bench/closed_loop.py); IK against RTB, ikpy, a Pinocchio
+damped-least-squares loop and py-opw-kinematics (bench/ik_peers.py, bench/ik_compare.py); the
+scaling of the closed loop with length, log rate and memory; planning; IK round trips.
 
-    python bench/run.py             # full run, writes bench/RESULTS.md
+    make bench                      # = python bench/run.py: full run, writes bench/RESULTS.md
     python bench/run.py --smoke     # a few seconds, checks that everything runs; writes nothing
-                                    # unless --output is given
+                                    # unless --output (Markdown) or --json is given
 
 Each figure is the median of the repeats with the spread as [min, max]. Every solver's answers
-are checked (FK of each returned branch against the target pose), so that none looks fast by
-being wrong.
+are checked (FK of each returned branch against the target pose), and every closed loop's TCP
+against servoarm's and against a finer-step reference, so that none looks fast by being wrong.
+A peer that is not installed is reported as such (Robotics Toolbox for Python is not in the
+`test` extra: `pip install roboticstoolbox-python`).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import statistics
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -116,32 +123,6 @@ def python_benchmarks(robot, n: int, repeats: int) -> dict:
     return results
 
 
-def closed_loop_benchmark(robot, repeats: int, seconds: float) -> dict:
-    """The six-axis cascade at 125 us / 4 ms on the rigid multi-body model: a rest-to-rest
-    quintic joint move between the paper's P1 and P2 (IK in the P0 configuration)."""
-    from servoarm import _core
-    from servoarm.paper import P1, P2, joints_at
-    from servoarm.simulate import SimulationOptions, simulate
-
-    ends = [joints_at(robot, p) for p in (P1, P2)]
-    T = robot.dynamics.sample_times.position
-    t = np.arange(int(round(seconds / T)) + 1) * T
-    x = np.clip(t / (0.8 * seconds), 0, 1)
-    s = 10 * x**3 - 15 * x**4 + 6 * x**5
-    sd = (30 * x**2 - 60 * x**3 + 30 * x**4) / (0.8 * seconds)
-    q = ends[0] + s[:, None] * (ends[1] - ends[0])
-    v = sd[:, None] * (ends[1] - ends[0])
-    opts = SimulationOptions(velocity_feedforward=1.0)
-    simulate(robot, None, q, v_targets=v, options=opts)  # warm up
-    walls = time_repeats(lambda: simulate(robot, None, q, v_targets=v, options=opts), repeats)
-    steps = (len(t) - 1) * round(T / robot.dynamics.sample_times.current)
-    aba = [_core.time_forward_dynamics_motor(robot.dynamics._core, q[0], v[len(v) // 2], np.ones(6), 20000)
-           for _ in range(repeats)]
-    return {"simulated_s": float(t[-1]), "steps": steps, "wall": summary(walls),
-            "realtime": summary([t[-1] / w for w in walls]), "step_us": summary([w / steps * 1e6 for w in walls]),
-            "aba_us": summary([a * 1e6 for a in aba])}
-
-
 def planning_benchmark(robot, repeats: int, seconds: float) -> dict:
     """Planning and IK of one LIN of `seconds` sampled at T_Ax (issue 5)."""
     from servoarm.paper import P1, P2, joints_at
@@ -196,7 +177,10 @@ def fmt(s: dict, scale: float = 1.0, digits: int = 0) -> str:
     return f"{s['median'] * scale:,.{digits}f} [{s['min'] * scale:,.{digits}f}, {s['max'] * scale:,.{digits}f}]"
 
 
-def report(cpp: dict, py: dict, loop: dict, plan: dict, trips: list, n: int, repeats: int, command: str) -> str:
+def report(cpp: dict, py: dict, compare: dict, plan: dict, trips: list, n: int, repeats: int,
+           command: str) -> str:
+    import sections
+
     lines = [
         "# servoarm benchmarks",
         "",
@@ -233,20 +217,9 @@ def report(cpp: dict, py: dict, loop: dict, plan: dict, trips: list, n: int, rep
         lines.append(f"Peer: {py['peer']} (Rust, `Robot.reach`, all 8 branches, threads=1), "
                      f"{py['peer_branches']:,} finite branches, {py['peer_failures']} of them off by more than "
                      f"{POSE_TOL_M:g} m or rad.")
-    ratio = loop["step_us"]["median"] / loop["aba_us"]["median"]
+    lines += ["", *sections.closed_loop_section(compare["loop"]), "", *sections.ik_section(compare["ik"]), "",
+              *sections.scaling_section(compare["scaling"], compare["memory"])]
     lines += [
-        "",
-        "## Closed loop (issue 4)",
-        "",
-        f"comau-nj130, six cascades (current equivalent, speed PI at 125 us, position P at 4 ms) against the "
-        f"rigid multi-body model, semi-implicit Euler at 125 us; a {loop['simulated_s']:g} s quintic joint move "
-        f"P1 -> P2 ({loop['steps']:,} control steps).",
-        "",
-        "| measure | servoarm | peer: the motor-side forward dynamics, one pinocchio::aba and the gear friction (C++) | servoarm / peer |",
-        "|---|---|---|---|",
-        f"| one control step, all six axes [us] (aim: at most 1.5 ABA) | {fmt(loop['step_us'], digits=2)} | "
-        f"{fmt(loop['aba_us'], digits=2)} | {ratio:.2f} |",
-        f"| simulated seconds per wall-clock second (aim: about 40) | {fmt(loop['realtime'], digits=1)} | | |",
         "",
         "## Setpoints (issue 5)",
         "",
@@ -270,28 +243,75 @@ def report(cpp: dict, py: dict, loop: dict, plan: dict, trips: list, n: int, rep
     return "\n".join(lines) + "\n"
 
 
+@dataclass(frozen=True)
+class Sizes:
+    """How much each part measures: a full run, or the smoke run's few seconds."""
+
+    n: int                # random joint vectors of the kinematics benchmark
+    repeats: int          # of each servoarm figure
+    peer_repeats: int     # of each peer's closed loop
+    loop_seconds: float   # of the paper job's targets (None: all of it, with its settling)
+    ik_poses: int         # of the IK comparison
+    ik_parts: int         # parts of the IK poses, timed apart
+    lengths: tuple        # [s] of the scaling runs
+    log_rates: tuple      # log_every values
+    log_seconds: float    # [s] of the log-rate runs
+    memory: tuple         # (seconds, log_every) of each peak-memory run
+    plan_seconds: float
+    round_trips: int
+
+
+SMOKE = Sizes(2_000, 3, 1, 0.25, 40, 2, (0.25, 0.5, 1.0), (1, 32), 0.5, ((5.0, 32),), 1.0, 2_000)
+FULL = Sizes(200_000, 15, 5, None, 2_000, 5, (3.75, 7.5, 15.0, 30.0, 60.0), (1, 4, 32, 320), 15.0,
+             ((60.0, 32), (60.0, 1)), 10.0, 1_000_000)
+LOOP_PEERS = ["pinocchio", "mujoco", "rtb"]
+IK_SOLVERS = ["servoarm", "opw", "pinocchio", "rtb", "ikpy"]
+
+
+def comparisons(robot, size: Sizes) -> dict:
+    """The measurements of issue 8: closed loop against peers, IK against peers, scaling."""
+    import closed_loop
+    import ik_compare
+
+    job = closed_loop.paper_job(robot)
+    loop_job = job if size.loop_seconds is None else job.cut(size.loop_seconds, 0.0)
+    loop = closed_loop.servoarm_vs_peers(loop_job, LOOP_PEERS, size.repeats, size.peer_repeats)
+    ik = ik_compare.ik_comparison(robot, size.ik_poses, size.ik_parts, IK_SOLVERS)
+    scaling = closed_loop.scaling(job, list(size.lengths), list(size.log_rates), size.log_seconds,
+                                  max(3, size.repeats // 3))
+    memory = [closed_loop.peak_memory(seconds, every) for seconds, every in size.memory]
+    return {"loop": loop, "ik": ik, "scaling": scaling, "memory": memory}
+
+
+def write_atomically(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true", help="tiny sizes: checks that the suite runs")
     parser.add_argument("--output", type=Path, help="where to write the report (default bench/RESULTS.md, "
                                                     "none with --smoke)")
+    parser.add_argument("--json", type=Path, help="also write the measurements of issue 8 as JSON here")
     args = parser.parse_args()
-    n, repeats = (2_000, 3) if args.smoke else (200_000, 15)
+    size = SMOKE if args.smoke else FULL
     from servoarm.robot import Robot
     robot = Robot.load("comau-nj130")
-    cpp = cpp_benchmark(robot, n, repeats)
-    py = python_benchmarks(robot, n, repeats)
-    loop = closed_loop_benchmark(robot, repeats, 0.5 if args.smoke else 3.0)
-    plan = planning_benchmark(robot, repeats, 1.0 if args.smoke else 10.0)
-    trips = ik_round_trips(2_000 if args.smoke else 1_000_000)
+    cpp = cpp_benchmark(robot, size.n, size.repeats)
+    py = python_benchmarks(robot, size.n, size.repeats)
+    compare = comparisons(robot, size)
+    plan = planning_benchmark(robot, size.repeats, size.plan_seconds)
+    trips = ik_round_trips(size.round_trips)
     command = "python bench/run.py" + (" --smoke" if args.smoke else "")
-    text = report(cpp, py, loop, plan, trips, n, repeats, command)
+    text = report(cpp, py, compare, plan, trips, size.n, size.repeats, command)
     print(text)
     output = args.output or (None if args.smoke else ROOT / "bench" / "RESULTS.md")
     if output is not None:
-        tmp = output.with_name(output.name + ".tmp")
-        tmp.write_text(text)
-        tmp.replace(output)
+        write_atomically(output, text)
+    if args.json is not None:
+        write_atomically(args.json, json.dumps(compare, indent=1))
     return 0
 
 

@@ -1,6 +1,7 @@
 """The examples run as they are, and the benchmark suite runs in its smoke mode (no timing is
 asserted: speed is measured in bench/, on purpose outside the tests)."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -17,11 +18,25 @@ def test_example_runs(script):
 
 
 def test_benchmark_smoke(tmp_path):
-    out = tmp_path / "RESULTS.md"
-    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "run.py"), "--smoke", "--output", str(out)],
-                          capture_output=True, text=True, timeout=600)
+    out, measured = tmp_path / "RESULTS.md", tmp_path / "results.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "run.py"), "--smoke", "--output", str(out),
+                           "--json", str(measured)], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     text = out.read_text()
+    for section in ("Closed loop against other tools", "IK against other solvers", "Scaling of servoarm"):
+        assert section in text
+    compare = json.loads(measured.read_text())
+    # The peers of the test extra ran the same closed loop as servoarm, to well within 1 um at the TCP.
+    for name in ("pinocchio", "mujoco"):
+        peer = compare["loop"]["peers"][name]
+        assert "missing" not in peer, peer
+        assert peer["tcp_to_servoarm_m"] < 1e-6 and peer["tcp_to_reference_m"] < 1e-6
+    assert compare["loop"]["servoarm"]["tcp_to_reference_m"] < 1e-6
+    # servoarm's IK answers are all right, single and batch, near and far seeds.
+    for row in compare["ik"]["rows"]:
+        if row.get("key", "").startswith("servoarm"):
+            assert row["no_answer"] == 0 and row["wrong"] == 0, row
+    assert {row["key"] for row in compare["ik"]["rows"] if "key" in row} >= {"servoarm", "opw", "pinocchio", "ikpy"}
     assert "IK, all 8 branches per pose, C++ loop" in text
     servoarm_line = next(line for line in text.splitlines() if line.startswith("Answers checked: servoarm"))
     assert " 0 of them off by more than 1e-09 m or rad" in servoarm_line  # servoarm's answers are all right

@@ -1,0 +1,217 @@
+"""Closed-loop benchmarks: the paper's P1 -> P2 job in servoarm against the same job in a
+Python loop on other tools (bench/peers.py), at equal accuracy; and how servoarm's cost scales
+with the length of a job, the log rate, and the memory of a long run.
+
+    python bench/closed_loop.py --memory SECONDS LOG_EVERY   # one run in this fresh process,
+                                                             # prints its peak memory as JSON
+
+Units: s, rad, m; times per run are wall-clock seconds.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import sys
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+import peers
+
+TCP_TOLERANCE_M = 1e-6  # equal accuracy: within 1 um of the reference run
+REFERENCE_SUBSTEPS = 10  # the reference: the same model at a ten times finer step
+PEER_SUBSTEPS = (1, 2, 4, 8)  # what a peer may be given to reach the tolerance
+
+
+@dataclass(frozen=True)
+class Job:
+    """A closed-loop job for servoarm.simulate: joint targets q, v, a (N, 6) at T_Ax [rad, rad/s,
+    rad/s^2], the controllers and the options."""
+
+    robot: object
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tuning: list
+    options: object
+
+    def run(self, **changes):
+        """servoarm.simulate of the job, with `changes` to its SimulationOptions."""
+        from servoarm.simulate import simulate
+
+        return simulate(self.robot, self.tuning, self.q, replace(self.options, **changes), v_targets=self.v,
+                        a_targets=self.a)
+
+    def simulated_s(self) -> float:
+        return (len(self.q) - 1) * self.robot.dynamics.sample_times.position + self.options.settle_time
+
+    def for_peers(self) -> peers.CascadeJob:
+        return peers.CascadeJob.from_servoarm(self.robot, self.tuning, self.options, self.q, self.v, self.a)
+
+    def cut(self, seconds: float, settle_time: float) -> Job:
+        """The first `seconds` of the targets, then `settle_time` [s]."""
+        n = int(round(seconds / self.robot.dynamics.sample_times.position)) + 1
+        return replace(self, q=self.q[:n], v=self.v[:n], a=self.a[:n],
+                       options=replace(self.options, settle_time=settle_time))
+
+
+def paper_job(robot) -> Job:
+    """The paper's P1 -> P2 LIN through the closed loop as servoarm.paper.paper_move runs it: 0.5
+    m/s, the ``consistent`` tuning, speed and torque feedforward, the speed setpoint interpolated,
+    0.5 s to settle."""
+    from servoarm.paper import P1, P2, PAPER_MOVE_SPEED, joints_at
+    from servoarm.poses import Pose
+    from servoarm.setpoints import CartesianLimits, Lin, Planner
+    from servoarm.simulate import SimulationOptions
+    from servoarm.tuning import tune_robot
+
+    plan = Planner(robot, CartesianLimits(speed=PAPER_MOVE_SPEED)).plan([Lin(Pose.from_xyzabc(P2, "paper"))],
+                                                                          joints_at(robot, P1))
+    options = SimulationOptions(velocity_feedforward=1.0, torque_feedforward=1.0, fine_interpolation=True,
+                                settle_time=0.5)
+    return Job(robot, plan.q, plan.qd, plan.qdd, tune_robot(robot, "consistent"), options)
+
+
+def back_and_forth(job: Job, seconds: float) -> Job:
+    """The job's move, then back in reverse, and so on, cut after `seconds` [s]; no settling."""
+    n = int(round(seconds / job.robot.dynamics.sample_times.position)) + 1
+    there = (job.q, job.v, job.a)
+    back = (job.q[::-1], -job.v[::-1], job.a[::-1])
+    parts, k = [[x[:1]] for x in there], 0
+    while sum(len(p) for p in parts[0]) < n:
+        for part, x in zip(parts, there if k % 2 == 0 else back):
+            part.append(x[1:])
+        k += 1
+    q, v, a = (np.concatenate(p)[:n] for p in parts)
+    return replace(job, q=q, v=v, a=a, options=replace(job.options, settle_time=0.0))
+
+
+def timed(fn, repeats: int) -> tuple[list[float], object]:
+    """Wall-clock seconds of `repeats` calls of fn, and the last result."""
+    walls, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        walls.append(time.perf_counter() - t0)
+    return walls, out
+
+
+def tcp(robot, q: np.ndarray) -> np.ndarray:
+    """TCP positions (N, 3) [m] of joint vectors (N, 6), by servoarm's FK (the same kinematics in
+    every tool, checked in tests)."""
+    return robot.fk_batch(q)[:, :3, 3]
+
+
+def tcp_gap(robot, q: np.ndarray, q_other: np.ndarray) -> float:
+    """Largest TCP distance [m] between two runs sampled at the same instants."""
+    return float(np.linalg.norm(tcp(robot, q) - tcp(robot, q_other), axis=1).max())
+
+
+def servoarm_vs_peers(job: Job, names: list[str], repeats: int, peer_repeats: int) -> dict:
+    """servoarm's run of the job (its default log: every T_An) against each peer's Python loop
+    (logging q every T_Ax), each timed `repeats` / `peer_repeats` times; TCP gaps to servoarm and to
+    the reference run, compared at every T_Ax. A peer gets the fewest substeps (of PEER_SUBSTEPS)
+    that keep it within TCP_TOLERANCE_M of the reference."""
+    from servoarm import _core
+
+    per_log = round(job.robot.dynamics.sample_times.position / job.robot.dynamics.sample_times.speed)
+    reference = job.run(substeps=REFERENCE_SUBSTEPS, log_every=per_log).q
+    job.run()  # warm up
+    walls, result = timed(job.run, repeats)
+    mine = result.q[::per_log]
+    steps = job.for_peers().ticks()
+    dyn = job.robot.dynamics._core
+    q_mid, v_mid = job.q[len(job.q) // 2], job.v[len(job.v) // 2]
+    out = {"simulated_s": job.simulated_s(), "steps": steps, "targets": len(job.q),
+           "servoarm": {"wall": walls, "tcp_to_reference_m": tcp_gap(job.robot, mine, reference), "substeps": 1},
+           "aba_us": [_core.time_forward_dynamics(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6 for _ in range(repeats)],
+           "fd_motor_us": [_core.time_forward_dynamics_motor(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6
+                           for _ in range(repeats)],
+           "peers": {}}
+    for name in names:
+        out["peers"][name] = peer_run(name, job, mine, reference, peer_repeats)
+    return out
+
+
+def peer_run(name: str, job: Job, mine: np.ndarray, reference: np.ndarray, repeats: int) -> dict:
+    """One peer on the job: its version, or why it cannot run; the substeps it needs; its timing
+    and TCP gaps [m]."""
+    plant_class = peers.PLANTS[name]
+    try:
+        plant = plant_class(job.robot)
+    except ImportError as exc:
+        return {"name": plant_class.name, "missing": f"not installed ({exc.name})"}
+    cascade = job.for_peers()
+    for substeps in PEER_SUBSTEPS:
+        walls, q = timed(lambda: peers.run_cascade(plant, cascade, substeps), 1)
+        if tcp_gap(job.robot, q, reference) <= TCP_TOLERANCE_M:
+            break
+    more, again = timed(lambda: peers.run_cascade(plant, cascade, substeps), repeats - 1)
+    q = q if again is None else again
+    return {"name": plant_class.name, "version": plant_version(name), "substeps": substeps, "wall": walls + more,
+            "tcp_to_servoarm_m": tcp_gap(job.robot, q, mine), "tcp_to_reference_m": tcp_gap(job.robot, q, reference)}
+
+
+def plant_version(name: str) -> str:
+    from importlib.metadata import version
+    return version({"pinocchio": "pin", "mujoco": "mujoco", "rtb": "roboticstoolbox-python"}[name])
+
+
+def scaling(job: Job, lengths: list[float], log_rates: list[int], log_length: float, repeats: int) -> dict:
+    """servoarm's wall time against the simulated length [s] of a back-and-forth job (default
+    log), and against log_every on a job of log_length [s]."""
+    length_rows = []
+    for seconds in lengths:
+        long_job = back_and_forth(job, seconds)
+        walls, _ = timed(long_job.run, repeats)
+        length_rows.append({"simulated_s": seconds, "wall": walls})
+    log_job = back_and_forth(job, log_length)
+    log_rows = []
+    for every in log_rates:
+        walls, result = timed(lambda: log_job.run(log_every=every), repeats)
+        log_rows.append({"log_every": every, "period_s": every * job.robot.dynamics.sample_times.speed,
+                         "rows": len(result.t), "wall": walls})
+    return {"length": length_rows, "log_length_s": log_length, "log": log_rows}
+
+
+def peak_memory(seconds: float, log_every: int) -> dict:
+    """In a fresh process: the peak resident memory [bytes] before and after one back-and-forth
+    run of `seconds` [s] with log_every, and the size of its log."""
+    import subprocess
+
+    out = subprocess.run([sys.executable, __file__, "--memory", repr(seconds), str(log_every)], check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
+def peak_resident_bytes() -> int:
+    """The peak resident set of this process [bytes]: VmHWM of /proc/self/status (Linux), else
+    ru_maxrss (which on Linux starts, after fork and exec, at the parent's resident set)."""
+    try:
+        with open("/proc/self/status") as status:
+            return next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmHWM:"))
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def _memory_probe(seconds: float, log_every: int) -> None:
+    from servoarm.robot import Robot
+
+    paper = paper_job(Robot.load("comau-nj130"))
+    back_and_forth(paper, 0.1).run(log_every=log_every)  # load and warm up everything but the log
+    job = back_and_forth(paper, seconds)
+    before = peak_resident_bytes()
+    result = job.run(log_every=log_every)
+    after = peak_resident_bytes()
+    log_bytes = sum(v.nbytes for v in vars(result).values() if isinstance(v, np.ndarray))
+    print(json.dumps({"simulated_s": seconds, "log_every": log_every, "rows": len(result.t), "peak_before": before,
+                      "peak_after": after, "log_bytes": log_bytes, "targets_bytes": 3 * job.q.nbytes}))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "--memory":
+        _memory_probe(float(sys.argv[2]), int(sys.argv[3]))
+    else:
+        sys.exit(__doc__)

@@ -1,0 +1,91 @@
+"""IK benchmark: servoarm against the IK solvers of other PyPI packages (bench/ik_peers.py), one
+pose at a time on the same random poses and seeds, and servoarm's batch form on them.
+
+Poses: TCP poses of random joint vectors inside the joint limits. Seeds, as a user would give
+them: "near", the joints the pose came from plus uniform noise of +-0.1 rad (tracking a path,
+the last solution as the seed); "far", the zero joint vector (no prior). An answer counts if
+its FK reaches the pose within POSE_TOLERANCE (m and rad) inside the joint limits; otherwise it
+is a failure (no answer, or a wrong one).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import ik_peers
+
+POSE_TOLERANCE = 1e-6  # m and rad
+NEAR_NOISE_RAD = 0.1
+
+
+def poses_and_seeds(robot, n: int, seed: int = 3) -> tuple[np.ndarray, dict]:
+    """n target poses (n, 4, 4) and the seeds (n, 6) [rad] per seed kind."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(robot.lower, robot.upper, (n, 6))
+    near = np.clip(q + rng.uniform(-NEAR_NOISE_RAD, NEAR_NOISE_RAD, q.shape), robot.lower, robot.upper)
+    return robot.fk_batch(q), {"near": near, "far": np.zeros_like(q)}
+
+
+def pose_misses(robot, q: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """(n,) bool: answer q (n, 6) [rad] misses its target (n, 4, 4) by more than POSE_TOLERANCE
+    in position [m] or rotation angle [rad], or lies outside the joint limits."""
+    from servoarm.poses import rotation_angle
+
+    t = robot.fk_batch(q)
+    position = np.linalg.norm(t[:, :3, 3] - targets[:, :3, 3], axis=1)
+    turn = rotation_angle(targets[:, :3, :3], t[:, :3, :3])
+    return (position > POSE_TOLERANCE) | (turn > POSE_TOLERANCE) | ~robot.within_limits(q)
+
+
+def measure(solver, robot, targets: np.ndarray, seeds: np.ndarray, chunks: int) -> dict:
+    """Solve every pose once, timed in `chunks` parts: poses per second per part, the failures
+    (no answer, wrong answer) and the median time per pose [s]."""
+    answers, rates, per_pose = [], [], []
+    for part in np.array_split(np.arange(len(targets)), chunks):
+        t_part = time.perf_counter()
+        for i in part:
+            t0 = time.perf_counter()
+            answers.append(solver.solve(targets[i], seeds[i]))
+            per_pose.append(time.perf_counter() - t0)
+        rates.append(len(part) / (time.perf_counter() - t_part))
+    none = np.array([a is None for a in answers])
+    q = np.array([np.zeros(6) if a is None else a for a in answers])
+    wrong = ~none & pose_misses(robot, q, targets)
+    return {"rate": rates, "no_answer": int(none.sum()), "wrong": int(wrong.sum()), "n": len(targets),
+            "median_s": float(np.median(per_pose))}
+
+
+def measure_batch(robot, targets: np.ndarray, seeds: np.ndarray, repeats: int) -> dict:
+    """servoarm's Robot.ik_batch of all poses with the seeds as references, the nearest usable
+    branch of each: poses per second per repeat, and the failures."""
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        q, branch = robot.ik_batch(targets, seeds).nearest()
+        rates.append(len(targets) / (time.perf_counter() - t0))
+    none = branch < 0
+    wrong = ~none & pose_misses(robot, q, targets)
+    return {"rate": rates, "no_answer": int(none.sum()), "wrong": int(wrong.sum()), "n": len(targets)}
+
+
+def ik_comparison(robot, n: int, chunks: int, solvers: list[str]) -> dict:
+    """Every solver of `solvers` (keys of ik_peers.SOLVERS) with both seed kinds on the same n
+    poses; servoarm's batch form too. A solver that is not installed is reported as such."""
+    targets, seeds = poses_and_seeds(robot, n)
+    out = {"n": n, "rows": []}
+    for name in solvers:
+        solver_class = ik_peers.SOLVERS[name]
+        try:
+            solver = solver_class(robot)
+        except ImportError as exc:
+            out["rows"].append({"name": solver_class.name, "missing": f"not installed ({exc.name})"})
+            continue
+        for kind, seed in seeds.items():
+            out["rows"].append({"name": solver_class.name, "key": name, "seed": kind,
+                                **measure(solver, robot, targets, seed, chunks)})
+    for kind, seed in seeds.items():
+        out["rows"].append({"name": "servoarm (Robot.ik_batch, nearest)", "key": "servoarm_batch", "seed": kind,
+                            **measure_batch(robot, targets, seed, chunks)})
+    return out

@@ -1,0 +1,175 @@
+"""The sections of bench/RESULTS.md for the comparisons with other tools (issue 8): closed loop,
+IK, scaling. Each takes what bench/closed_loop.py or bench/ik_compare.py measured and returns
+Markdown lines; every figure is the median of its repeats with [min, max]."""
+
+from __future__ import annotations
+
+import statistics
+
+import numpy as np
+
+from closed_loop import PEER_SUBSTEPS, REFERENCE_SUBSTEPS, TCP_TOLERANCE_M
+from ik_compare import NEAR_NOISE_RAD, POSE_TOLERANCE
+
+AIM_PINOCCHIO, AIM_MUJOCO, AIM_ABA, AIM_IK = 20.0, 5.0, 1.5, 100.0
+
+
+def stats(values) -> dict:
+    values = list(values)
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def span(values, scale: float = 1.0, digits: int = 0) -> str:
+    """median [min, max] of values times scale."""
+    s = stats(values)
+    return f"{s['median'] * scale:,.{digits}f} [{s['min'] * scale:,.{digits}f}, {s['max'] * scale:,.{digits}f}]"
+
+
+def verdict(value: float, aim: float, at_least: bool = True) -> str:
+    met = value >= aim if at_least else value <= aim
+    return f"{'met' if met else 'not met'} ({value:.2f}; aim {'>=' if at_least else '<='} {aim:g})"
+
+
+def closed_loop_section(loop: dict) -> list[str]:
+    s_wall = statistics.median(loop["servoarm"]["wall"])
+    step_us = [w / loop["steps"] * 1e6 for w in loop["servoarm"]["wall"]]
+    lines = [
+        "## Closed loop against other tools (issue 8)",
+        "",
+        f"The paper's P1 -> P2 LIN at 0.5 m/s as `servoarm.paper.paper_move` runs it: comau-nj130, six cascades "
+        f"(current loop equivalent T_Ei, speed PI at T_An = 125 us, position P at T_Ax = 4 ms; `consistent` tuning; "
+        f"speed and torque feedforward; speed setpoint interpolated), the rigid multi-body model with rotor inertias "
+        f"and gear friction, semi-implicit Euler at 125 us; {loop['simulated_s']:g} s simulated "
+        f"({loop['targets']:,} targets, {loop['steps']:,} control steps).",
+        "",
+        "The peers run the same cascade in a Python loop at the same rates (bench/peers.py: numpy over the six "
+        "axes, parameters from `servoarm.simulate.cascade_table`), each on its own dynamics: Pinocchio and MuJoCo "
+        "on the URDF that `servoarm.urdf` writes, Robotics Toolbox on a DHRobot of the same DH table and inertias; "
+        "rotor inertias as armature (MuJoCo `dof_armature`, RTB `Jm`, `G`), servoarm's gear friction law as an "
+        "applied torque. servoarm logs every channel every T_An (its default); the peers log only q every T_Ax.",
+        "",
+        f"Equal accuracy: the reference is servoarm at {REFERENCE_SUBSTEPS} substeps (a {REFERENCE_SUBSTEPS} times "
+        f"finer step of the same model); each tool gets the fewest substeps of {list(PEER_SUBSTEPS)} that keep its "
+        f"TCP within {TCP_TOLERANCE_M * 1e6:g} um of it at every T_Ax. TCP by servoarm's FK of each tool's joints.",
+        "",
+        "| tool | substeps | wall per run [s] | simulated s per wall s | TCP to reference [um] | TCP to servoarm [um] "
+        "| servoarm faster by |",
+        "|---|---|---|---|---|---|---|",
+        f"| servoarm (C++) | 1 | {span(loop['servoarm']['wall'], digits=4)} | "
+        f"{span([loop['simulated_s'] / w for w in loop['servoarm']['wall']], digits=1)} | "
+        f"{loop['servoarm']['tcp_to_reference_m'] * 1e6:.3f} | 0 | 1 |",
+    ]
+    ratios = {}
+    for key, peer in loop["peers"].items():
+        if "missing" in peer:
+            lines.append(f"| {peer['name']} | {peer['missing']} | | | | | |")
+            continue
+        ratios[key] = statistics.median(peer["wall"]) / s_wall
+        lines.append(f"| {peer['name']} {peer['version']} | {peer['substeps']} | {span(peer['wall'], digits=3)} | "
+                     f"{span([loop['simulated_s'] / w for w in peer['wall']], digits=2)} | "
+                     f"{peer['tcp_to_reference_m'] * 1e6:.3f} | {peer['tcp_to_servoarm_m'] * 1e6:.2g} | "
+                     f"{ratios[key]:.1f} |")
+    aba, fdm = statistics.median(loop["aba_us"]), statistics.median(loop["fd_motor_us"])
+    step = statistics.median(step_us)
+    lines += [
+        "",
+        "| one control step, measured in this run [us] | value | control step / it |",
+        "|---|---|---|",
+        f"| one control step of servoarm, all six axes (wall per run / control steps) | {span(step_us, digits=2)} | 1 |",
+        f"| one plain `pinocchio::aba` of the link-side model (C++, `_core.time_forward_dynamics`) | "
+        f"{span(loop['aba_us'], digits=2)} | {step / aba:.2f} |",
+        f"| the motor-side forward dynamics: ABA with armature and the gear friction (C++) | "
+        f"{span(loop['fd_motor_us'], digits=2)} | {step / fdm:.2f} |",
+        "",
+        "Aims:",
+        "",
+    ]
+    for key, aim in (("pinocchio", AIM_PINOCCHIO), ("mujoco", AIM_MUJOCO)):
+        name = loop["peers"].get(key, {}).get("name", key)
+        lines.append(f"- closed loop faster than {name}: "
+                     + (verdict(ratios[key], aim) if key in ratios else "not measured (not installed)"))
+    lines.append(f"- one control step in Pinocchio ABA calls: {verdict(step / aba, AIM_ABA, at_least=False)}")
+    if "rtb" in ratios:
+        lines.append(f"- Robotics Toolbox for Python (no aim): servoarm faster by {ratios['rtb']:.1f}")
+    return lines
+
+
+def ik_section(ik: dict) -> list[str]:
+    rows = [r for r in ik["rows"] if "rate" in r]
+    servoarm = {r["seed"]: stats(r["rate"])["median"] for r in rows if r["key"] == "servoarm"}
+    batch = {r["seed"]: stats(r["rate"])["median"] for r in rows if r["key"] == "servoarm_batch"}
+    lines = [
+        "## IK against other solvers (issue 8)",
+        "",
+        f"comau-nj130, {ik['n']:,} TCP poses of random joint vectors inside the limits, the same for every solver. "
+        f"Seeds: near = the joints the pose came from plus uniform noise of +-{NEAR_NOISE_RAD:g} rad (tracking a "
+        f"path, the last answer as the seed); far = the zero joints (no prior). One pose per call, in a Python loop "
+        f"(servoarm's batch form last); poses per second over {len(rows[0]['rate'])} parts of the poses. "
+        f"Failure: no answer, or an answer off the pose by more than {POSE_TOLERANCE:g} m or rad or outside the "
+        f"joint limits. How each is called: bench/ik_peers.py.",
+        "",
+        "| solver | seed | poses/s | median per pose [us] | no answer | wrong | failure rate "
+        "| Robot.ik faster by | ik_batch faster by |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in ik["rows"]:
+        if "missing" in r:
+            lines.append(f"| {r['name']} | | {r['missing']} | | | | | | |")
+            continue
+        rate = stats(r["rate"])["median"]
+        per_pose = f"{r['median_s'] * 1e6:,.1f}" if "median_s" in r else f"{1e6 / rate:,.2f} (batch)"
+        fails = r["no_answer"] + r["wrong"]
+        ratios = ("", "") if r["key"].startswith("servoarm") else (f"{servoarm[r['seed']] / rate:.1f}",
+                                                                    f"{batch[r['seed']] / rate:.0f}")
+        lines.append(f"| {r['name']} | {r['seed']} | {span(r['rate'])} | {per_pose} | {r['no_answer']} | "
+                     f"{r['wrong']} | {fails / r['n']:.1%} | {ratios[0]} | {ratios[1]} |")
+    numeric = [r for r in rows if r["key"] in ("rtb", "ikpy", "pinocchio")]
+    lines += ["", f"Aim: IK at least {AIM_IK:g} times faster than the numeric solvers (RTB, ikpy, Pinocchio DLS):", ""]
+    for form, best in (("one pose per call (Robot.ik)", servoarm), ("batch (Robot.ik_batch)", batch)):
+        worst = min((best[r["seed"]] / stats(r["rate"])["median"], r["name"], r["seed"]) for r in numeric) \
+            if numeric else None
+        lines.append(f"- {form}: " + ("no numeric solver installed" if worst is None else
+                                      f"{verdict(worst[0], AIM_IK)} against the fastest, {worst[1]} ({worst[2]} seed)"))
+    return lines
+
+
+def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
+    lengths = np.array([r["simulated_s"] for r in scale["length"]], float)
+    walls = np.array([statistics.median(r["wall"]) for r in scale["length"]])
+    slope, intercept = np.polyfit(lengths, walls, 1)
+    off = np.abs(walls - (slope * lengths + intercept)) / walls
+    lines = [
+        "## Scaling of servoarm's closed loop (issue 8)",
+        "",
+        "The paper job's targets forth and back (reversed in time), cut to the length; default log (every T_An).",
+        "",
+        "| simulated [s] | wall [s] | wall per simulated second [ms] |",
+        "|---|---|---|",
+        *(f"| {r['simulated_s']:g} | {span(r['wall'], digits=4)} | "
+          f"{span([w / r['simulated_s'] for w in r['wall']], scale=1e3, digits=2)} |" for r in scale["length"]),
+        "",
+        f"Least-squares line: wall = {slope * 1e3:.3f} ms per simulated s + {intercept * 1e3:.2f} ms; the medians lie "
+        f"within {off.max():.1%} of it (linear: {'yes' if off.max() < 0.1 else 'no'}).",
+        "",
+        f"Against the log rate, on {scale['log_length_s']:g} s:",
+        "",
+        "| log_every | logged every [ms] | rows | wall [s] | wall / wall at the sparsest log |",
+        "|---|---|---|---|---|",
+    ]
+    sparsest = statistics.median(scale["log"][-1]["wall"])
+    for r in scale["log"]:
+        lines.append(f"| {r['log_every']} | {r['period_s'] * 1e3:g} | {r['rows']:,} | {span(r['wall'], digits=4)} | "
+                     f"{statistics.median(r['wall']) / sparsest:.2f} |")
+    lines += [
+        "",
+        "Peak memory, each in a fresh process (peak resident set, VmHWM), of one run after a short warm-up run:",
+        "",
+        "| simulated [s] | log_every | rows | log arrays [MB] | peak before the run [MB] | peak after [MB] | "
+        "growth / log |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for m in memory:
+        growth = m["peak_after"] - m["peak_before"]
+        lines.append(f"| {m['simulated_s']:g} | {m['log_every']} | {m['rows']:,} | {m['log_bytes'] / 1e6:.1f} | "
+                     f"{m['peak_before'] / 1e6:.1f} | {m['peak_after'] / 1e6:.1f} | {growth / m['log_bytes']:.2f} |")
+    return lines
