@@ -11,7 +11,6 @@ Units: s, rad, m; times per run are wall-clock seconds.
 from __future__ import annotations
 
 import json
-import resource
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -58,20 +57,15 @@ class Job:
 
 
 def paper_job(robot) -> Job:
-    """The paper's P1 -> P2 LIN through the closed loop as servoarm.paper.paper_move runs it: 0.5
-    m/s, the ``consistent`` tuning, speed and torque feedforward, the speed setpoint interpolated,
-    0.5 s to settle."""
-    from servoarm.paper import P1, P2, PAPER_MOVE_SPEED, joints_at
-    from servoarm.poses import Pose
-    from servoarm.setpoints import CartesianLimits, Lin, Planner
-    from servoarm.simulate import SimulationOptions
-    from servoarm.tuning import tune_robot
+    """The paper's P1 -> P2 LIN through the closed loop as `servoarm paper` runs it
+    (servoarm.paper.paper_job: 0.5 m/s, the ``consistent`` tuning, speed and torque feedforward,
+    the speed setpoint interpolated, 0.5 s to settle), with the targets of its plan."""
+    from servoarm.job import run_job
+    from servoarm.paper import paper_job as servoarm_paper_job
 
-    plan = Planner(robot, CartesianLimits(speed=PAPER_MOVE_SPEED)).plan([Lin(Pose.from_xyzabc(P2, "paper"))],
-                                                                          joints_at(robot, P1))
-    options = SimulationOptions(velocity_feedforward=1.0, torque_feedforward=1.0, fine_interpolation=True,
-                                settle_time=0.5)
-    return Job(robot, plan.q, plan.qd, plan.qdd, tune_robot(robot, "consistent"), options)
+    job = servoarm_paper_job(robot)
+    plan = run_job(job).plan
+    return Job(robot, plan.q, plan.qd, plan.qdd, job.controllers, job.options)
 
 
 def back_and_forth(job: Job, seconds: float) -> Job:
@@ -129,10 +123,22 @@ def servoarm_vs_peers(job: Job, names: list[str], repeats: int, peer_repeats: in
            "aba_us": [_core.time_forward_dynamics(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6 for _ in range(repeats)],
            "fd_motor_us": [_core.time_forward_dynamics_motor(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6
                            for _ in range(repeats)],
+           "python_aba_us": [python_aba_us(job.robot, q_mid, v_mid, 20000) for _ in range(repeats)],
            "peers": {}}
     for name in names:
         out["peers"][name] = peer_run(name, job, mine, reference, peer_repeats)
     return out
+
+
+def python_aba_us(robot, q: np.ndarray, v: np.ndarray, calls: int) -> float:
+    """Microseconds per call of pinocchio.aba from Python (the Pinocchio peer's model), the least
+    a Python loop pays per control step."""
+    plant = peers.PinocchioPlant(robot)
+    aba, model, data, tau = plant.pin.aba, plant.model, plant.data, np.ones(6)
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        aba(model, data, q, v, tau)
+    return (time.perf_counter() - t0) / calls * 1e6
 
 
 def peer_run(name: str, job: Job, mine: np.ndarray, reference: np.ndarray, repeats: int) -> dict:
@@ -177,8 +183,8 @@ def scaling(job: Job, lengths: list[float], log_rates: list[int], log_length: fl
 
 
 def peak_memory(seconds: float, log_every: int) -> dict:
-    """In a fresh process: the peak resident memory [bytes] before and after one back-and-forth
-    run of `seconds` [s] with log_every, and the size of its log."""
+    """In a fresh process (Linux): the resident memory [bytes] before one back-and-forth run of
+    `seconds` [s] with log_every, the peak during it, and the size of its log."""
     import subprocess
 
     out = subprocess.run([sys.executable, __file__, "--memory", repr(seconds), str(log_every)], check=True,
@@ -186,14 +192,16 @@ def peak_memory(seconds: float, log_every: int) -> dict:
     return json.loads(out)
 
 
-def peak_resident_bytes() -> int:
-    """The peak resident set of this process [bytes]: VmHWM of /proc/self/status (Linux), else
-    ru_maxrss (which on Linux starts, after fork and exec, at the parent's resident set)."""
-    try:
-        with open("/proc/self/status") as status:
-            return next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmHWM:"))
-    except (OSError, StopIteration):
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+def resident_bytes(field: str) -> int:
+    """VmRSS (now) or VmHWM (the peak) of this process [bytes], from /proc/self/status (Linux)."""
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) * 1024 for line in status if line.startswith(field + ":"))
+
+
+def reset_peak() -> None:
+    """Set this process' peak resident set (VmHWM) to the present one (Linux: clear_refs 5)."""
+    with open("/proc/self/clear_refs", "w") as refs:
+        refs.write("5")
 
 
 def _memory_probe(seconds: float, log_every: int) -> None:
@@ -202,12 +210,13 @@ def _memory_probe(seconds: float, log_every: int) -> None:
     paper = paper_job(Robot.load("comau-nj130"))
     back_and_forth(paper, 0.1).run(log_every=log_every)  # load and warm up everything but the log
     job = back_and_forth(paper, seconds)
-    before = peak_resident_bytes()
+    reset_peak()
+    before = resident_bytes("VmRSS")
     result = job.run(log_every=log_every)
-    after = peak_resident_bytes()
+    after = resident_bytes("VmHWM")
     log_bytes = sum(v.nbytes for v in vars(result).values() if isinstance(v, np.ndarray))
-    print(json.dumps({"simulated_s": seconds, "log_every": log_every, "rows": len(result.t), "peak_before": before,
-                      "peak_after": after, "log_bytes": log_bytes, "targets_bytes": 3 * job.q.nbytes}))
+    print(json.dumps({"simulated_s": seconds, "log_every": log_every, "rows": len(result.t), "resident_before": before,
+                      "peak_during": after, "log_bytes": log_bytes, "targets_bytes": 3 * job.q.nbytes}))
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ Poses: TCP poses of random joint vectors inside the joint limits. Seeds, as a us
 them: "near", the joints the pose came from plus uniform noise of +-0.1 rad (tracking a path,
 the last solution as the seed); "far", the zero joint vector (no prior). An answer counts if
 its FK reaches the pose within POSE_TOLERANCE (m and rad) inside the joint limits; otherwise it
-is a failure (no answer, or a wrong one).
+is a failure: no answer, an answer off the pose, or one outside the joint limits.
 """
 
 from __future__ import annotations
@@ -28,20 +28,30 @@ def poses_and_seeds(robot, n: int, seed: int = 3) -> tuple[np.ndarray, dict]:
     return robot.fk_batch(q), {"near": near, "far": np.zeros_like(q)}
 
 
-def pose_misses(robot, q: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """(n,) bool: answer q (n, 6) [rad] misses its target (n, 4, 4) by more than POSE_TOLERANCE
-    in position [m] or rotation angle [rad], or lies outside the joint limits."""
+def misses(robot, q: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n,) bool each: answer q (n, 6) [rad] misses its target (n, 4, 4) by more than
+    POSE_TOLERANCE in position [m] or rotation angle [rad]; it reaches it, but outside the joint
+    limits."""
     from servoarm.poses import rotation_angle
 
     t = robot.fk_batch(q)
     position = np.linalg.norm(t[:, :3, 3] - targets[:, :3, 3], axis=1)
-    turn = rotation_angle(targets[:, :3, :3], t[:, :3, :3])
-    return (position > POSE_TOLERANCE) | (turn > POSE_TOLERANCE) | ~robot.within_limits(q)
+    off = (position > POSE_TOLERANCE) | (rotation_angle(targets[:, :3, :3], t[:, :3, :3]) > POSE_TOLERANCE)
+    return off, ~off & ~robot.within_limits(q)
+
+
+def failures(robot, answers: list, targets: np.ndarray) -> dict:
+    """Counts of the answers (joint vectors or None) that are no answer, off the pose, or outside
+    the joint limits."""
+    none = np.array([a is None for a in answers])
+    off, outside = misses(robot, np.array([np.zeros(6) if a is None else a for a in answers]), targets)
+    return {"no_answer": int(none.sum()), "off_pose": int(np.sum(~none & off)),
+            "outside_limits": int(np.sum(~none & outside)), "n": len(targets)}
 
 
 def measure(solver, robot, targets: np.ndarray, seeds: np.ndarray, chunks: int) -> dict:
     """Solve every pose once, timed in `chunks` parts: poses per second per part, the failures
-    (no answer, wrong answer) and the median time per pose [s]."""
+    and the median time per pose [s]."""
     answers, rates, per_pose = [], [], []
     for part in np.array_split(np.arange(len(targets)), chunks):
         t_part = time.perf_counter()
@@ -50,11 +60,7 @@ def measure(solver, robot, targets: np.ndarray, seeds: np.ndarray, chunks: int) 
             answers.append(solver.solve(targets[i], seeds[i]))
             per_pose.append(time.perf_counter() - t0)
         rates.append(len(part) / (time.perf_counter() - t_part))
-    none = np.array([a is None for a in answers])
-    q = np.array([np.zeros(6) if a is None else a for a in answers])
-    wrong = ~none & pose_misses(robot, q, targets)
-    return {"rate": rates, "no_answer": int(none.sum()), "wrong": int(wrong.sum()), "n": len(targets),
-            "median_s": float(np.median(per_pose))}
+    return {"rate": rates, **failures(robot, answers, targets), "median_s": float(np.median(per_pose))}
 
 
 def measure_batch(robot, targets: np.ndarray, seeds: np.ndarray, repeats: int) -> dict:
@@ -65,9 +71,7 @@ def measure_batch(robot, targets: np.ndarray, seeds: np.ndarray, repeats: int) -
         t0 = time.perf_counter()
         q, branch = robot.ik_batch(targets, seeds).nearest()
         rates.append(len(targets) / (time.perf_counter() - t0))
-    none = branch < 0
-    wrong = ~none & pose_misses(robot, q, targets)
-    return {"rate": rates, "no_answer": int(none.sum()), "wrong": int(wrong.sum()), "n": len(targets)}
+    return {"rate": rates, **failures(robot, [None if b < 0 else x for x, b in zip(q, branch)], targets)}
 
 
 def ik_comparison(robot, n: int, chunks: int, solvers: list[str]) -> dict:

@@ -80,6 +80,8 @@ def closed_loop_section(loop: dict) -> list[str]:
         f"{span(loop['aba_us'], digits=2)} | {step / aba:.2f} |",
         f"| the motor-side forward dynamics: ABA with armature and the gear friction (C++) | "
         f"{span(loop['fd_motor_us'], digits=2)} | {step / fdm:.2f} |",
+        f"| one `pinocchio.aba` call from Python (the least a Python loop pays per step) | "
+        f"{span(loop['python_aba_us'], digits=2)} | {step / statistics.median(loop['python_aba_us']):.2f} |",
         "",
         "Aims:",
         "",
@@ -91,6 +93,21 @@ def closed_loop_section(loop: dict) -> list[str]:
     lines.append(f"- one control step in Pinocchio ABA calls: {verdict(step / aba, AIM_ABA, at_least=False)}")
     if "rtb" in ratios:
         lines.append(f"- Robotics Toolbox for Python (no aim): servoarm faster by {ratios['rtb']:.1f}")
+    if "pinocchio" in ratios:
+        per_step = statistics.median(loop["peers"]["pinocchio"]["wall"]) / loop["steps"] * 1e6
+        python_aba = statistics.median(loop["python_aba_us"])
+        lines += ["", f"Why: the Pinocchio peer's Python loop costs {per_step:.1f} us per control step, of which "
+                      f"{python_aba:.1f} us are the `pinocchio.aba` call itself (Pinocchio's bindings add little to "
+                      f"the C++ call) and the rest is the cascade and the Euler step in numpy. A servoarm step costs "
+                      f"{step:.2f} us ({step / aba:.2f} plain ABA calls in C++), so the ratio is the Python "
+                      f"overhead per step over one ABA: {AIM_PINOCCHIO:g} times would need a Python loop of "
+                      f"{AIM_PINOCCHIO * step:.0f} us per step, or a servoarm step of {per_step / AIM_PINOCCHIO:.2f} "
+                      f"us, less than one ABA ({aba:.2f} us)."]
+    lines += ["", "Robotics Toolbox for Python 1.5.0 installs from wheels on Python 3.11 and runs here (DHRobot.accel: "
+                  "Walker-Orin method 1 on its C `rne`, seven RNEA calls per step). It is not in the `test` extra: it "
+                  "pulls in about 20 packages, among them rtb-data (147 MB of meshes), GitPython and ROS tooling "
+                  "(rospkg, catkin-pkg, xacro); the full run uses it when it is installed "
+                  "(`pip install roboticstoolbox-python`), the smoke run reports it as not installed otherwise."]
     return lines
 
 
@@ -108,21 +125,26 @@ def ik_section(ik: dict) -> list[str]:
         f"Failure: no answer, or an answer off the pose by more than {POSE_TOLERANCE:g} m or rad or outside the "
         f"joint limits. How each is called: bench/ik_peers.py.",
         "",
-        "| solver | seed | poses/s | median per pose [us] | no answer | wrong | failure rate "
-        "| Robot.ik faster by | ik_batch faster by |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| solver | seed | poses/s | median per pose [us] | no answer | off the pose | outside the limits "
+        "| failure rate | Robot.ik faster by | ik_batch faster by |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in ik["rows"]:
         if "missing" in r:
-            lines.append(f"| {r['name']} | | {r['missing']} | | | | | | |")
+            lines.append(f"| {r['name']} | | {r['missing']} | | | | | | | |")
             continue
         rate = stats(r["rate"])["median"]
         per_pose = f"{r['median_s'] * 1e6:,.1f}" if "median_s" in r else f"{1e6 / rate:,.2f} (batch)"
-        fails = r["no_answer"] + r["wrong"]
+        fails = r["no_answer"] + r["off_pose"] + r["outside_limits"]
         ratios = ("", "") if r["key"].startswith("servoarm") else (f"{servoarm[r['seed']] / rate:.1f}",
                                                                     f"{batch[r['seed']] / rate:.0f}")
         lines.append(f"| {r['name']} | {r['seed']} | {span(r['rate'])} | {per_pose} | {r['no_answer']} | "
-                     f"{r['wrong']} | {fails / r['n']:.1%} | {ratios[0]} | {ratios[1]} |")
+                     f"{r['off_pose']} | {r['outside_limits']} | {fails / r['n']:.1%} | {ratios[0]} | {ratios[1]} |")
+    lines += ["", "Notes: RTB's `ik_LM` is called with `tool=np.eye(4)`: with its default (the robot's tool) it "
+                  "applies the DHRobot's tool twice (its ETS already ends with it), so for the NJ130's TCP (DH frame 6 "
+                  "turned by 180 deg about z) it returns theta6 off by pi with success=True. ikpy reports no failure; "
+                  "its far-seed misses are local minima off the pose. The Pinocchio loop has no joint limits: from "
+                  "far seeds it often reaches the pose on a branch outside the NJ130's range."]
     numeric = [r for r in rows if r["key"] in ("rtb", "ikpy", "pinocchio")]
     lines += ["", f"Aim: IK at least {AIM_IK:g} times faster than the numeric solvers (RTB, ikpy, Pinocchio DLS):", ""]
     for form, best in (("one pose per call (Robot.ik)", servoarm), ("batch (Robot.ik_batch)", batch)):
@@ -162,14 +184,15 @@ def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
                      f"{statistics.median(r['wall']) / sparsest:.2f} |")
     lines += [
         "",
-        "Peak memory, each in a fresh process (peak resident set, VmHWM), of one run after a short warm-up run:",
+        "Peak memory of one run, each in a fresh process after a short warm-up run: the resident set before "
+        "(VmRSS, with the peak VmHWM reset to it) and the peak during the run (VmHWM):",
         "",
-        "| simulated [s] | log_every | rows | log arrays [MB] | peak before the run [MB] | peak after [MB] | "
+        "| simulated [s] | log_every | rows | log arrays [MB] | resident before the run [MB] | peak during it [MB] | "
         "growth / log |",
         "|---|---|---|---|---|---|---|",
     ]
     for m in memory:
-        growth = m["peak_after"] - m["peak_before"]
+        growth = m["peak_during"] - m["resident_before"]
         lines.append(f"| {m['simulated_s']:g} | {m['log_every']} | {m['rows']:,} | {m['log_bytes'] / 1e6:.1f} | "
-                     f"{m['peak_before'] / 1e6:.1f} | {m['peak_after'] / 1e6:.1f} | {growth / m['log_bytes']:.2f} |")
+                     f"{m['resident_before'] / 1e6:.1f} | {m['peak_during'] / 1e6:.1f} | {growth / m['log_bytes']:.2f} |")
     return lines

@@ -35,7 +35,7 @@ def test_benchmark_smoke(tmp_path):
     # servoarm's IK answers are all right, single and batch, near and far seeds.
     for row in compare["ik"]["rows"]:
         if row.get("key", "").startswith("servoarm"):
-            assert row["no_answer"] == 0 and row["wrong"] == 0, row
+            assert row["no_answer"] == row["off_pose"] == row["outside_limits"] == 0, row
     assert {row["key"] for row in compare["ik"]["rows"] if "key" in row} >= {"servoarm", "opw", "pinocchio", "ikpy"}
     assert "IK, all 8 branches per pose, C++ loop" in text
     servoarm_line = next(line for line in text.splitlines() if line.startswith("Answers checked: servoarm"))
