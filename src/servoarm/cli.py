@@ -397,6 +397,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")
     p.add_argument("--out", help="folder for summary.json, report.html, PNG figures and the P1 -> P2 time series")
     p.set_defaults(func=cmd_paper)
+    from .sweep import add_sweep_parser
+    add_sweep_parser(sub)
     return parser
 
 

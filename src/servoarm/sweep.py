@@ -1,0 +1,772 @@
+"""Parameter sweeps: one base job, the fields to vary (grids, zipped lists, seeded random
+samples), every run on Dask's distributed scheduler, each finished run written at once.
+
+    format: servoarm-sweep/1
+    job: lin-job.yaml                       # a job file (relative to this file), or the job inline
+    vary:                                   # the runs are the product of the blocks
+      - grid: {controller.axes.0.K_v: [10, 20, 40], task.limits.path_speed: [250, 500]}
+      - zip: {payload.mass: [0, 50], payload.com: [[0, 0, 0.1], [0, 0, 0.2]]}
+      - random: {seed: 1, samples: 5, fields: {controller.axes.1.K_v: {uniform: [10, 40]}}}
+
+A field is a dotted path into the job (`controller.axes.0.K_v`, `task.start.pose`,
+`task.start.pose.2`); its values are in the job field's own units (the task's `units` block for
+task fields, SI elsewhere). The output folder holds `runs/RUN_ID.parquet` (one row per finished
+run: its parameters, its summary values and its error, if any), `summary.csv`, `sweep.json` and
+PNG plots of the summary values against the varied fields. See docs/sweep-files.md.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import os
+import statistics
+import sys
+import threading
+import time
+import types
+import typing
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any, Literal, Optional, Union
+
+import numpy as np
+from pydantic import BaseModel, Field, FiniteFloat, ValidationError, model_validator
+from pydantic.fields import FieldInfo
+
+from .errors import ServoarmError
+from .robotfile import _describe, _line_numbers, _Strict, load_yaml, read_text_file, validate_yaml
+
+FORMAT = "servoarm-sweep/1"
+MAX_RUNS = 1_000_000
+
+# The summary values of one run, each a column of the dataset: (name, float or int).
+VALUES = (("duration_s", float),
+          *((f"{kind}_deviation_{axis}_mm", float) for kind in ("max", "rms") for axis in "xyz"),
+          ("max_distance_mm", float), ("max_orientation_deviation_deg", float),
+          ("rms_orientation_deviation_deg", float), ("peak_start_deviation_mm", float),
+          ("max_overshoot_mm", float), ("max_settling_time_s", float),
+          *((f"peak_motor_torque{j}_Nm", float) for j in range(1, 7)),
+          ("limits_reached", int))
+VALUE_NAMES = tuple(name for name, _ in VALUES)
+RECORD = ("status", *VALUE_NAMES, "error", "wall_time_s")  # what a worker returns for a run
+
+
+# ---------------------------------------------------------------------------------------------
+# The sweep file
+# ---------------------------------------------------------------------------------------------
+
+Bounds = Annotated[list[Union[FiniteFloat, list[FiniteFloat]]], Field(min_length=2, max_length=2)]
+
+
+class DistributionSpec(_Strict):
+    """One random field: exactly one of uniform [low, high], log_uniform [low, high] (low > 0),
+    normal [mean, standard deviation], integers [low, high] (both included), choice [values].
+    Bounds may be lists (one draw per element, e.g. for a pose)."""
+
+    uniform: Optional[Bounds] = None
+    log_uniform: Optional[Bounds] = None
+    normal: Optional[Bounds] = None
+    integers: Optional[Annotated[list[int], Field(min_length=2, max_length=2)]] = None
+    choice: Optional[Annotated[list[Any], Field(min_length=1)]] = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        given = [k for k in DISTRIBUTIONS if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of {', '.join(DISTRIBUTIONS)}")
+        kind, (a, b) = given[0], (getattr(self, given[0]) + [None, None])[:2]
+        if kind in ("uniform", "log_uniform", "normal", "integers"):
+            lo, hi = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+            if kind == "normal" and np.any(hi < 0):
+                raise ValueError(f"normal [{a}, {b}]: the standard deviation must not be negative")
+            if kind != "normal" and np.any(lo > hi):
+                raise ValueError(f"{kind} [{a}, {b}]: low must not be above high")
+            if kind == "log_uniform" and np.any(lo <= 0):
+                raise ValueError(f"log_uniform [{a}, {b}]: low must be above 0")
+        return self
+
+
+DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
+
+
+class RandomSpec(_Strict):
+    seed: Annotated[int, Field(ge=0)]
+    samples: Annotated[int, Field(ge=1, le=MAX_RUNS)]
+    fields: Annotated[dict[str, DistributionSpec], Field(min_length=1)]
+
+
+class BlockSpec(_Strict):
+    """One block of variations: a grid (every combination), zipped lists (equal lengths, walked
+    together) or random samples."""
+
+    grid: Optional[Annotated[dict[str, Annotated[list[Any], Field(min_length=1)]], Field(min_length=1)]] = None
+    zip: Optional[Annotated[dict[str, Annotated[list[Any], Field(min_length=1)]], Field(min_length=1)]] = None
+    random: Optional[RandomSpec] = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        if sum(x is not None for x in (self.grid, self.zip, self.random)) != 1:
+            raise ValueError("give exactly one of 'grid', 'zip' or 'random'")
+        if self.zip is not None and len({len(v) for v in self.zip.values()}) > 1:
+            lengths = {k: len(v) for k, v in self.zip.items()}
+            raise ValueError(f"the lists of a 'zip' must have one length, not {lengths}")
+        return self
+
+
+class SweepSpec(_Strict):
+    format: Literal["servoarm-sweep/1"]
+    name: str = ""
+    job: Union[Annotated[str, Field(min_length=1)], dict[str, Any]]
+    vary: Annotated[list[BlockSpec], Field(min_length=1)]
+    plot_values: Annotated[list[Literal[VALUE_NAMES]], Field(min_length=1)] = ["max_distance_mm",  # type: ignore
+                                                                               "max_orientation_deviation_deg"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Field paths into a job
+# ---------------------------------------------------------------------------------------------
+
+def parse_path(text: str) -> tuple[str, ...]:
+    """'controller.axes[0].K_v' or 'controller.axes.0.K_v' as ('controller', 'axes', '0', 'K_v')."""
+    parts = tuple(text.replace("[", ".").replace("]", "").split("."))
+    if not text or any(p == "" for p in parts):
+        raise ValueError(f"'{text}' is no field path (names and list indices joined by dots)")
+    return parts
+
+
+def _unwrap(annotation, metadata=()) -> tuple[Any, Optional[int]]:
+    """A field's type without Optional and Annotated, and its fixed length (None if it has none)."""
+    meta = list(metadata)
+    while True:
+        origin = typing.get_origin(annotation)
+        if origin is Annotated:
+            annotation, *extra = typing.get_args(annotation)
+            meta += extra
+        elif origin in (Union, types.UnionType):
+            args = [a for a in typing.get_args(annotation) if a is not type(None)]
+            if len(args) != 1:
+                return annotation, None
+            annotation = args[0]
+        else:
+            break
+    meta += [m for info in meta if isinstance(info, FieldInfo) for m in info.metadata]
+    lo = max((m.min_length for m in meta if hasattr(m, "min_length")), default=None)
+    hi = min((m.max_length for m in meta if hasattr(m, "max_length")), default=None)
+    return annotation, (hi if lo is not None and lo == hi else None)
+
+
+def place(data: dict, parts: tuple[str, ...], value, model: type[BaseModel]) -> None:
+    """Set the field at `parts` of the mapping `data` (a `model` as read from YAML) to `value`,
+    creating the mappings and fixed-length lists on the way that `data` leaves out. Raises
+    ValueError naming the part of the path that `model` does not have."""
+    here, kind, length = data, model, None
+    for i, part in enumerate(parts):
+        where = ".".join(parts[:i]) or "the job"
+        last = i == len(parts) - 1
+        if isinstance(kind, type) and issubclass(kind, BaseModel):
+            if part not in kind.model_fields:
+                raise ValueError(f"'{part}' is no field of {where} (allowed: {', '.join(kind.model_fields)})")
+            info = kind.model_fields[part]
+            key, (kind, length) = part, _unwrap(info.annotation, info.metadata)
+        elif typing.get_origin(kind) is list:
+            if not part.isdigit():
+                raise ValueError(f"{where} is a list: '{part}' is no index (0, 1, ...)")
+            key = int(part)
+            size = length if length is not None else len(here)
+            if key >= size:
+                raise ValueError(f"{where} has {size} entries: index {key} is beyond them")
+            kind, length = _unwrap(typing.get_args(kind)[0])
+        elif typing.get_origin(kind) is dict:
+            key, (kind, length) = part, _unwrap(typing.get_args(kind)[1])
+        else:
+            raise ValueError(f"{where} is a single value: it has no field '{part}'")
+        if last:
+            here[key] = copy.deepcopy(value)
+            return
+        child = here[key] if isinstance(here, list) or key in here else None
+        if not isinstance(child, (dict, list)):  # left out (or null) in the job: made here
+            child = ([None] * (length or 0)) if typing.get_origin(kind) is list else {}
+            here[key] = child
+        here = child
+
+
+def flatten(value, prefix: str) -> dict[str, Any]:
+    """A parameter value as scalar columns named by their dotted paths ('task.start.pose.0', ...)."""
+    if isinstance(value, dict):
+        return {k: v for key, item in value.items() for k, v in flatten(item, f"{prefix}.{key}").items()}
+    if isinstance(value, list):
+        return {k: v for i, item in enumerate(value) for k, v in flatten(item, f"{prefix}.{i}").items()}
+    return {prefix: value}
+
+
+# ---------------------------------------------------------------------------------------------
+# Variations
+# ---------------------------------------------------------------------------------------------
+
+def _unit_draws(rng: np.random.Generator, n: int) -> np.ndarray:
+    """n numbers in (0, 1) from the generator's raw 64-bit stream (which numpy keeps stable
+    across versions, unlike its distributions)."""
+    raw = rng.bit_generator.random_raw(n).astype(np.uint64)
+    return ((raw >> np.uint64(11)).astype(float) + 0.5) * 2.0 ** -53
+
+
+def _draw(spec: DistributionSpec, rng: np.random.Generator):
+    """One sample of a random field: a float, an int, a list of them, or one of the choices."""
+    if spec.choice is not None:
+        return copy.deepcopy(spec.choice[int(_unit_draws(rng, 1)[0] * len(spec.choice))])
+    kind = next(k for k in DISTRIBUTIONS if getattr(spec, k) is not None)
+    a, b = np.broadcast_arrays(*(np.asarray(x, float) for x in getattr(spec, kind)))
+    u = _unit_draws(rng, a.size).reshape(a.shape)
+    if kind == "uniform":
+        x = a + (b - a) * u
+    elif kind == "log_uniform":
+        x = np.exp(np.log(a) + (np.log(b) - np.log(a)) * u)
+    elif kind == "normal":
+        x = np.array([statistics.NormalDist(m, s).inv_cdf(p) if s > 0 else m
+                      for m, s, p in zip(a.ravel(), b.ravel(), u.ravel())]).reshape(a.shape)
+    else:
+        x = np.minimum(np.floor(a + (b - a + 1) * u), b).astype(int)
+    return x.tolist()
+
+
+def block_values(block: BlockSpec) -> list[dict[str, Any]]:
+    """The parameter sets of one block, each {field path: value}, in a stable order."""
+    if block.grid is not None:
+        names = list(block.grid)
+        return [dict(zip(names, combo)) for combo in itertools.product(*block.grid.values())]
+    if block.zip is not None:
+        return [dict(zip(block.zip, values)) for values in zip(*block.zip.values())]
+    rng = np.random.Generator(np.random.PCG64(block.random.seed))
+    return [{name: _draw(dist, rng) for name, dist in block.random.fields.items()}
+            for _ in range(block.random.samples)]
+
+
+# ---------------------------------------------------------------------------------------------
+# A loaded sweep
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a sweep: its id (a hash of the whole job it runs), the varied fields' values
+    and the job (as a mapping)."""
+
+    id: str
+    parameters: dict
+    job: dict
+
+
+@dataclass
+class Sweep:
+    name: str
+    source: str
+    folder: Path  # the job's folder: its relative paths (robot file, task CSVs) start here
+    fields: list[str]  # the varied field paths, in the file's order
+    runs: list[Run]
+    plot_values: list[str]
+    columns: dict[str, str] = field(default_factory=dict)  # parameter column -> "float", "int", "bool" or "string"
+
+
+def _run_id(job: dict, robot_digest: str) -> str:
+    text = json.dumps({"job": job, "robot_file": robot_digest}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _inline_task(job: dict, folder: Path) -> dict:
+    """The job with its task file's fields inline (task CSV paths made absolute), so that task
+    fields can be varied and the run id covers the task."""
+    from .task import FORMAT as TASK_FORMAT, TaskSpec
+    path = folder / job["task_file"]
+    task = validate_yaml(TaskSpec, read_text_file(path, "task"), str(path), "task", TASK_FORMAT).model_dump(
+        exclude_unset=True)
+    task.pop("format")
+    for move in task["moves"]:
+        if move.get("csv") is not None:
+            move["csv"] = str((path.parent / move["csv"]).resolve())
+    return {**{k: v for k, v in job.items() if k != "task_file"}, "task": task}
+
+
+def _base_job(spec: SweepSpec, source: str, folder: Path) -> tuple[dict, str, Path]:
+    """The base job as a mapping, validated (and loaded once, so that a broken base fails here),
+    its source name and its folder."""
+    from .job import FORMAT as JOB_FORMAT, Job, JobSpec
+    if isinstance(spec.job, str):
+        path = folder / spec.job
+        text = read_text_file(path, "job")
+        job_spec = validate_yaml(JobSpec, text, str(path), "job", JOB_FORMAT)
+        data, job_source, job_folder = load_yaml(text, str(path)), str(path), path.parent
+    else:
+        job_source, job_folder, data = f"{source}: job", folder, spec.job
+        try:
+            job_spec = JobSpec.model_validate(data)
+        except ValidationError as exc:
+            raise ServoarmError("\n".join(_describe(e, job_source, {}) for e in exc.errors())) from None
+    Job(job_spec, job_source, job_folder)
+    if data.get("task_file") is not None:
+        data = _inline_task(data, job_folder)
+    return data, job_source, job_folder.resolve()
+
+
+def _robot_digest(job: dict, folder: Path) -> str:
+    """sha256 of the job's robot file ('' for a bundled robot)."""
+    path = folder / job["robot"]
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else ""
+
+
+def _column_kind(values: list) -> str:
+    given = [v for v in values if v is not None]
+    if given and all(isinstance(v, bool) for v in given):
+        return "bool"
+    if given and all(isinstance(v, int) and not isinstance(v, bool) for v in given):
+        return "int"
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in given):
+        return "float"
+    return "string"
+
+
+class _Where:
+    """Line numbers of a sweep file's fields, for messages 'FILE:LINE: field ...'."""
+
+    def __init__(self, text: str, source: str, spec: SweepSpec):
+        self.lines, self.source = _line_numbers(text), source
+        self.blocks = {name: (i, kind) for i, b in enumerate(spec.vary)
+                       for kind in ("grid", "zip", "random") if getattr(b, kind) is not None
+                       for name in (getattr(b, kind) if kind != "random" else b.random.fields)}
+
+    def __call__(self, name: str) -> str:
+        i, kind = self.blocks[name]
+        loc = ("vary", i, kind) + (("fields",) if kind == "random" else ()) + (name,)
+        line = next((self.lines[loc[:n]] for n in range(len(loc), -1, -1) if loc[:n] in self.lines), None)
+        field_name = f"vary[{i}].{kind}." + ("fields." if kind == "random" else "") + name
+        return f"{self.source}:{line}: field '{field_name}'" if line else f"{self.source}: field '{field_name}'"
+
+
+def _check_fields(names: list[str], where: _Where) -> dict[str, tuple]:
+    """The parsed paths; no field twice, and none inside another."""
+    paths = {}
+    for name in names:
+        if name in paths:
+            raise ServoarmError(f"{where(name)}: varied in two blocks (each field once)")
+        try:
+            paths[name] = parse_path(name)
+        except ValueError as exc:
+            raise ServoarmError(f"{where(name)}: {exc}") from None
+    for a, b in itertools.permutations(paths, 2):
+        if paths[b][:len(paths[a])] == paths[a]:
+            raise ServoarmError(f"{where(b)}: varied already as part of '{a}' (each field once)")
+    return paths
+
+
+def _job_of(base: dict, values: dict, paths: dict, where: _Where) -> dict:
+    from .job import JobSpec
+    job = copy.deepcopy(base)
+    for name, value in values.items():
+        try:
+            place(job, paths[name], value, JobSpec)
+        except ValueError as exc:
+            raise ServoarmError(f"{where(name)}: {exc}") from None
+    return job
+
+
+def _refusal(exc: ValidationError, values: dict, paths: dict, where: _Where) -> str:
+    """Why the job schema refuses a run's job, at the varied field the error lies under."""
+    lines = []
+    for e in exc.errors():
+        loc = tuple(str(p) for p in e["loc"] if not str(p).startswith("function-"))
+        name = next((n for n, p in paths.items() if p[:len(loc)] == loc or loc[:len(p)] == p), None)
+        why = _describe(e, "the job", {}).removeprefix("the job: ")
+        if name is None:
+            lines.append(f"the job with {json.dumps(values)}: {why}")
+        else:
+            lines.append(f"{where(name)} = {json.dumps(values[name])}: the job refuses it: {why}")
+    return "\n".join(lines)
+
+
+def parse_sweep(text: str, source: str, folder: Path) -> Sweep:
+    """A sweep from its YAML text; every run's job is checked against the job schema here, so
+    that a bad field path or value is refused before any run."""
+    from .job import JobSpec
+    spec = validate_yaml(SweepSpec, text, source, "sweep", FORMAT)
+    where = _Where(text, source, spec)
+    sets = [block_values(b) for b in spec.vary]
+    total = math.prod(len(s) for s in sets)
+    if total > MAX_RUNS:
+        raise ServoarmError(f"{source}: field 'vary': {total} runs, at most {MAX_RUNS} allowed")
+    names = [n for s in sets for n in s[0]]
+    paths = _check_fields(names, where)
+    base, job_source, job_folder = _base_job(spec, source, folder)
+    digest = _robot_digest(base, job_folder)
+    runs, seen = [], {}
+    for combo in itertools.product(*sets):
+        values = {k: v for part in combo for k, v in part.items()}
+        job = _job_of(base, values, paths, where)
+        try:
+            JobSpec.model_validate(job)
+        except ValidationError as exc:
+            raise ServoarmError(_refusal(exc, values, paths, where)) from None
+        run = Run(_run_id(job, digest), values, job)
+        if run.id in seen:
+            raise ServoarmError(f"{source}: field 'vary': runs {seen[run.id] + 1} and {len(runs) + 1} are the same job "
+                                f"({json.dumps(values)}); give each run once")
+        seen[run.id] = len(runs)
+        runs.append(run)
+    flat = [flatten(r.parameters[n], n) for r in runs for n in names]
+    columns = {c: _column_kind([f.get(c) for f in flat if c in f]) for c in dict.fromkeys(k for f in flat for k in f)}
+    return Sweep(spec.name or Path(source).stem, job_source, job_folder, names, runs, list(spec.plot_values), columns)
+
+
+def read_sweep(path) -> Sweep:
+    """Read and check a sweep file (see parse_sweep)."""
+    path = Path(path)
+    return parse_sweep(read_text_file(path, "sweep"), str(path), path.parent)
+
+
+# ---------------------------------------------------------------------------------------------
+# One run, on a worker
+# ---------------------------------------------------------------------------------------------
+
+_ONE_AT_A_TIME = threading.Lock()  # servoarm's Dynamics is not thread-safe: one run per process at a time
+
+
+def summary_values(summary: dict) -> dict:
+    """The flat values of a run's summary (servoarm.analysis.summarize): VALUES, in their units."""
+    tcp, moves = summary["tcp"], summary["moves"]
+    settling = [m["end"]["settling_time_s"] for m in moves]
+    out = {"duration_s": summary["duration_s"],
+           **{f"{kind}_deviation_{a}_mm": tcp[f"{kind}_deviation_mm"][a] for kind in ("max", "rms") for a in "xyz"},
+           **{k: tcp[k] for k in ("max_distance_mm", "max_orientation_deviation_deg", "rms_orientation_deviation_deg")},
+           "peak_start_deviation_mm": max(m["start"]["peak_deviation_mm"] for m in moves),
+           "max_overshoot_mm": max(m["end"]["overshoot_mm"] for m in moves),
+           "max_settling_time_s": None if None in settling else max(settling),
+           **{f"peak_motor_torque{j + 1}_Nm": v for j, v in enumerate(summary["peaks"]["motor_torque_Nm"])},
+           "limits_reached": len(summary["limits_reached"])}
+    return out
+
+
+def run_one(job: dict, folder: str, source: str) -> dict:
+    """Run one job (as a mapping) and return its record (RECORD): status 'ok', 'diverged' (the
+    values cover the run up to then) or 'failed' (no values), the error text, the wall time [s]."""
+    from .job import job_from_dict, run_job
+    start = time.perf_counter()
+    with _ONE_AT_A_TIME:
+        try:
+            result = run_job(job_from_dict(job, source, Path(folder)))
+            values, error = summary_values(result.summary), result.error
+            status = "diverged" if error else "ok"
+        except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
+            values, status = dict.fromkeys(VALUE_NAMES), "failed"
+            error = str(exc) if isinstance(exc, ServoarmError) else f"{type(exc).__name__}: {exc}"
+    return {"status": status, **values, "error": error, "wall_time_s": time.perf_counter() - start}
+
+
+# ---------------------------------------------------------------------------------------------
+# The dataset: one Parquet file per finished run
+# ---------------------------------------------------------------------------------------------
+
+def _arrow_type(kind: str):
+    import pyarrow as pa
+    return {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "string": pa.string()}[kind]
+
+
+class RunStore:
+    """DIR/runs/RUN_ID.parquet, one row each: run_id, the parameter columns, RECORD and
+    `parameters` (the varied fields' values as JSON). Each file appears whole (temp + rename)."""
+
+    def __init__(self, out: Path, sweep: Sweep):
+        import pyarrow as pa
+        from .files import output_folder
+        self.folder = output_folder(Path(out) / "runs")
+        self.sweep = sweep
+        kinds = {name: ("int" if kind is int else "float") for name, kind in VALUES}
+        self.schema = pa.schema(
+            [("run_id", pa.string())] + [(c, _arrow_type(k)) for c, k in sweep.columns.items()]
+            + [("status", pa.string())] + [(n, _arrow_type(kinds[n])) for n in VALUE_NAMES]
+            + [("error", pa.string()), ("wall_time_s", pa.float64()), ("parameters", pa.string())])
+
+    def path(self, run_id: str) -> Path:
+        return self.folder / f"{run_id}.parquet"
+
+    def done(self) -> set[str]:
+        """The ids of the runs with a file."""
+        return {p.stem for p in self.folder.glob("*.parquet")}
+
+    def _row(self, run: Run, record: dict) -> dict:
+        flat = {k: v for n in self.sweep.fields for k, v in flatten(run.parameters[n], n).items()}
+        flat = {c: (v if self.sweep.columns[c] != "string" or v is None else
+                    v if isinstance(v, str) else json.dumps(v)) for c, v in flat.items()}
+        return {"run_id": run.id, **flat, **record, "parameters": json.dumps(run.parameters)}
+
+    def write(self, run: Run, record: dict) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+        from .files import _replace_from_temporary
+        table = pa.Table.from_pylist([self._row(run, record)], schema=self.schema)
+        _replace_from_temporary(self.path(run.id), lambda tmp: pq.write_table(table, tmp))
+
+    def read(self):
+        """The sweep's runs that have a file, in the sweep's order, as a pyarrow Table (parameter
+        columns from the sweep, the rest from the files)."""
+        import pyarrow as pa
+        import pyarrow.dataset as ds
+        done = self.done()
+        runs = [r for r in self.sweep.runs if r.id in done]
+        rows = {}
+        if runs:
+            table = ds.dataset([str(self.path(r.id)) for r in runs], format="parquet").to_table(
+                columns=["run_id", *RECORD])
+            rows = {row["run_id"]: row for row in table.to_pylist()}
+        return pa.Table.from_pylist([self._row(r, {k: rows[r.id][k] for k in RECORD}) for r in runs],
+                                    schema=self.schema)
+
+
+# ---------------------------------------------------------------------------------------------
+# Running a sweep
+# ---------------------------------------------------------------------------------------------
+
+def available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+@contextmanager
+def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
+    """A Dask client: of the cluster at `scheduler` (an address such as tcp://host:8786), or of an
+    embedded local cluster with `workers` processes (default: every core), one thread each."""
+    import logging
+    from distributed import Client, LocalCluster
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ServoarmError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        with client:
+            yield client
+        return
+    n = workers or available_cores()
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
+        yield client
+
+
+@dataclass
+class Outcome:
+    """What a call of run_sweep did: runs of the sweep, recorded before (skipped), recorded now
+    (done: ok or diverged; failed), and lost (their worker died too often; retried next time)."""
+
+    total: int
+    skipped: int = 0
+    done: int = 0
+    failed: int = 0
+    lost: list = field(default_factory=list)  # (run id, error text)
+
+
+def run_sweep(sweep: Sweep, out, scheduler: Optional[str] = None, workers: Optional[int] = None,
+              show_progress: bool = True, on_record=None) -> Outcome:
+    """Run the sweep's runs that DIR `out` holds no file of, on Dask, writing each record at
+    once. on_record(run, record) is called after each file is written (a hook for tests)."""
+    from distributed import as_completed
+    from .progress import ProgressBar
+    store = RunStore(out, sweep)
+    done = store.done()
+    todo = [r for r in sweep.runs if r.id not in done]
+    outcome = Outcome(len(sweep.runs), skipped=len(sweep.runs) - len(todo))
+    bar = ProgressBar(outcome.total, f"sweep {sweep.name}", "runs", enabled=show_progress)
+
+    def show():
+        finished = outcome.skipped + outcome.done + outcome.failed
+        bar.update(finished + len(outcome.lost),
+                   f"{outcome.failed} failed, {len(outcome.lost)} lost, {outcome.total - finished - len(outcome.lost)} left")
+
+    show()
+    try:
+        if todo:
+            with dask_client(scheduler, workers) as client:
+                folder = str(sweep.folder)
+                futures = {client.submit(run_one, r.job, folder, sweep.source, key=f"servoarm-run-{r.id}"): r
+                           for r in todo}
+                for future in as_completed(futures):
+                    _record(futures.pop(future), future, store, outcome, on_record)
+                    show()
+    finally:
+        bar.close()
+    return outcome
+
+
+def _record(run: Run, future, store: RunStore, outcome: Outcome, on_record) -> None:
+    """Write the finished future's record, or note the run as lost."""
+    try:
+        record = future.result()
+    except Exception as exc:  # noqa: BLE001 - the cluster lost it (KilledWorker, ...): retried next time
+        outcome.lost.append((run.id, f"{type(exc).__name__}: {exc}"))
+        return
+    store.write(run, record)
+    if record["status"] == "failed":
+        outcome.failed += 1
+    else:
+        outcome.done += 1
+    if on_record is not None:
+        on_record(run, record)
+
+
+# ---------------------------------------------------------------------------------------------
+# Summary table and plots
+# ---------------------------------------------------------------------------------------------
+
+def write_summary(sweep: Sweep, out) -> tuple[Any, list[str]]:
+    """summary.csv (every recorded run of the sweep, in its order) and the plots; returns the
+    table and the names of the files written."""
+    from .files import write_table
+    out = Path(out)
+    table = RunStore(out, sweep).read()
+    columns = {name: np.asarray(table.column(name).to_pylist(), dtype=object)
+               for name in table.column_names if name != "parameters"}
+    write_table(columns, csv_path=out / "summary.csv")
+    return table, ["summary.csv"] + plot_sweep(sweep, table, out)
+
+
+def _numeric(values: list) -> Optional[np.ndarray]:
+    """The values as floats (NaN for None), or None if one is no number."""
+    if any(v is not None and (isinstance(v, (bool, str)) or not isinstance(v, (int, float))) for v in values):
+        return None
+    return np.array([np.nan if v is None else v for v in values], float)
+
+
+def plot_columns(sweep: Sweep, table) -> list[str]:
+    """The numeric parameter columns that vary (at most 12)."""
+    found = []
+    for c, kind in sweep.columns.items():
+        if kind in ("int", "float") and len(set(table.column(c).to_pylist())) > 1:
+            found.append(c)
+    return found[:12]
+
+
+def plot_sweep(sweep: Sweep, table, out: Path) -> list[str]:
+    """One PNG per varied numeric field: each plot value against it, one line per value of
+    another varied field with at most 6 values (if there is one). Failed runs are left out."""
+    ok = table.filter(np.array([s != "failed" for s in table.column("status").to_pylist()], bool))
+    if ok.num_rows == 0:
+        return []
+    xs = plot_columns(sweep, ok)
+    written = []
+    for x in xs:
+        others = [c for c in sweep.columns if c != x and 1 < len(set(ok.column(c).to_pylist())) <= 6]
+        name = f"sweep-{x}.png".replace("/", "_")
+        _plot_against(ok, x, others[0] if others else None, sweep, Path(out) / name)
+        written.append(name)
+    return written
+
+
+def _plot_against(table, x: str, group: Optional[str], sweep: Sweep, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from .files import save_figure
+    xv = _numeric(table.column(x).to_pylist())
+    groups = table.column(group).to_pylist() if group else [None] * len(xv)
+    fig, axes = plt.subplots(len(sweep.plot_values), 1, figsize=(8, 3.2 * len(sweep.plot_values)), sharex=True,
+                             constrained_layout=True, squeeze=False)
+    for ax, y in zip(axes[:, 0], sweep.plot_values):
+        yv = _numeric(table.column(y).to_pylist())
+        for g in dict.fromkeys(groups):
+            k = np.array([gg == g for gg in groups])
+            ax.plot(xv[k], yv[k], "o", ms=3, alpha=0.5, color=f"C{len(ax.lines) // 2 % 10}")
+            at, median = _medians(xv[k], yv[k])
+            ax.plot(at, median, "-", color=ax.lines[-1].get_color(), label=f"{group} = {g}" if group else "median")
+        ax.set_ylabel(_label(y))
+        ax.grid(alpha=0.3)
+        if group:
+            ax.legend(loc="best", fontsize=8, title="lines: medians")
+    axes[-1, 0].set_xlabel(x)
+    axes[0, 0].set_title(f"sweep {sweep.name}: {table.num_rows} runs against {x}")
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def _medians(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct x (finite, sorted) and the median of the finite y at each."""
+    keep = np.isfinite(x) & np.isfinite(y)
+    at = np.unique(x[keep])
+    return at, np.array([np.median(y[keep][x[keep] == v]) for v in at])
+
+
+def _label(name: str) -> str:
+    """'max_distance_mm' as 'max distance [mm]'."""
+    for unit in ("mm", "deg", "Nm", "s"):
+        if name.endswith(f"_{unit}"):
+            return f"{name.removesuffix(f'_{unit}').replace('_', ' ')} [{unit}]"
+    return name.replace("_", " ")
+
+
+def summary_text(sweep: Sweep, table, limit: int = 10) -> str:
+    """The runs as a text table: all if few, else the `limit` with the smallest and the largest
+    maximum TCP distance; then the failed runs with their errors."""
+    rows = table.to_pylist()
+    ok = sorted((r for r in rows if r["status"] != "failed"), key=lambda r: r["max_distance_mm"])
+    shown = ok if len(ok) <= 2 * limit else ok[:limit] + [None] + ok[-limit:]
+    params = list(sweep.columns)[:6]
+    head = ["run_id", *params, "status", "max_distance_mm", "max_orientation_deviation_deg", "limits_reached"]
+    cells = [[_cell(r[h]) for h in head] if r else ["..."] * len(head) for r in shown]
+    width = [max([len(h)] + [len(c[i]) for c in cells]) for i, h in enumerate(head)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(head, width))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(row, width)) for row in cells]
+    failed = [r for r in rows if r["status"] == "failed"]
+    lines += [f"failed {r['run_id']}: {json.dumps(json.loads(r['parameters']))}: {(r['error'] or '').splitlines()[0] if r['error'] else ''}"
+              for r in failed[:limit]]
+    if len(failed) > limit:
+        lines.append(f"... and {len(failed) - limit} more failed runs (summary.csv has them all)")
+    return "\n".join(lines)
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.5g}"
+    return "-" if value is None else str(value)
+
+
+# ---------------------------------------------------------------------------------------------
+# Command line
+# ---------------------------------------------------------------------------------------------
+
+def add_sweep_parser(sub) -> None:
+    """The `servoarm sweep` subcommand, on the CLI's subparsers."""
+    p = sub.add_parser("sweep", help="run a parameter sweep of a job on Dask: Parquet dataset, summary, plots")
+    p.add_argument("sweep", help="sweep file (YAML), see docs/sweep-files.md")
+    p.add_argument("--out", required=True, help="folder for runs/*.parquet, summary.csv, sweep.json, PNG plots; "
+                                                "running again resumes, skipping the runs recorded there")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask cluster (e.g. tcp://host:8786) "
+                                                          "instead of a local one on every core")
+    p.add_argument("--workers", type=int, metavar="N", help="processes of the local cluster (default: every core)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors (no progress bar)")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args) -> int:
+    from .files import json_text, output_folder, write_text_atomically
+    if args.workers is not None and args.workers < 1:
+        raise ServoarmError(f"--workers {args.workers}: must be 1 or more")
+    sweep = read_sweep(args.sweep)
+    out = output_folder(args.out)
+    outcome = run_sweep(sweep, out, args.scheduler, args.workers, show_progress=not args.quiet)
+    table, written = write_summary(sweep, out)
+    write_text_atomically(out / "sweep.json", json_text(
+        {"name": sweep.name, "sweep": str(args.sweep), "job": sweep.source, "fields": sweep.fields,
+         "runs": outcome.total, "recorded": table.num_rows, "skipped_as_recorded_before": outcome.skipped,
+         "recorded_now": outcome.done + outcome.failed, "failed": int(sum(s == "failed" for s in
+                                                                           table.column("status").to_pylist())),
+         "lost": [{"run_id": i, "error": e} for i, e in outcome.lost]}))
+    if not args.quiet:
+        print(f"sweep {sweep.name}: {outcome.total} runs, {outcome.skipped} recorded before, {outcome.done} done "
+              f"and {outcome.failed} failed now" + (f", {len(outcome.lost)} lost" if outcome.lost else ""))
+        print(summary_text(sweep, table))
+        print(f"wrote {out}/: runs/ ({table.num_rows} Parquet files), sweep.json, {', '.join(written)}")
+    if outcome.lost:
+        print(f"servoarm sweep: {len(outcome.lost)} runs were lost with their workers (first: {outcome.lost[0][1]}); "
+              "run the command again to retry them", file=sys.stderr)
+        return 1
+    return 0
