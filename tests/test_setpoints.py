@@ -232,7 +232,7 @@ def test_time_stamped_path_is_followed_as_stamped(nj130, tmp_path):
     (lambda t: t.replace("type: lin, to:", "type: lin, via: [1, 2, 3], to:"), "'via' does not belong to a 'lin' move"),
     (lambda t: t.replace("speed_factor: 0.5", "speed_factor: 2"), "moves[2].speed_factor"),
     (lambda t: t.replace("config: [-1, -1, 1]", "config: [-1, 0, 1]"), "start.config[1]"),
-    (lambda t: t.replace("path.csv", "missing.csv"), "cannot read the path CSV"),
+    (lambda t: t.replace("path.csv", "missing.csv"), "cannot read the CSV file"),
     (lambda t: "robot: kuka-kr6-r700-sixx\n" + t, "field 'robot' = 'kuka-kr6-r700-sixx', but the robot given is"),
     (lambda t: t.replace("to: [1397.5, 200", "to: [1e12, 200"), "beyond +-1e+09"),
 ])

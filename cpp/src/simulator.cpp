@@ -1,7 +1,7 @@
 #include "servoarm/simulator.hpp"
 
-#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -12,7 +12,8 @@ namespace {
 int whole_ratio(double slow, double fast, const char* what) {
     const double r = slow / fast;
     const double k = std::nearbyint(r);
-    if (!(fast > 0.0) || k < 1.0 || std::abs(r - k) > 1e-9 * k)
+    // Negated so that NaN fails too (and an infinite or huge ratio, which no int holds).
+    if (!(fast > 0.0) || !(k >= 1.0 && k <= double(std::numeric_limits<int>::max())) || !(std::abs(r - k) <= 1e-9 * k))
         throw std::invalid_argument(std::string(what) + " must be a whole multiple of the faster sample time");
     return static_cast<int>(k);
 }
@@ -87,7 +88,14 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
     const double speed_lead = opt_.speed_feedforward_lead / opt_.T_Ax;  // in samples of T_Ax
     const double torque_lead = opt_.torque_feedforward_lead / opt_.T_Ax;
     Vector6d q = Eigen::Map<const Vector6d>(q_targets), v = Vector6d::Zero(), acc = Vector6d::Zero();
-    const Vector6d hold = opt_.start_from_holding ? dyn_.motor_torque(q, v, v) : Vector6d::Zero();
+    Vector6d hold = opt_.start_from_holding ? dyn_.motor_torque(q, v, v) : Vector6d::Zero();
+    // Whether each torque was limited, carried along with it (the log shows the torque in effect).
+    std::array<bool, kJoints> limited_active{}, limited_pending{};
+    for (int j = 0; j < kJoints; ++j) {  // a motor holds no more than its limit (the robot then sags)
+        const double limit = axes_[j].speed.torque_limit;
+        limited_active[j] = limited_pending[j] = limit > 0.0 && std::fabs(hold[j]) > limit;
+        if (limited_active[j]) hold[j] = std::copysign(limit, hold[j]);
+    }
     Vector6d current, input, torque_active = hold, torque_pending = hold, theta_prev, motor_speed = Vector6d::Zero();
     Vector6d speed_from = Vector6d::Zero(), speed_active = Vector6d::Zero(), speed_pending = Vector6d::Zero();
     Vector6d ff_active = Vector6d::Zero(), ff_pending = Vector6d::Zero(), voltage_pending;
@@ -167,7 +175,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                     log.motor_speed[c] = motor_speed[j];
                     log.torque_command[c] = torque_active[j];
                     const bool outside = q[j] < limits_.lower[j] || q[j] > limits_.upper[j];
-                    log.saturation[c] = (axes_[j].speed.saturated ? kTorqueLimit : 0) |
+                    log.saturation[c] = (limited_active[j] ? kTorqueLimit : 0) |
                                         (axes_[j].current.saturated ? kVoltageLimit : 0) |
                                         (axes_[j].position.saturated ? kSpeedLimit : 0) | (outside ? kJointLimit : 0);
                 }
@@ -185,8 +193,10 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
             }
             // The speed controller's output of one T_An ago takes effect now.
             torque_active = torque_pending;
+            limited_active = limited_pending;
             for (int j = 0; j < kJoints; ++j) {
                 torque_pending[j] = axes_[j].speed.update(speed_ref[j], motor_speed[j], ff_active[j]);
+                limited_pending[j] = axes_[j].speed.saturated;
                 if (axes_[j].current.model == CurrentLoop::kEquivalent) input[j] = torque_active[j] / axes_[j].current.K_m;
             }
         }

@@ -312,6 +312,63 @@ def cmd_paper(args) -> int:
     return 0
 
 
+def cmd_run(args) -> int:
+    from .job import read_job, run_job, write_results
+    from .progress import ProgressBar
+    job = read_job(args.job)
+    out = output_folder(args.out)
+    bar = None
+
+    def progress(stage, done, total):
+        nonlocal bar
+        if bar is None:
+            bar = ProgressBar(total, f"{job.name}", "s simulated", enabled=not args.quiet)
+        bar.update(done, stage)
+
+    try:
+        result = run_job(job, progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    written = write_results(result, out)
+    if result.error:
+        raise ServoarmError(f"{result.error}; the log up to then is in {out}/")
+    s = result.summary
+    if not args.quiet:
+        for warning in s["warnings"]:
+            print(f"servoarm run: warning: {warning}", file=sys.stderr)
+        d, tcp = s["tcp"]["max_deviation_mm"], s["tcp"]
+        print(f"{job.name}: {s['duration_s']:.3f} s simulated, {s['log_samples']} log samples")
+        print(f"  largest TCP deviation at equal times: x {d['x']:.4f} mm, y {d['y']:.4f} mm, z {d['z']:.4f} mm, "
+              f"orientation {tcp['max_orientation_deviation_deg']:.5f} deg")
+        print(f"  limits reached: {len(s['limits_reached']) or 'none'}")
+        print(f"wrote {out}/: {', '.join(written)}")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from .compare import write_comparison
+    s = write_comparison(args.result, args.measured, args.out, args.time_offset)
+    if not args.quiet:
+        print(f"measured {s['measured']} against the run in {s['result']}")
+        print(f"  time offset {s['time_offset_s']:.4f} s ({s['time_alignment']}); {s['samples_compared']} samples "
+              f"compared, {s['samples_outside_the_run']} outside the run")
+        eq = s["equal_times"]
+        if "tcp_position_mm" in eq:
+            e, sp = eq["tcp_position_mm"]["max"], s["spatial"]["tcp_position_mm"]["max"]
+            print(f"  TCP, at equal times (path and timing):  x {e['x']:.3f} mm, y {e['y']:.3f} mm, z {e['z']:.3f} mm")
+            print(f"  TCP, in space (path only):              x {sp['x']:.3f} mm, y {sp['y']:.3f} mm, "
+                  f"z {sp['z']:.3f} mm; largest distance {s['spatial']['tcp_position_mm']['max_distance']:.3f} mm")
+        if "tcp_orientation_deg" in eq:
+            print(f"  orientation at equal times: {eq['tcp_orientation_deg']['max']:.4f} deg")
+        for key, label in (("joints_rad", "joints [rad]"), ("motor_torque_Nm", "motor torques [Nm]")):
+            if key in eq:
+                print(f"  {label} at equal times, largest per axis: "
+                      + ", ".join(f"{v:.4g}" for v in eq[key]["max"].values()))
+        print(f"wrote {args.out}/: compare.json, comparison.csv" + (", comparison.png" if "spatial" in s else ""))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="servoarm", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -392,6 +449,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="folder for setpoints.csv/.parquet, plan.json, joint_kinematics.png")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("run", help="run a job (robot, controllers, task) through the closed loop, write results")
+    p.add_argument("job", help="job file (YAML), see docs/job-files.md")
+    p.add_argument("--out", required=True, help="folder for the time series, summary.json, PNG figures, report.html")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors (no progress bar)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("compare", help="compare a run with measurements: at equal times, and in space")
+    p.add_argument("result", help="a result folder of `servoarm run`")
+    p.add_argument("measured", help="measured CSV (columns with units, see docs/compare.md)")
+    p.add_argument("--out", required=True, help="folder for compare.json, comparison.csv, comparison.png")
+    p.add_argument("--time-offset", type=float, metavar="S",
+                   help="add S seconds to the measured times (default: align the motion onsets)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("paper", help="reproduce the paper's results beside its own values")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")

@@ -7,13 +7,13 @@ are DH angles unless ``start.joints_are: controller``. See docs/task-files.md.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 from typing import Annotated, Literal, Optional
 
 import numpy as np
 from pydantic import Field, FiniteFloat, model_validator
 
+from .csvfiles import ANGLE, LENGTH, TIME, increasing_times, read_unit_csv
 from .errors import ServoarmError
 from .poses import ANGLE_SETS, Pose, matrices_from_xyzabc
 from .robot import BRANCH_FLAGS, Robot
@@ -150,52 +150,21 @@ def read_task(path, robot: Robot) -> Task:
     return Task(spec, robot, str(path), path.parent)
 
 
-_LENGTH = {"m": 1.0, "mm": 1e-3}
-_ANGLE = {"rad": 1.0, "deg": np.pi / 180}
-
-
 def read_path_csv(path, angle_set: str, what: str = "path") -> tuple[np.ndarray, Optional[np.ndarray]]:
     """Poses from a CSV file with a header naming each column and its unit: optional t_s, then
     x_m|x_mm, y_.., z_.., and a_rad|a_deg, b_.., c_.. in `angle_set`. Returns transforms
     (N, 4, 4) and times (N,) [s] or None."""
     if angle_set not in ANGLE_SETS:
         raise ServoarmError(f"{what}: angle set {angle_set!r} is unknown")
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as f:
-            rows = [row for row in csv.reader(f) if any(cell.strip() for cell in row)]  # blank lines skipped
-    except OSError as exc:
-        raise ServoarmError(f"{path}: cannot read the path CSV ({exc.strerror})") from None
-    except (UnicodeDecodeError, csv.Error) as exc:
-        raise ServoarmError(f"{path}: not a readable CSV text file ({exc})") from None
-    if len(rows) < 2:
-        raise ServoarmError(f"{path}: needs a header and at least one pose")
-    header = [h.strip() for h in rows[0]]
-    scale, columns = {}, {}
-    for i, h in enumerate(header):
-        name, _, unit = h.partition("_")
-        table = (_LENGTH if name in ("x", "y", "z") else _ANGLE if name in ("a", "b", "c")
-                 else {"s": 1.0} if name == "t" else None)
-        if not name or table is None or unit not in table or name in columns:
-            raise ServoarmError(f"{path}: column {i + 1} '{h}' is not one of t_s, x_m|x_mm, y_.., z_.., "
-                                f"a_rad|a_deg, b_.., c_.. (each once)")
-        columns[name], scale[name] = i, table[unit]
-    missing = [n for n in "xyzabc" if n not in columns]
+    units = {"t": TIME, **{n: LENGTH for n in "xyz"}, **{n: ANGLE for n in "abc"}}
+    cols = read_unit_csv(path, units, "t_s, x_m|x_mm, y_.., z_.., a_rad|a_deg, b_.., c_..")
+    missing = [n for n in "xyzabc" if n not in cols]
     if missing:
         raise ServoarmError(f"{path}: columns for {', '.join(missing)} are missing")
-    values = np.zeros((len(rows) - 1, len(header)))
-    for r, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            raise ServoarmError(f"{path}:{r}: {len(row)} values, {len(header)} expected")
-        try:
-            values[r - 2] = [float(x) for x in row]
-        except ValueError:
-            raise ServoarmError(f"{path}:{r}: {row} holds a value that is not a number") from None
-    if not np.all(np.isfinite(values)):
-        raise ServoarmError(f"{path}: holds a non-finite value")
-    xyzabc = np.stack([values[:, columns[n]] * scale[n] for n in "xyzabc"], axis=1)
-    times = values[:, columns["t"]] if "t" in columns else None
-    if times is not None and (len(times) < 2 or np.any(np.diff(times) <= 0)):
-        raise ServoarmError(f"{path}: the times in t_s must increase, over at least two poses")
+    times = cols.get("t")
+    if times is not None:
+        increasing_times(path, times)
+    xyzabc = np.stack([cols[n] for n in "xyzabc"], axis=1)
     return matrices_from_xyzabc(xyzabc, angle_set), times
 
 

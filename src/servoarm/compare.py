@@ -1,0 +1,275 @@
+"""Comparison of a simulated run with measurements from a real robot.
+
+Two deviations are reported apart, because they have different causes:
+
+- at equal times: measured minus simulated at the same moment (after aligning the clocks), which
+  mixes path error with timing (a robot that runs the same path with another speed profile
+  deviates here);
+- in space: the distance from each measured TCP point to the simulated TCP path, whatever the
+  timing (only path error shows here).
+
+Measured CSV columns (each with its unit in the header, see docs/compare.md): t_s; the TCP
+x_m|x_mm, y_.., z_..; its orientation a_rad|a_deg, b_.., c_.. in the run's angle set; DH joint
+angles q1_rad|q1_deg .. q6_.. or the controller's, controller_q1_rad|.._deg ..; motor torques
+motor_torque1_Nm .. motor_torque6_Nm. Any subset with t_s and at least one group.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .csvfiles import ANGLE, LENGTH, TIME, TORQUE, increasing_times, read_unit_csv
+from .errors import ServoarmError
+from .poses import rotation_angle, rotation_from_angles
+
+ONSET_LENGTH = 1e-3  # m: the TCP has started to move once it is this far from where it began
+ONSET_ANGLE = 1e-3   # rad, the same for the joints
+GROUPS = ("tcp position", "tcp orientation", "joints", "controller joints", "motor torques")
+_ALLOWED = ("t_s, x_m|x_mm, y_.., z_.., a_rad|a_deg, b_.., c_.., q1_rad|q1_deg .. q6_.., "
+            "controller_q1_rad|controller_q1_deg .. controller_q6_.., motor_torque1_Nm .. motor_torque6_Nm")
+
+
+@dataclass
+class Measurement:
+    """Measured series in SI units: t (n,) [s] and, each None if not measured, TCP positions
+    (n, 3) [m], TCP rotations (n, 3, 3), DH joint angles (n, 6) [rad], motor torques (n, 6) [Nm]."""
+
+    t: np.ndarray
+    position: Optional[np.ndarray] = None
+    rotation: Optional[np.ndarray] = None
+    joints: Optional[np.ndarray] = None
+    motor_torque: Optional[np.ndarray] = None
+
+
+def _group(cols: dict, names: list[str], what: str, path) -> Optional[np.ndarray]:
+    present = [n for n in names if n in cols]
+    if not present:
+        return None
+    if len(present) != len(names):
+        missing = [n for n in names if n not in cols]
+        raise ServoarmError(f"{path}: the {what} columns are incomplete: {', '.join(missing)} missing")
+    return np.stack([cols[n] for n in names], axis=1)
+
+
+def read_measurement(path, angle_set: str, robot) -> Measurement:
+    """A measured CSV (see the module text); controller joints are mapped to DH by `robot`."""
+    units = {"t": TIME, **{n: LENGTH for n in "xyz"}, **{n: ANGLE for n in "abc"},
+             **{f"q{j}": ANGLE for j in range(1, 7)}, **{f"controller_q{j}": ANGLE for j in range(1, 7)},
+             **{f"motor_torque{j}": TORQUE for j in range(1, 7)}}
+    cols = read_unit_csv(path, units, _ALLOWED)
+    if "t" not in cols:
+        raise ServoarmError(f"{path}: the column t_s (time) is required")
+    increasing_times(path, cols["t"])
+    angles = _group(cols, list("abc"), "orientation (a, b, c)", path)
+    joints = _group(cols, [f"q{j}" for j in range(1, 7)], "joint (q1..q6)", path)
+    controller = _group(cols, [f"controller_q{j}" for j in range(1, 7)], "controller joint", path)
+    if joints is not None and controller is not None:
+        raise ServoarmError(f"{path}: give DH joints (q1..) or controller joints (controller_q1..), not both")
+    m = Measurement(cols["t"], _group(cols, list("xyz"), "position (x, y, z)", path),
+                    None if angles is None else rotation_from_angles(angles, angle_set),
+                    joints if controller is None else robot.dh_from_controller(controller),
+                    _group(cols, [f"motor_torque{j}" for j in range(1, 7)], "motor torque", path))
+    if m.position is None and m.joints is None and m.motor_torque is None:
+        raise ServoarmError(f"{path}: no TCP position, joint or motor torque columns; allowed: {_ALLOWED}")
+    if m.rotation is not None and m.position is None:
+        raise ServoarmError(f"{path}: an orientation (a, b, c) needs the TCP position (x, y, z) too")
+    return m
+
+
+@dataclass
+class Simulated:
+    """The simulated run from a result folder: t (n,) [s], actual TCP positions (n, 3) [m] and
+    rotations (n, 3, 3), DH joints (n, 6) [rad], motor torques (n, 6) [Nm]; its angle set."""
+
+    t: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    joints: np.ndarray
+    motor_torque: np.ndarray
+    angle_set: str
+    robot: str
+
+
+def read_result(folder) -> Simulated:
+    """The actual TCP, joints and torques of a `servoarm run` result folder (timeseries.parquet,
+    or timeseries.csv, and summary.json)."""
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+    folder = Path(folder)
+    try:
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        angle_set, robot = summary["angle_set"], summary["robot"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ServoarmError(f"{folder}: not a servoarm result folder (summary.json: {exc})") from None
+    try:
+        if (folder / "timeseries.parquet").exists():
+            table = pq.read_table(folder / "timeseries.parquet")
+        else:
+            table = pacsv.read_csv(folder / "timeseries.csv")
+        col = {name: table.column(name).to_numpy() for name in table.column_names}
+        position = np.stack([col[f"{n}_actual_m"] for n in "xyz"], axis=1)
+        angles = np.stack([col[f"{n}_actual_{angle_set}_rad"] for n in "abc"], axis=1)
+        joints = np.stack([col[f"q{j}_rad"] for j in range(1, 7)], axis=1)
+        torque = np.stack([col[f"motor_torque{j}_Nm"] for j in range(1, 7)], axis=1)
+        t = col["t_s"]
+    except (OSError, KeyError, ValueError) as exc:
+        raise ServoarmError(f"{folder}: the time series of the run cannot be read ({exc})") from None
+    return Simulated(t, position, rotation_from_angles(angles, angle_set), joints, torque, angle_set, robot)
+
+
+def onset(t: np.ndarray, values: np.ndarray, threshold: float) -> Optional[float]:
+    """The first time [s] at which `values` (n, k) are farther than `threshold` from their first row."""
+    distance = np.linalg.norm(values - values[0], axis=1)
+    moved = distance > threshold
+    if not moved.any():
+        return None
+    k = int(np.argmax(moved))  # > 0: the first row is at distance 0
+    # Between the samples, where the distance crosses the threshold (linear).
+    w = (threshold - distance[k - 1]) / (distance[k] - distance[k - 1])
+    return float(t[k - 1] + w * (t[k] - t[k - 1]))
+
+
+def time_offset(sim: Simulated, meas: Measurement) -> tuple[float, str]:
+    """The shift [s] to add to measured times to put them on the simulation's clock: the two
+    motion onsets aligned (the TCP if measured, else the joints), or 0 if none is found."""
+    if meas.position is not None:
+        pair, what = (sim.position, meas.position), f"TCP moved {ONSET_LENGTH * 1e3:g} mm"
+        threshold = ONSET_LENGTH
+    elif meas.joints is not None:
+        pair, what, threshold = (sim.joints, meas.joints), f"joints moved {ONSET_ANGLE:g} rad", ONSET_ANGLE
+    else:
+        return 0.0, "no positions measured: clocks taken as they are"
+    t_sim, t_meas = onset(sim.t, pair[0], threshold), onset(meas.t, pair[1], threshold)
+    if t_sim is None or t_meas is None:
+        return 0.0, "no motion found in both: clocks taken as they are"
+    return t_sim - t_meas, f"motion onsets aligned ({what})"
+
+
+def _interpolate(t_new, t, values):
+    return np.stack([np.interp(t_new, t, values[:, j]) for j in range(values.shape[1])], axis=1)
+
+
+def nearest_on_path(points: np.ndarray, path: np.ndarray, candidates: int = 8) -> np.ndarray:
+    """For each of `points` (m, 3), the nearest point on the polyline `path` (n, 3): the segments
+    next to its `candidates` nearest vertices are searched (exact for a path that does not come
+    back within that many samples of itself)."""
+    from scipy.spatial import cKDTree
+    if len(path) == 1:
+        return np.repeat(path, len(points), axis=0)
+    _, idx = cKDTree(path).query(points, k=min(candidates, len(path)))
+    idx = np.atleast_2d(idx.T).T if idx.ndim == 1 else idx
+    best = np.empty_like(points)
+    best_d = np.full(len(points), np.inf)
+    for col in idx.T:
+        for start in (np.clip(col - 1, 0, len(path) - 2), np.clip(col, 0, len(path) - 2)):
+            a, b = path[start], path[start + 1]
+            ab = b - a
+            length2 = np.einsum("ij,ij->i", ab, ab)
+            u = np.where(length2 > 0, np.einsum("ij,ij->i", points - a, ab) / np.where(length2 > 0, length2, 1), 0)
+            p = a + np.clip(u, 0, 1)[:, None] * ab
+            d = np.linalg.norm(points - p, axis=1)
+            better = d < best_d
+            best[better], best_d[better] = p[better], d[better]
+    return best
+
+
+def _axis_stats(d: np.ndarray, scale: float, names) -> dict:
+    return {"max": {n: float(np.abs(d[:, i]).max() * scale) for i, n in enumerate(names)},
+            "rms": {n: float(np.sqrt(np.mean(d[:, i] ** 2)) * scale) for i, n in enumerate(names)}}
+
+
+def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -> tuple[dict, dict]:
+    """The comparison (JSON-ready summary) and its per-sample columns. offset [s]: added to the
+    measured times (None: found by aligning the motion onsets)."""
+    how = "given"
+    if offset is None:
+        offset, how = time_offset(sim, meas)
+    t = meas.t + offset
+    inside = (t >= sim.t[0]) & (t <= sim.t[-1])
+    if inside.sum() < 2:
+        raise ServoarmError(f"the measurement ({meas.t[0]:.4g} to {meas.t[-1]:.4g} s, shifted by {offset:.4g} s) "
+                            f"does not overlap the simulated run ({sim.t[0]:.4g} to {sim.t[-1]:.4g} s)")
+    cols = {"t_measured_s": meas.t[inside], "t_s": t[inside]}
+    out = {"time_offset_s": offset, "time_alignment": how, "samples_compared": int(inside.sum()),
+           "samples_outside_the_run": int((~inside).sum())}
+    equal = {}
+    if meas.position is not None:
+        p = meas.position[inside]
+        d = p - _interpolate(t[inside], sim.t, sim.position)
+        equal["tcp_position_mm"] = {**_axis_stats(d, 1e3, "xyz"),
+                                    "max_distance": float(np.linalg.norm(d, axis=1).max() * 1e3)}
+        # In space: all measured points (timing does not matter), against the whole simulated path.
+        nearest = nearest_on_path(meas.position, sim.position)
+        s = meas.position - nearest
+        out["spatial"] = {"tcp_position_mm": {**_axis_stats(s, 1e3, "xyz"),
+                                              "max_distance": float(np.linalg.norm(s, axis=1).max() * 1e3)},
+                          "samples": int(len(s))}
+        for i, n in enumerate("xyz"):
+            cols[f"d{n}_equal_time_m"] = d[:, i]
+            cols[f"d{n}_spatial_m"] = s[inside, i]
+        cols["distance_to_path_m"] = np.linalg.norm(s[inside], axis=1)
+    if meas.rotation is not None:
+        from scipy.spatial.transform import Rotation, Slerp
+        simulated = Slerp(sim.t, Rotation.from_matrix(sim.rotation))(t[inside]).as_matrix()
+        turn = rotation_angle(simulated, meas.rotation[inside])
+        equal["tcp_orientation_deg"] = {"max": float(np.degrees(turn.max())),
+                                        "rms": float(np.degrees(np.sqrt(np.mean(turn ** 2))))}
+        cols["orientation_deviation_rad"] = turn
+    for key, name, values, scale in (("joints_rad", "q", meas.joints, 1.0),
+                                     ("motor_torque_Nm", "motor_torque", meas.motor_torque, 1.0)):
+        if values is None:
+            continue
+        simulated = sim.joints if name == "q" else sim.motor_torque
+        d = values[inside] - _interpolate(t[inside], sim.t, simulated)
+        equal[key] = _axis_stats(d, scale, [str(j) for j in range(1, 7)])
+        for j in range(6):
+            cols[f"d{name}{j + 1}_{'rad' if name == 'q' else 'Nm'}"] = d[:, j]
+    out["equal_times"] = equal
+    return out, cols
+
+
+def write_comparison(result_dir, measured_csv, out, offset: Optional[float] = None) -> dict:
+    """Compare, and write compare.json, comparison.csv and comparison.png into `out`."""
+    from .files import json_text, output_folder, save_figure, write_table, write_text_atomically
+    from .robot import Robot
+    sim = read_result(result_dir)
+    meas = read_measurement(measured_csv, sim.angle_set, Robot.load(sim.robot))
+    summary, cols = compare(sim, meas, offset)
+    summary = {"result": str(result_dir), "measured": str(measured_csv), **summary}
+    folder = output_folder(out)
+    write_table(cols, folder / "comparison.csv")
+    write_text_atomically(folder / "compare.json", json_text(summary))
+    if meas.position is not None:
+        import matplotlib.pyplot as plt
+        fig = comparison_figure(sim, meas, summary["time_offset_s"], cols)
+        save_figure(fig, folder / "comparison.png")
+        plt.close(fig)
+    return summary
+
+
+def comparison_figure(sim: Simulated, meas: Measurement, offset: float, cols: dict):
+    """Simulated and measured x, y, z over time, and the two deviations [mm] over time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True, constrained_layout=True)
+    for i, n in enumerate("xyz"):
+        ax[i].plot(sim.t, sim.position[:, i] * 1e3, label="simulated")
+        ax[i].plot(meas.t + offset, meas.position[:, i] * 1e3, "--", label="measured")
+        ax[i].set_ylabel(f"{n} [mm]")
+        ax[i].grid(alpha=0.3)
+    ax[0].legend()
+    for n in "xyz":
+        ax[3].plot(cols["t_s"], cols[f"d{n}_equal_time_m"] * 1e3, label=f"{n} at equal times")
+    ax[3].plot(cols["t_s"], cols["distance_to_path_m"] * 1e3, "k", lw=2, label="distance to the simulated path")
+    ax[3].set_ylabel("measured - simulated [mm]")
+    ax[3].set_xlabel("t (simulation clock) [s]")
+    ax[3].legend(fontsize=8)
+    ax[3].grid(alpha=0.3)
+    ax[0].set_title("measured against simulated TCP: at equal times, and in space")
+    return fig

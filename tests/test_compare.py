@@ -1,0 +1,131 @@
+"""`servoarm compare`: deviations at equal times and in space, told apart, on generated measurements."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+SCRIPT = str(Path(sys.executable).with_name("servoarm"))
+JOB = """format: servoarm-job/1
+robot: comau-nj130
+task:
+  units: {length: mm, angle: deg}
+  angle_set: paper
+  start: {pose: [1397.5, 0, 1346.9, 0, 90, 0], config: [-1, -1, 1]}
+  moves:
+    - {type: lin, to: [1397.5, 400, 1346.9, 0, 90, 0]}
+    - {type: lin, to: [1250, 400, 1200, 0, 90, 0]}
+simulation: {velocity_feedforward: 1, torque_feedforward: 1, settle_time: 0.2}
+output: {formats: [parquet], plots: false, report: false}
+"""
+
+
+def cli(*argv):
+    proc = subprocess.run([SCRIPT, *map(str, argv)], capture_output=True, text=True)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    return proc
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("run")
+    (folder / "job.yaml").write_text(JOB)
+    assert cli("run", folder / "job.yaml", "--out", folder / "out", "--quiet").returncode == 0
+    cols = pq.read_table(folder / "out" / "timeseries.parquet").to_pydict()
+    return folder / "out", {k: np.asarray(v) for k, v in cols.items()}
+
+
+def retimed(cols, rate=100.0):
+    """The simulated TCP path run with another velocity profile: sim time g(tau), g monotone with
+    the same ends, sampled at `rate` [Hz]. Returns tau and positions (n, 3) [m]."""
+    t = cols["t_s"]
+    T = t[-1]
+    tau = np.arange(0.0, T, 1 / rate)
+    g = tau + 0.2 * T / np.pi * np.sin(np.pi * tau / T)  # g' = 1 + 0.2 cos(.) > 0
+    path = np.stack([cols[f"{n}_actual_m"] for n in "xyz"], axis=1)
+    return tau, np.stack([np.interp(g, t, path[:, i]) for i in range(3)], axis=1)
+
+
+def write_csv(path, header, rows):
+    path.write_text(",".join(header) + "\n" + "\n".join(",".join(f"{v:.9g}" for v in r) for r in rows) + "\n")
+
+
+def compare(result, tmp_path, csv):
+    proc = cli("compare", result, csv, "--out", tmp_path / "cmp")
+    assert proc.returncode == 0, proc.stderr
+    return json.loads((tmp_path / "cmp" / "compare.json").read_text())
+
+
+def test_another_velocity_profile_deviates_in_time_not_in_space(result, tmp_path):
+    folder, cols = result
+    tau, p = retimed(cols)
+    shift = 1.25  # the recording started 1.25 s before the motion
+    write_csv(tmp_path / "m.csv", ["t_s", "x_mm", "y_mm", "z_mm"], np.column_stack([tau + shift, p * 1e3]))
+    s = compare(folder, tmp_path, tmp_path / "m.csv")
+    # The clocks are aligned where the TCP has moved 1 mm: at t1 in the run, at g^-1(t1) + shift in
+    # the measurement; found to within a fraction of its 10 ms sample.
+    path = np.stack([cols[f"{n}_actual_m"] for n in "xyz"], axis=1)
+    moved = np.linalg.norm(path - path[0], axis=1)
+    t1 = np.interp(1e-3, moved[: np.argmax(moved > 2e-3)], cols["t_s"][: np.argmax(moved > 2e-3)])
+    T = cols["t_s"][-1]
+    g = tau + 0.2 * T / np.pi * np.sin(np.pi * tau / T)
+    assert s["time_offset_s"] == pytest.approx(t1 - np.interp(t1, g, tau) - shift, abs=2e-3)
+    equal, spatial = s["equal_times"]["tcp_position_mm"], s["spatial"]["tcp_position_mm"]
+    assert equal["max_distance"] > 20.0  # a timing difference of up to 0.2 T / pi at 0.5 m/s
+    assert spatial["max_distance"] < 1e-3  # the same path: only the rounding of the CSV (1e-9 m)
+    assert (tmp_path / "cmp" / "comparison.png").stat().st_size > 1000
+
+
+def test_a_path_offset_shows_in_space(result, tmp_path):
+    folder, cols = result
+    t = cols["t_s"][::40]
+    p = np.stack([cols[f"{n}_actual_m"][::40] for n in "xyz"], axis=1) + [0.0, 0.0, 0.002]
+    write_csv(tmp_path / "m.csv", ["t_s", "x_m", "y_m", "z_m"], np.column_stack([t, p]))
+    assert cli("compare", folder, tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0").returncode == 0
+    s = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    # Along the first line (in y) the offset is normal to the path: 2 mm in z, in space and in time.
+    assert s["spatial"]["tcp_position_mm"]["max"]["z"] == pytest.approx(2.0, abs=1e-3)
+    assert s["spatial"]["tcp_position_mm"]["max_distance"] == pytest.approx(2.0, abs=1e-3)
+    assert s["equal_times"]["tcp_position_mm"]["max"]["z"] == pytest.approx(2.0, abs=1e-3)
+
+
+def test_controller_joints_and_torques_at_equal_times(result, tmp_path, nj130):
+    folder, cols = result
+    k = slice(None, None, 25)
+    q = np.stack([cols[f"q{j}_rad"][k] for j in range(1, 7)], axis=1)
+    torque = np.stack([cols[f"motor_torque{j}_Nm"][k] for j in range(1, 7)], axis=1) + [0, 0.5, 0, 0, 0, 0]
+    header = ["t_s", *(f"controller_q{j}_deg" for j in range(1, 7)), *(f"motor_torque{j}_Nm" for j in range(1, 7))]
+    write_csv(tmp_path / "m.csv", header, np.column_stack([cols["t_s"][k], np.degrees(nj130.controller_from_dh(q)),
+                                                           torque]))
+    proc = cli("compare", folder, tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0")
+    s = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert proc.returncode == 0 and s["time_alignment"] == "given"
+    assert max(s["equal_times"]["joints_rad"]["max"].values()) < 1e-8  # the run's own angles, mapped back
+    assert s["equal_times"]["motor_torque_Nm"]["max"]["2"] == pytest.approx(0.5, abs=1e-6)
+    assert "spatial" not in s
+
+
+@pytest.mark.parametrize("text, message", [
+    ("x_mm,y_mm,z_mm\n1,2,3\n", "the column t_s (time) is required"),
+    ("t_s,x_mm,y_mm\n0,1,2\n1,1,2\n", "the position (x, y, z) columns are incomplete: z missing"),
+    ("t_s,x_inch,y_mm,z_mm\n0,1,2,3\n", "column 2 'x_inch' is not one of t_s, x_m|x_mm"),
+    ("t_s,x_mm,y_mm,z_mm\n0,1,2,3\n0,1,2,3\n", "the times in t_s must increase"),
+    ("t_s,x_mm,y_mm,z_mm\n0,1,2,3\n1,nan,2,3\n", "m.csv:3: column 'x_mm' holds nan, not a finite number"),
+    ("t_s,x_mm,y_mm,z_mm\n0,1,2,3\n1,1,2\n", "m.csv:3: 3 values, 4 expected"),
+    ("t_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad\n100,0,0,0,0,0,0\n101,0,0,0,0,0,0\n",
+     "does not overlap the simulated run"),
+])
+def test_bad_measurements_get_one_clear_message(result, tmp_path, text, message):
+    (tmp_path / "m.csv").write_text(text)
+    proc = cli("compare", result[0], tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0")
+    assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+
+
+def test_a_folder_that_is_no_result(tmp_path):
+    (tmp_path / "m.csv").write_text("t_s,x_m,y_m,z_m\n0,1,0,1\n1,1,0,1\n")
+    proc = cli("compare", tmp_path, tmp_path / "m.csv", "--out", tmp_path / "cmp")
+    assert proc.returncode == 2 and "not a servoarm result folder" in proc.stderr

@@ -1,0 +1,264 @@
+"""Jobs end to end: `servoarm run`, its files and summary against independent computations,
+`servoarm paper --out`, and the errors of bad job files."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+import pytest
+
+from servoarm.cli import main
+from servoarm.errors import ServoarmError
+
+SCRIPT = str(Path(sys.executable).with_name("servoarm"))
+NAME = "short lin <b>&</b>"  # markup in user text, which the report must escape
+JOB = f"""format: servoarm-job/1
+name: "{NAME}"
+robot: comau-nj130
+task:
+  units: {{length: mm, angle: deg}}
+  angle_set: paper
+  start: {{pose: [1397.5, 0, 1346.9, 0, 90, 0], config: [-1, -1, 1]}}
+  limits: {{path_speed: 500}}
+  moves:
+    - {{type: lin, to: [1397.5, 200, 1346.9, 0, 90, 0], dwell: 0.1}}
+    - {{type: lin, to: [1300, 200, 1250, 0, 90, 0]}}
+simulation: {{velocity_feedforward: 1, torque_feedforward: 1, fine_interpolation: true, settle_time: 0.2}}
+output: {{animation_frames: 40}}
+"""
+
+
+def run_cli(*argv):
+    proc = subprocess.run([SCRIPT, *map(str, argv)], capture_output=True, text=True)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    return proc
+
+
+@pytest.fixture(scope="module")
+def job_result(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("job")
+    (folder / "job.yaml").write_text(JOB)
+    out = folder / "out"
+    proc = run_cli("run", folder / "job.yaml", "--out", out, "--quiet")
+    assert proc.returncode == 0 and proc.stdout == "" and proc.stderr == ""
+    return out
+
+
+def columns(path: Path) -> dict:
+    return {k: np.asarray(v) for k, v in pq.read_table(path).to_pydict().items()}
+
+
+def stack(cols, pattern):
+    return np.stack([cols[pattern.format(j)] for j in range(1, 7)], axis=1)
+
+
+def test_run_writes_every_file_and_nothing_half_written(job_result):
+    names = {p.name for p in job_result.iterdir()}
+    assert names == {"timeseries.parquet", "timeseries.csv", "setpoints.parquet", "setpoints.csv", "summary.json",
+                     "tcp.png", "joints.png", "report.html"}
+    parquet = columns(job_result / "timeseries.parquet")
+    csv = {k: np.asarray(v) for k, v in pacsv.read_csv(job_result / "timeseries.csv").to_pydict().items()}
+    assert csv.keys() == parquet.keys()
+    for name in ("t_s", "q1_rad", "x_actual_m", "motor_torque2_Nm"):
+        assert np.array_equal(csv[name], parquet[name]), name  # CSV keeps every digit
+    assert (job_result / "tcp.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_summary_against_the_time_series_and_fk(job_result, nj130):
+    s = json.loads((job_result / "summary.json").read_text())
+    c = columns(job_result / "timeseries.parquet")
+    q, q_target = stack(c, "q{}_rad"), stack(c, "q_target{}_rad")
+    actual, target = nj130.fk_batch(q), nj130.fk_batch(q_target)
+    assert np.allclose(actual[:, 0, 3], c["x_actual_m"], atol=1e-12, rtol=0)
+    assert np.allclose(target[:, 2, 3], c["z_target_m"], atol=1e-12, rtol=0)
+    d = (actual[:, :3, 3] - target[:, :3, 3]) * 1e3
+    for i, axis in enumerate("xyz"):
+        assert s["tcp"]["max_deviation_mm"][axis] == pytest.approx(np.abs(d[:, i]).max(), rel=1e-9)
+        assert s["tcp"]["rms_deviation_mm"][axis] == pytest.approx(np.sqrt(np.mean(d[:, i] ** 2)), rel=1e-9)
+    assert np.allclose(s["peaks"]["joint_speed_rad_s"]["actual"], np.abs(stack(c, "qd{}_rad_s")).max(axis=0))
+    assert np.allclose(s["peaks"]["motor_torque_Nm"], np.abs(stack(c, "motor_torque{}_Nm")).max(axis=0))
+    assert s["log_samples"] == len(c["t_s"]) and s["duration_s"] == pytest.approx(c["t_s"][-1])
+    # The joint targets at the position controller's samples are the planned setpoints.
+    plan = columns(job_result / "setpoints.parquet")
+    k = np.searchsorted(c["t_s"], plan["t_s"][:-1] - 1e-9)
+    assert np.allclose(q_target[k], stack(plan, "q{}_rad")[:-1], atol=1e-12, rtol=0)
+    # Two moves; the robot stops after each and settles within the band, without limits reached.
+    assert [m["move"] for m in s["moves"]] == [1, 2] and s["limits_reached"] == [] and s["error"] is None
+    assert all(m["end"]["settling_time_s"] is not None for m in s["moves"])
+    # With feedforward, the TCP follows its target to micrometres.
+    assert s["tcp"]["max_distance_mm"] < 0.02
+
+
+def test_without_feedforward_the_tcp_lags_by_v_over_kv(tmp_path):
+    # A P position controller in front of a speed loop that tracks: at constant speed each axis
+    # lags by qd / K_v; all axes share K_v, so the TCP lags by v / K_v along the line.
+    job = JOB.replace("velocity_feedforward: 1, torque_feedforward: 1", "velocity_feedforward: 0")
+    job = job.replace("[1397.5, 200, 1346.9", "[1397.5, 600, 1346.9")  # long enough to cruise at 0.5 m/s
+    (tmp_path / "job.yaml").write_text(job.replace("output: {animation_frames: 40}",
+                                                   "output: {formats: [parquet], plots: false, report: false}"))
+    assert run_cli("run", tmp_path / "job.yaml", "--out", tmp_path, "--quiet").returncode == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    c = columns(tmp_path / "timeseries.parquet")
+    plan = columns(tmp_path / "setpoints.parquet")
+    cruising = plan["t_s"][(plan["move"] == 0) & (np.abs(plan["s_dot"] - 0.5) < 1e-9)]
+    middle = (c["t_s"] > cruising.min() + 0.05) & (c["t_s"] < cruising.max())  # after the start transient
+    lag = np.mean(np.hypot(c["dx_m"][middle], c["dy_m"][middle]))
+    K_v = s["controller"]["axes"][0]["K_v"]
+    assert lag == pytest.approx(0.5 / K_v, rel=0.03)
+
+
+def test_limits_reached_are_reported_and_warned(tmp_path):
+    job = f"""format: servoarm-job/1
+robot: comau-nj130
+payload: {{mass: 150, com: [0, 0, 0.2]}}
+task:
+  angle_set: paper
+  start: {{joints: [0, 0, 0.35, 0, -0.35, 0]}}
+  moves: [{{type: ptp, joints: [0.5, 0.2, 0.5, 0.3, -0.5, 0.5]}}]
+simulation: {{velocity_feedforward: 1, torque_feedforward: 1, settle_time: 0.1}}
+output: {{formats: [parquet], plots: false, report: false}}
+"""
+    (tmp_path / "heavy.yaml").write_text(job)
+    proc = run_cli("run", tmp_path / "heavy.yaml", "--out", tmp_path)
+    assert proc.returncode == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    torque_limited = {e["axis"] for e in s["limits_reached"] if e["limit"] == "torque limit"}
+    assert 5 in torque_limited and "axis 5 reached its torque limit" in proc.stderr
+    c = columns(tmp_path / "timeseries.parquet")
+    hit = (c["saturation5"] & 1) != 0
+    # Where the bit is set, the speed controller's output is held at the drive's 12 Nm.
+    assert hit.sum() == next(e["samples"] for e in s["limits_reached"] if e["limit"] == "torque limit"
+                             and e["axis"] == 5)
+    assert np.allclose(np.abs(c["torque_command5_Nm"][hit]), 12.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda j: j.replace("settle_time: 0.2", "settle_time: 0.2, substep: 2"),
+     "job.yaml:12: field 'simulation.substep' is not allowed here"),
+    (lambda j: j.replace("settle_time: 0.2", "settle_time: 0.2, substeps: 0"),
+     "field 'simulation.substeps' = 0: Input should be greater than or equal to 1"),
+    (lambda j: j.replace("robot: comau-nj130", "robot: abb-irb2400"), "abb-irb2400 has no dynamics block"),
+    (lambda j: j.replace("robot: comau-nj130", "robot: comau-nj130\ntask_file: t.yaml"),
+     "give either 'task' (a task's fields inline) or 'task_file'"),
+    (lambda j: j.replace("path_speed: 500", "path_speed: -1"), "field 'task.limits.path_speed' = -1"),
+    (lambda j: j.replace("format: servoarm-job/1", "format: servoarm-job/2"), "field 'format' = 'servoarm-job/2'"),
+    (lambda j: j.replace("formats: ", "").replace("{animation_frames: 40}", "{formats: [xlsx]}"),
+     "field 'output.formats[0]' = 'xlsx'"),
+])
+def test_bad_jobs_get_one_clear_message(tmp_path, change, message):
+    (tmp_path / "job.yaml").write_text(change(JOB))
+    proc = run_cli("run", tmp_path / "job.yaml", "--out", tmp_path / "out")
+    assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+    assert not (tmp_path / "out" / "summary.json").exists()
+
+
+def test_a_missing_task_file_is_named(tmp_path):
+    (tmp_path / "job.yaml").write_text("format: servoarm-job/1\nrobot: comau-nj130\ntask_file: nowhere.yaml\n")
+    proc = run_cli("run", tmp_path / "job.yaml", "--out", tmp_path)
+    assert proc.returncode == 2 and "nowhere.yaml: cannot read task file" in proc.stderr
+
+
+def test_paper_out_writes_the_summary_beside_the_papers_values(tmp_path, capsys):
+    assert main(["paper", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert np.allclose(s["fk_zero"], [1.37158, 0, 1.62, 0, 1.5708, 0], atol=5e-5)
+    assert np.abs(s["ik_p0"]).max() < 1e-12
+    assert np.allclose(s["holding_torque_p0"], [0, -6, -5.741, 0, -1.572, 0], rtol=1e-3, atol=1e-9)
+    assert main(["tune", "comau-nj130", "--preset", "paper", "--json"]) == 0
+    assert s["controller"] == json.loads(capsys.readouterr().out)
+    tr = s["trajectory"]
+    assert set(tr["max_deviation_mm"]) == {"x", "y", "z"} and max(tr["max_deviation_mm"].values()) < 0.3
+    # Starting from zero torque, the robot sags first: the transient at the start the paper saw.
+    sag = s["trajectory_variants"]["starting from zero torque (the robot first sags)"]
+    assert sag["start"]["peak_deviation_mm"] > 5 * tr["start"]["peak_deviation_mm"]
+    # Without feedforward the TCP lags by v / K_v (0.5 m/s / 58.8 1/s = 8.5 mm) along the diagonal.
+    plain = s["trajectory_variants"]["without feedforward (a plain P-PI cascade)"]["max_deviation_mm"]
+    assert np.hypot(plain["x"], plain["y"]) == pytest.approx(0.5 / 58.8 * 1e3, rel=0.05)
+    for name in ("report.html", "tcp.png", "joints.png", "timeseries.parquet", "run-summary.json"):
+        assert (tmp_path / name).stat().st_size > 1000, name
+    assert "Table 2" in printed and "wrote" in printed
+
+
+def test_progress_bar_draws_on_request():
+    import io
+    from servoarm.progress import ProgressBar
+    stream = io.StringIO()
+    bar = ProgressBar(2.0, "job", "s", stream=stream, always=True)
+    bar.update(2.0, "simulating")
+    bar.close()
+    assert "job [" + "#" * 30 + "] 100% 2/2 s" in stream.getvalue() and stream.getvalue().endswith("\n")
+    quiet = io.StringIO()
+    ProgressBar(1.0, "job", stream=quiet).update(1.0)  # not a terminal: nothing drawn
+    assert quiet.getvalue() == ""
+
+
+def test_an_exception_in_progress_stops_the_simulation(nj130):
+    from servoarm.simulate import simulate
+    calls = []
+
+    def progress(t):
+        calls.append(t)
+        if t > 0.2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        simulate(nj130, None, np.zeros((2000, 6)), progress=progress)
+    assert calls[0] == 0.0 and 0.2 < calls[-1] < 0.4  # called every 0.1 s, stopped at once
+
+
+def test_an_interrupted_write_leaves_no_file(tmp_path, monkeypatch):
+    from servoarm.files import write_table
+
+    def broken(table, where, **kw):
+        Path(where).write_bytes(b"PAR1 half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pq, "write_table", broken)
+    with pytest.raises(KeyboardInterrupt):
+        write_table({"a": np.arange(3.0)}, parquet_path=tmp_path / "t.parquet")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_job_from_a_mapping_names_the_field():
+    from servoarm.job import job_from_dict
+    with pytest.raises(ServoarmError, match=r"sweep run 3: field 'controller.preset' = 'fast'"):
+        job_from_dict({"format": "servoarm-job/1", "robot": "comau-nj130", "task_file": "x.yaml",
+                       "controller": {"preset": "fast"}}, "sweep run 3")
+
+
+def test_the_report_in_headless_chromium(job_result):
+    import html
+    import io
+    import shutil
+    from PIL import Image
+    from playwright.sync_api import sync_playwright
+    chromium = shutil.which("chromium")
+    assert chromium, "Debian's chromium is needed (make test installs it)"
+    page_text = (job_result / "report.html").read_text()
+    assert "<script src" not in page_text and "<link" not in page_text  # everything inline
+    assert html.escape(NAME) in page_text and NAME not in page_text
+    errors, requests = [], []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1300, "height": 900})
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("request", lambda r: requests.append(r.url))
+        page.goto((job_result / "report.html").as_uri())
+        page.wait_for_function("() => { const g = document.getElementById('robot3d');"
+                               " return g && g._transitionData && g._transitionData._frames.length > 0; }",
+                               timeout=60_000)
+        frames = page.evaluate("document.getElementById('robot3d')._transitionData._frames.length")
+        plots = page.evaluate("[...document.querySelectorAll('div.plot')].map(d => !!d.querySelector('.main-svg'))")
+        shot = page.locator("#robot3d").screenshot()
+        browser.close()
+    assert errors == [] and [u for u in requests if not u.startswith("file:")] == []
+    assert frames == 40 and plots == [True] * 10  # TCP x, y, z, deviation, orientation, 4 per axis, 3D
+    pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB")).reshape(-1, 3)
+    not_white = np.any(pixels < 240, axis=1).mean()
+    assert not_white > 0.03 and len(np.unique(pixels, axis=0)) > 50  # the robot and its paths are drawn
