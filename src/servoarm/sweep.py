@@ -542,14 +542,14 @@ def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
     from distributed import Client, LocalCluster
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="10s")
+            client = Client(scheduler)  # timeout: dask's distributed.comm.timeouts.connect
         except (OSError, TimeoutError, ValueError) as exc:
             raise ServoarmError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         with client:
             yield client
         return
     n = workers or available_cores()
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
         yield client
 
