@@ -46,3 +46,37 @@ if(SERVOARM_BUILD_BENCH)
   add_executable(bench_kinematics bench/bench_kinematics.cpp)
   target_link_libraries(bench_kinematics PRIVATE servoarm_kinematics)
 endif()
+
+# The C++ core's own tests, without Python (cpp/tests). With SERVOARM_SANITIZE the core libraries
+# and the tests are built under AddressSanitizer and UndefinedBehaviorSanitizer (`make sanitize`):
+# any report aborts the run. float-cast-overflow (not part of GCC's "undefined", part of Clang's)
+# catches NaN or out-of-range doubles converted to integers; _GLIBCXX_ASSERTIONS checks the bounds
+# of std::array and std::vector indexing, which ASan misses inside one object. Under ASan, Eigen
+# would switch to its own aligned allocator (malloc there need not align to 16 bytes), while the
+# uninstrumented libpinocchio keeps plain malloc: a Pinocchio model allocated in the library and
+# freed in our code then reads before its block. glibc's and ASan's malloc both align to 16 on
+# x86-64 (Eigen's alignment without -march flags), so the sanitized code keeps plain malloc too.
+option(SERVOARM_BUILD_TESTS "Build the C++ tests of the core (cpp/tests, run by ctest)" OFF)
+option(SERVOARM_SANITIZE "Build the core libraries and the C++ tests with ASan and UBSan" OFF)
+set(SERVOARM_SANITIZER_FLAGS)
+set(SERVOARM_SANITIZER_DEFINITIONS)
+if(SERVOARM_SANITIZE)
+  set(SERVOARM_SANITIZER_FLAGS -fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer
+      -fno-sanitize-recover=undefined,float-cast-overflow)
+  set(SERVOARM_SANITIZER_DEFINITIONS _GLIBCXX_ASSERTIONS EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  foreach(lib servoarm_kinematics servoarm_dynamics)
+    target_compile_options(${lib} PRIVATE ${SERVOARM_SANITIZER_FLAGS})
+    target_compile_definitions(${lib} PRIVATE ${SERVOARM_SANITIZER_DEFINITIONS})
+    # Static libraries have no link step of their own: whatever links them needs the runtimes.
+    target_link_options(${lib} INTERFACE ${SERVOARM_SANITIZER_FLAGS})
+  endforeach()
+endif()
+if(SERVOARM_BUILD_TESTS)
+  enable_testing()
+  add_executable(test_core cpp/tests/test_core.cpp)
+  target_link_libraries(test_core PRIVATE servoarm_dynamics)
+  target_compile_options(test_core PRIVATE -Wall -Wextra ${SERVOARM_SANITIZER_FLAGS})
+  target_compile_definitions(test_core PRIVATE ${SERVOARM_SANITIZER_DEFINITIONS})
+  target_link_options(test_core PRIVATE ${SERVOARM_SANITIZER_FLAGS})
+  add_test(NAME test_core COMMAND test_core)
+endif()

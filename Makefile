@@ -4,23 +4,46 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 BUILD_REQUIRES = $(shell python3 -c "import tomllib; print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml','rb'))['build-system']['requires']))")
 
-.PHONY: install paper test bench clean
+.PHONY: tools install browser paper test sanitize bench clean
 
 $(PY):
 	python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 
+# The build requirements and the build tools (CMake, Ninja).
+tools: $(PY)
+	$(PY) -m pip install --quiet $(BUILD_REQUIRES) ninja cmake
+
 # Without build isolation, so that the C++ build (cached in build/) is incremental and the
 # build requirements are not downloaded again on every install.
-install: $(PY)
-	$(PY) -m pip install --quiet $(BUILD_REQUIRES) ninja cmake
+install: tools
 	$(PY) -m pip install --quiet --no-build-isolation '.[test]'
 
 paper: install
-	$(VENV)/bin/servoarm paper
+	$(VENV)/bin/servoarm paper --out out/paper
 
-test: install
+# The report's test opens it in Debian's headless Chromium (driven by playwright, from PyPI).
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+browser:
+	@command -v chromium >/dev/null || { $(SUDO) apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends chromium; }
+
+# The C++ core's tests (cpp/tests) first, under the sanitizers, then every Python test.
+test: install sanitize browser
 	$(PY) -m pytest
+
+# The C++ core's tests under AddressSanitizer (with LeakSanitizer) and UndefinedBehaviorSanitizer,
+# in their own incremental build tree (Debug: Eigen's assertions on as well). GCC's runtimes
+# (libasan, libubsan) come with g++. Any report fails the run: UBSan is compiled not to recover,
+# ASan stops at its first error, and a leak at exit fails it too.
+SANITIZE_DIR := build/sanitize
+ASAN_OPTIONS := halt_on_error=1:detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1:strict_init_order=1:strict_string_checks=1
+UBSAN_OPTIONS := halt_on_error=1:print_stacktrace=1
+sanitize: tools
+	$(VENV)/bin/cmake -S . -B $(SANITIZE_DIR) -G Ninja -DCMAKE_MAKE_PROGRAM=$(abspath $(VENV))/bin/ninja \
+	  -DPython_EXECUTABLE=$(abspath $(PY)) -DCMAKE_BUILD_TYPE=Debug -DSERVOARM_BUILD_TESTS=ON -DSERVOARM_SANITIZE=ON
+	$(VENV)/bin/cmake --build $(SANITIZE_DIR) --target test_core
+	ASAN_OPTIONS=$(ASAN_OPTIONS) UBSAN_OPTIONS=$(UBSAN_OPTIONS) $(VENV)/bin/ctest --test-dir $(SANITIZE_DIR) --output-on-failure
 
 bench: install
 	$(PY) bench/run.py

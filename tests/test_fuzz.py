@@ -111,3 +111,41 @@ def test_the_undamaged_task_plans():
     task = Task(TaskSpec.model_validate(TASK), robot)
     plan = Planner(robot, task.limits).plan(task.moves, task.start)
     assert len(plan.t) > 100
+
+
+JOB = {"format": "servoarm-job/1", "name": "fuzz", "robot": "comau-nj130",
+       "payload": {"mass": 10.0, "com": [0, 0, 0.1], "inertia": {"ixx": 0.1, "iyy": 0.1, "izz": 0.05}},
+       "task": {"angle_set": "paper", "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
+                "limits": {"path_speed": 0.5},
+                "moves": [{"type": "lin", "to": [1.3975, 0.05, 1.3469, 0, 1.5708, 0]}]},
+       "controller": {"preset": "consistent", "damping": 0.707, "axes": [{"K_v": 40.0}, None, None, None, None, None]},
+       "simulation": {"velocity_feedforward": 1.0, "torque_feedforward": 1.0, "settle_time": 0.05, "log_every": 4},
+       "analysis": {"settle_band": 5e-5}, "output": {"formats": ["parquet"], "plots": False, "report": False}}
+JOB_PATHS = [p for p in paths(JOB) if p]
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(st.sampled_from(JOB_PATHS), junk, st.booleans())
+def test_damaged_jobs_give_only_clear_errors_or_finite_results(tmp_path, path, value, delete):
+    from servoarm.job import read_job, run_job
+    file = tmp_path / "job.yaml"
+    file.write_text(yaml.safe_dump(damaged(JOB, path, value, delete)))
+    try:
+        job = read_job(file)
+        if job.options.settle_time > 2 or job.options.log_every > 1000:
+            return  # a valid but long run: not what this test is for
+        result = run_job(job)
+    except ServoarmError as exc:
+        assert str(exc)
+        return
+    tr = result.tracks
+    assert np.all(np.isfinite(tr.actual)) and np.all(np.isfinite(tr.target))
+    assert all(np.isfinite(v) for v in result.summary["tcp"]["max_deviation_mm"].values())
+
+
+def test_the_undamaged_job_runs(tmp_path):
+    from servoarm.job import read_job, run_job
+    (tmp_path / "job.yaml").write_text(yaml.safe_dump(JOB))
+    result = run_job(read_job(tmp_path / "job.yaml"))
+    assert result.error is None and result.summary["tcp"]["max_distance_mm"] < 0.05

@@ -262,3 +262,20 @@ def test_the_report_in_headless_chromium(job_result):
     pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB")).reshape(-1, 3)
     not_white = np.any(pixels < 240, axis=1).mean()
     assert not_white > 0.03 and len(np.unique(pixels, axis=0)) > 50  # the robot and its paths are drawn
+
+
+def test_a_job_is_bit_identical_whatever_the_number_of_threads(tmp_path):
+    import os
+    (tmp_path / "job.yaml").write_text(JOB.replace("output: {animation_frames: 40}",
+                                                   "output: {formats: [parquet], plots: false, report: false}"))
+    runs = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, OMP_NUM_THREADS=threads, OPENBLAS_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
+        out = tmp_path / f"threads-{threads}"
+        proc = subprocess.run([SCRIPT, "run", str(tmp_path / "job.yaml"), "--out", str(out), "--quiet"], env=env,
+                              capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        runs.append(columns(out / "timeseries.parquet"))
+    assert runs[0].keys() == runs[1].keys()
+    for name in runs[0]:
+        assert np.array_equal(runs[0][name], runs[1][name]), name

@@ -34,6 +34,8 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
     speed_per_position_ = whole_ratio(opt_.T_Ax, opt_.T_An, "the position sample time");
     if (opt_.substeps < 1 || opt_.log_every < 1) throw std::invalid_argument("substeps and log_every must be >= 1");
     if (!(opt_.settle_time >= 0.0)) throw std::invalid_argument("settle_time must be >= 0");
+    if (!(opt_.settle_time / opt_.T_Ai < 0x1p53))  // run() counts its steps in an integer
+        throw std::invalid_argument("settle_time must be finite and shorter than 2^53 steps of T_Ai");
     if (!(opt_.speed_feedforward_lead >= 0.0 && opt_.torque_feedforward_lead >= 0.0))
         throw std::invalid_argument("the feedforward leads must be >= 0");
     for (int j = 0; j < kJoints; ++j) {

@@ -348,6 +348,8 @@ def cmd_run(args) -> int:
 
 def cmd_compare(args) -> int:
     from .compare import write_comparison
+    if args.time_offset is not None and not np.isfinite(args.time_offset):
+        raise ServoarmError(f"--time-offset {args.time_offset}: must be a finite number of seconds")
     s = write_comparison(args.result, args.measured, args.out, args.time_offset)
     if not args.quiet:
         print(f"measured {s['measured']} against the run in {s['result']}")

@@ -117,15 +117,19 @@ def report_sections(result: dict) -> list[tuple[str, str]]:
     """The paper's values beside servoarm's, as report sections (heading, escaped HTML)."""
     from .report import html_table
     deg = 180 / np.pi
+
+    def rounded(values):  # to 1e-9: FK and IK rounding noise (1e-17) shown as 0
+        return [None if v is None else round(v, 9) + 0.0 for v in values]
+
     names = ["X [m]", "Y [m]", "Z [m]", "A [rad]", "B [rad]", "C [rad]"]
     d = result["fk_zero_difference"]
     sections = [("Forward transformation FK(0) (paper: P0)",
-                 html_table(["", "servoarm", "paper"], [[n, a, b] for n, a, b in
+                 html_table(["", "servoarm", "paper"], [[n, *rounded([a, b])] for n, a, b in
                                                         zip(names, result["fk_zero"], result["fk_zero_paper"])]) +
                  f"<p>difference {d['position_m'] * 1e3:.4f} mm, {d['rotation_rad'] * deg:.5f} deg "
                  "(the paper prints P0 to 5 digits)</p>")]
-    rows = [[f"theta{j + 1} [deg]", *(None if result[f"ik_{p}"] is None else result[f"ik_{p}"][j] * deg
-                                      for p in ("p0", "p1", "p2")), 0.0] for j in range(6)]
+    rows = [[f"theta{j + 1} [deg]", *rounded([None if result[f"ik_{p}"] is None else result[f"ik_{p}"][j] * deg
+                                              for p in ("p0", "p1", "p2")]), 0.0] for j in range(6)]
     sections.append((f"Inverse transformation, configuration ARM, ELBOW, FLIP = {P0_CONFIG} (DH joints)",
                      html_table(["", "IK(P0)", "IK(P1)", "IK(P2)", "paper IK(P0)"], rows)))
     if "controller" not in result:
@@ -137,7 +141,7 @@ def report_sections(result: dict) -> list[tuple[str, str]]:
     sections.append(("Table 2: controller parameters (preset paper; SI units)",
                      html_table(["", "paper (axis 1)", *(f"axis {j + 1}" for j in range(6))], rows) +
                      f"<ul>{notes}</ul>"))
-    rows = [[j + 1, a, b, c] for j, (a, b, c) in enumerate(zip(result["holding_torque_p0"],
+    rows = [[j + 1, *rounded([a, b, c])] for j, (a, b, c) in enumerate(zip(result["holding_torque_p0"],
                                                               result["holding_torque_p0_paper_simulation"],
                                                               result["holding_torque_p0_paper_robot"]))]
     sections.append(("Table 4: motor torques holding P0 [Nm]",
