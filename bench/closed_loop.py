@@ -103,31 +103,59 @@ def tcp_gap(robot, q: np.ndarray, q_other: np.ndarray) -> float:
     return float(np.linalg.norm(tcp(robot, q) - tcp(robot, q_other), axis=1).max())
 
 
-def servoarm_vs_peers(job: Job, names: list[str], repeats: int, peer_repeats: int) -> dict:
+def servoarm_vs_peers(job: Job, names: list[str], repeats: int, rounds: int) -> dict:
     """servoarm's run of the job (its default log: every T_An) against each peer's Python loop
-    (logging q every T_Ax), each timed `repeats` / `peer_repeats` times; TCP gaps to servoarm and to
-    the reference run, compared at every T_Ax. A peer gets the fewest substeps (of PEER_SUBSTEPS)
-    that keep it within TCP_TOLERANCE_M of the reference."""
+    (logging q every T_Ax); TCP gaps to servoarm and to the reference run, compared at every
+    T_Ax. A peer gets the fewest substeps (of PEER_SUBSTEPS) that keep it within TCP_TOLERANCE_M
+    of the reference. Timed in `rounds` rounds of about repeats / rounds servoarm runs and one run
+    of each peer, so that a disturbance of the shared machine falls on all alike."""
     from servoarm import _core
 
     per_log = round(job.robot.dynamics.sample_times.position / job.robot.dynamics.sample_times.speed)
     reference = job.run(substeps=REFERENCE_SUBSTEPS, log_every=per_log).q
-    job.run()  # warm up
-    walls, result = timed(job.run, repeats)
-    mine = result.q[::per_log]
-    steps = job.for_peers().ticks()
+    mine = job.run().q[::per_log]  # and a warm-up
+    cascade = job.for_peers()
+    found = {name: make_plant(name, job.robot) for name in names}
+    plants = {name: plant for name, plant in found.items() if not isinstance(plant, dict)}
+    out = {"simulated_s": job.simulated_s(), "steps": cascade.ticks(), "targets": len(job.q),
+           "servoarm": {"wall": [], "tcp_to_reference_m": tcp_gap(job.robot, mine, reference), "substeps": 1},
+           "peers": {name: plant for name, plant in found.items() if isinstance(plant, dict)}}
+    for name, plant in plants.items():
+        substeps, q = accurate_substeps(plant, cascade, job.robot, reference)
+        out["peers"][name] = {"name": plant.name, "version": plant_version(name), "substeps": substeps, "wall": [],
+                              "tcp_to_servoarm_m": tcp_gap(job.robot, q, mine),
+                              "tcp_to_reference_m": tcp_gap(job.robot, q, reference)}
+    for _ in range(rounds):
+        out["servoarm"]["wall"] += timed(job.run, max(1, round(repeats / rounds)))[0]
+        for name, plant in plants.items():
+            peer = out["peers"][name]
+            peer["wall"] += timed(lambda: peers.run_cascade(plant, cascade, peer["substeps"]), 1)[0]
     dyn = job.robot.dynamics._core
     q_mid, v_mid = job.q[len(job.q) // 2], job.v[len(job.v) // 2]
-    out = {"simulated_s": job.simulated_s(), "steps": steps, "targets": len(job.q),
-           "servoarm": {"wall": walls, "tcp_to_reference_m": tcp_gap(job.robot, mine, reference), "substeps": 1},
-           "aba_us": [_core.time_forward_dynamics(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6 for _ in range(repeats)],
-           "fd_motor_us": [_core.time_forward_dynamics_motor(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6
-                           for _ in range(repeats)],
-           "python_aba_us": [python_aba_us(job.robot, q_mid, v_mid, 20000) for _ in range(repeats)],
-           "peers": {}}
-    for name in names:
-        out["peers"][name] = peer_run(name, job, mine, reference, peer_repeats)
+    out["aba_us"] = [_core.time_forward_dynamics(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6 for _ in range(repeats)]
+    out["fd_motor_us"] = [_core.time_forward_dynamics_motor(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6
+                          for _ in range(repeats)]
+    out["python_aba_us"] = [python_aba_us(job.robot, q_mid, v_mid, 20000) for _ in range(repeats)]
     return out
+
+
+def make_plant(name: str, robot):
+    """The peer's plant, or {name, missing} if its package is not installed."""
+    plant_class = peers.PLANTS[name]
+    try:
+        return plant_class(robot)
+    except ImportError as exc:
+        return {"name": plant_class.name, "missing": f"not installed ({exc.name})"}
+
+
+def accurate_substeps(plant, cascade: peers.CascadeJob, robot, reference: np.ndarray) -> tuple[int, np.ndarray]:
+    """The fewest substeps of PEER_SUBSTEPS with which the peer's TCP stays within
+    TCP_TOLERANCE_M of the reference (the most, if none does), and the joints of that run."""
+    for substeps in PEER_SUBSTEPS:
+        q = peers.run_cascade(plant, cascade, substeps)
+        if tcp_gap(robot, q, reference) <= TCP_TOLERANCE_M:
+            break
+    return substeps, q
 
 
 def python_aba_us(robot, q: np.ndarray, v: np.ndarray, calls: int) -> float:
@@ -141,25 +169,6 @@ def python_aba_us(robot, q: np.ndarray, v: np.ndarray, calls: int) -> float:
     return (time.perf_counter() - t0) / calls * 1e6
 
 
-def peer_run(name: str, job: Job, mine: np.ndarray, reference: np.ndarray, repeats: int) -> dict:
-    """One peer on the job: its version, or why it cannot run; the substeps it needs; its timing
-    and TCP gaps [m]."""
-    plant_class = peers.PLANTS[name]
-    try:
-        plant = plant_class(job.robot)
-    except ImportError as exc:
-        return {"name": plant_class.name, "missing": f"not installed ({exc.name})"}
-    cascade = job.for_peers()
-    for substeps in PEER_SUBSTEPS:
-        walls, q = timed(lambda: peers.run_cascade(plant, cascade, substeps), 1)
-        if tcp_gap(job.robot, q, reference) <= TCP_TOLERANCE_M:
-            break
-    more, again = timed(lambda: peers.run_cascade(plant, cascade, substeps), repeats - 1)
-    q = q if again is None else again
-    return {"name": plant_class.name, "version": plant_version(name), "substeps": substeps, "wall": walls + more,
-            "tcp_to_servoarm_m": tcp_gap(job.robot, q, mine), "tcp_to_reference_m": tcp_gap(job.robot, q, reference)}
-
-
 def plant_version(name: str) -> str:
     from importlib.metadata import version
     return version({"pinocchio": "pin", "mujoco": "mujoco", "rtb": "roboticstoolbox-python"}[name])
@@ -167,18 +176,18 @@ def plant_version(name: str) -> str:
 
 def scaling(job: Job, lengths: list[float], log_rates: list[int], log_length: float, repeats: int) -> dict:
     """servoarm's wall time against the simulated length [s] of a back-and-forth job (default
-    log), and against log_every on a job of log_length [s]."""
-    length_rows = []
-    for seconds in lengths:
-        long_job = back_and_forth(job, seconds)
-        walls, _ = timed(long_job.run, repeats)
-        length_rows.append({"simulated_s": seconds, "wall": walls})
+    log), and against log_every on a job of log_length [s]; `repeats` rounds, each running every
+    length (and every log rate) once, so that a disturbance falls on all alike."""
+    long_jobs = [back_and_forth(job, seconds) for seconds in lengths]
     log_job = back_and_forth(job, log_length)
-    log_rows = []
-    for every in log_rates:
-        walls, result = timed(lambda: log_job.run(log_every=every), repeats)
-        log_rows.append({"log_every": every, "period_s": every * job.robot.dynamics.sample_times.speed,
-                         "rows": len(result.t), "wall": walls})
+    length_rows = [{"simulated_s": seconds, "wall": []} for seconds in lengths]
+    log_rows = [{"log_every": every, "period_s": every * job.robot.dynamics.sample_times.speed,
+                 "rows": len(log_job.run(log_every=every).t), "wall": []} for every in log_rates]
+    for _ in range(repeats):
+        for row, long_job in zip(length_rows, long_jobs):
+            row["wall"] += timed(long_job.run, 1)[0]
+        for row in log_rows:
+            row["wall"] += timed(lambda: log_job.run(log_every=row["log_every"]), 1)[0]
     return {"length": length_rows, "log_length_s": log_length, "log": log_rows}
 
 

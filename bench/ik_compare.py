@@ -49,47 +49,56 @@ def failures(robot, answers: list, targets: np.ndarray) -> dict:
             "outside_limits": int(np.sum(~none & outside)), "n": len(targets)}
 
 
-def measure(solver, robot, targets: np.ndarray, seeds: np.ndarray, chunks: int) -> dict:
-    """Solve every pose once, timed in `chunks` parts: poses per second per part, the failures
-    and the median time per pose [s]."""
-    answers, rates, per_pose = [], [], []
-    for part in np.array_split(np.arange(len(targets)), chunks):
-        t_part = time.perf_counter()
-        for i in part:
-            t0 = time.perf_counter()
-            answers.append(solver.solve(targets[i], seeds[i]))
-            per_pose.append(time.perf_counter() - t0)
-        rates.append(len(part) / (time.perf_counter() - t_part))
-    return {"rate": rates, **failures(robot, answers, targets), "median_s": float(np.median(per_pose))}
-
-
-def measure_batch(robot, targets: np.ndarray, seeds: np.ndarray, repeats: int) -> dict:
-    """servoarm's Robot.ik_batch of all poses with the seeds as references, the nearest usable
-    branch of each: poses per second per repeat, and the failures."""
-    rates = []
-    for _ in range(repeats):
+def solve_part(solver, targets: np.ndarray, seeds: np.ndarray, part: np.ndarray, record: dict) -> None:
+    """Solve the poses of `part` one by one; add their answers, per-pose times [s] and the part's
+    poses per second to `record`."""
+    t_part = time.perf_counter()
+    for i in part:
         t0 = time.perf_counter()
-        q, branch = robot.ik_batch(targets, seeds).nearest()
-        rates.append(len(targets) / (time.perf_counter() - t0))
-    return {"rate": rates, **failures(robot, [None if b < 0 else x for x, b in zip(q, branch)], targets)}
+        record["answers"].append(solver.solve(targets[i], seeds[i]))
+        record["per_pose"].append(time.perf_counter() - t0)
+    record["rate"].append(len(part) / (time.perf_counter() - t_part))
 
 
-def ik_comparison(robot, n: int, chunks: int, solvers: list[str]) -> dict:
+def solve_batch(robot, targets: np.ndarray, seeds: np.ndarray, record: dict) -> None:
+    """servoarm's Robot.ik_batch of all poses with the seeds as references, the nearest usable
+    branch of each: add the answers and the poses per second to `record`."""
+    t0 = time.perf_counter()
+    q, branch = robot.ik_batch(targets, seeds).nearest()
+    record["rate"].append(len(targets) / (time.perf_counter() - t0))
+    record["answers"] = [None if b < 0 else x for x, b in zip(q, branch)]
+
+
+def make_solver(name: str, robot):
+    """The solver of ik_peers.SOLVERS[name], or {name, missing} if its package is not installed."""
+    solver_class = ik_peers.SOLVERS[name]
+    try:
+        return solver_class(robot)
+    except ImportError as exc:
+        return {"name": solver_class.name, "missing": f"not installed ({exc.name})"}
+
+
+def ik_comparison(robot, n: int, parts: int, solvers: list[str]) -> dict:
     """Every solver of `solvers` (keys of ik_peers.SOLVERS) with both seed kinds on the same n
-    poses; servoarm's batch form too. A solver that is not installed is reported as such."""
+    poses, and servoarm's batch form. Timed in `parts` rounds: each solver solves one part of the
+    poses per round (and the batch all of them), so that a disturbance of the shared machine falls
+    on all alike. A solver that is not installed is reported as such."""
     targets, seeds = poses_and_seeds(robot, n)
-    out = {"n": n, "rows": []}
-    for name in solvers:
-        solver_class = ik_peers.SOLVERS[name]
-        try:
-            solver = solver_class(robot)
-        except ImportError as exc:
-            out["rows"].append({"name": solver_class.name, "missing": f"not installed ({exc.name})"})
-            continue
+    made = {name: make_solver(name, robot) for name in solvers}
+    ready = {name: s for name, s in made.items() if not isinstance(s, dict)}
+    records = {(name, kind): {"answers": [], "per_pose": [], "rate": []}
+               for name in [*ready, "servoarm_batch"] for kind in seeds}
+    for part in np.array_split(np.arange(n), parts):
+        for name, solver in ready.items():
+            for kind, seed in seeds.items():
+                solve_part(solver, targets, seed, part, records[(name, kind)])
         for kind, seed in seeds.items():
-            out["rows"].append({"name": solver_class.name, "key": name, "seed": kind,
-                                **measure(solver, robot, targets, seed, chunks)})
-    for kind, seed in seeds.items():
-        out["rows"].append({"name": "servoarm (Robot.ik_batch, nearest)", "key": "servoarm_batch", "seed": kind,
-                            **measure_batch(robot, targets, seed, chunks)})
-    return out
+            solve_batch(robot, targets, seed, records[("servoarm_batch", kind)])
+    rows = [s for s in made.values() if isinstance(s, dict)]
+    for (name, kind), r in records.items():
+        row = {"name": ready[name].name if name in ready else "servoarm (Robot.ik_batch, nearest)", "key": name,
+               "seed": kind, "rate": r["rate"], **failures(robot, r["answers"], targets)}
+        if r["per_pose"]:
+            row["median_s"] = float(np.median(r["per_pose"]))
+        rows.append(row)
+    return {"n": n, "rows": rows}

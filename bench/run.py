@@ -249,7 +249,7 @@ class Sizes:
 
     n: int                # random joint vectors of the kinematics benchmark
     repeats: int          # of each servoarm figure
-    peer_repeats: int     # of each peer's closed loop
+    loop_rounds: int      # of the closed-loop timing, each with one run of every peer
     loop_seconds: float   # of the paper job's targets (None: all of it, with its settling)
     ik_poses: int         # of the IK comparison
     ik_parts: int         # parts of the IK poses, timed apart
@@ -275,7 +275,7 @@ def comparisons(robot, size: Sizes) -> dict:
 
     job = closed_loop.paper_job(robot)
     loop_job = job if size.loop_seconds is None else job.cut(size.loop_seconds, 0.0)
-    loop = closed_loop.servoarm_vs_peers(loop_job, LOOP_PEERS, size.repeats, size.peer_repeats)
+    loop = closed_loop.servoarm_vs_peers(loop_job, LOOP_PEERS, size.repeats, size.loop_rounds)
     ik = ik_compare.ik_comparison(robot, size.ik_poses, size.ik_parts, IK_SOLVERS)
     scaling = closed_loop.scaling(job, list(size.lengths), list(size.log_rates), size.log_seconds,
                                   max(3, size.repeats // 3))

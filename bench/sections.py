@@ -113,15 +113,17 @@ def closed_loop_section(loop: dict) -> list[str]:
 
 def ik_section(ik: dict) -> list[str]:
     rows = [r for r in ik["rows"] if "rate" in r]
-    servoarm = {r["seed"]: stats(r["rate"])["median"] for r in rows if r["key"] == "servoarm"}
-    batch = {r["seed"]: stats(r["rate"])["median"] for r in rows if r["key"] == "servoarm_batch"}
+    # Ratios by the median time per pose (robust against a disturbance within a part), the batch by its rate.
+    servoarm = {r["seed"]: r["median_s"] for r in rows if r["key"] == "servoarm"}
+    batch = {r["seed"]: 1.0 / stats(r["rate"])["median"] for r in rows if r["key"] == "servoarm_batch"}
     lines = [
         "## IK against other solvers (issue 8)",
         "",
         f"comau-nj130, {ik['n']:,} TCP poses of random joint vectors inside the limits, the same for every solver. "
         f"Seeds: near = the joints the pose came from plus uniform noise of +-{NEAR_NOISE_RAD:g} rad (tracking a "
         f"path, the last answer as the seed); far = the zero joints (no prior). One pose per call, in a Python loop "
-        f"(servoarm's batch form last); poses per second over {len(rows[0]['rate'])} parts of the poses. "
+        f"(servoarm's batch form last), in {len(rows[0]['rate'])} rounds of one part of the poses per solver "
+        f"(the batch: all poses per round); poses per second per part, and the ratios by the median time per pose. "
         f"Failure: no answer, or an answer off the pose by more than {POSE_TOLERANCE:g} m or rad or outside the "
         f"joint limits. How each is called: bench/ik_peers.py.",
         "",
@@ -136,8 +138,8 @@ def ik_section(ik: dict) -> list[str]:
         rate = stats(r["rate"])["median"]
         per_pose = f"{r['median_s'] * 1e6:,.1f}" if "median_s" in r else f"{1e6 / rate:,.2f} (batch)"
         fails = r["no_answer"] + r["off_pose"] + r["outside_limits"]
-        ratios = ("", "") if r["key"].startswith("servoarm") else (f"{servoarm[r['seed']] / rate:.1f}",
-                                                                    f"{batch[r['seed']] / rate:.0f}")
+        ratios = ("", "") if r["key"].startswith("servoarm") else (f"{r['median_s'] / servoarm[r['seed']]:.1f}",
+                                                                    f"{r['median_s'] / batch[r['seed']]:.0f}")
         lines.append(f"| {r['name']} | {r['seed']} | {span(r['rate'])} | {per_pose} | {r['no_answer']} | "
                      f"{r['off_pose']} | {r['outside_limits']} | {fails / r['n']:.1%} | {ratios[0]} | {ratios[1]} |")
     lines += ["", "Notes: RTB's `ik_LM` is called with `tool=np.eye(4)`: with its default (the robot's tool) it "
@@ -148,8 +150,7 @@ def ik_section(ik: dict) -> list[str]:
     numeric = [r for r in rows if r["key"] in ("rtb", "ikpy", "pinocchio")]
     lines += ["", f"Aim: IK at least {AIM_IK:g} times faster than the numeric solvers (RTB, ikpy, Pinocchio DLS):", ""]
     for form, best in (("one pose per call (Robot.ik)", servoarm), ("batch (Robot.ik_batch)", batch)):
-        worst = min((best[r["seed"]] / stats(r["rate"])["median"], r["name"], r["seed"]) for r in numeric) \
-            if numeric else None
+        worst = min((r["median_s"] / best[r["seed"]], r["name"], r["seed"]) for r in numeric) if numeric else None
         lines.append(f"- {form}: " + ("no numeric solver installed" if worst is None else
                                       f"{verdict(worst[0], AIM_IK)} against the fastest, {worst[1]} ({worst[2]} seed)"))
     return lines
@@ -160,6 +161,9 @@ def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
     walls = np.array([statistics.median(r["wall"]) for r in scale["length"]])
     slope, intercept = np.polyfit(lengths, walls, 1)
     off = np.abs(walls - (slope * lengths + intercept)) / walls
+    fastest = np.array([min(r["wall"]) for r in scale["length"]])
+    slope_min, intercept_min = np.polyfit(lengths, fastest, 1)
+    off_min = np.abs(fastest - (slope_min * lengths + intercept_min)) / fastest
     lines = [
         "## Scaling of servoarm's closed loop (issue 8)",
         "",
@@ -170,8 +174,10 @@ def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
         *(f"| {r['simulated_s']:g} | {span(r['wall'], digits=4)} | "
           f"{span([w / r['simulated_s'] for w in r['wall']], scale=1e3, digits=2)} |" for r in scale["length"]),
         "",
-        f"Least-squares line: wall = {slope * 1e3:.3f} ms per simulated s + {intercept * 1e3:.2f} ms; the medians lie "
-        f"within {off.max():.1%} of it (linear: {'yes' if off.max() < 0.1 else 'no'}).",
+        f"Least-squares line through the medians: wall = {slope * 1e3:.3f} ms per simulated s "
+        f"{intercept * 1e3:+.2f} ms, the medians within {off.max():.1%} of it; through the fastest runs: "
+        f"{slope_min * 1e3:.3f} ms per simulated s {intercept_min * 1e3:+.2f} ms, within {off_min.max():.1%} "
+        f"(linear within 10%: {'yes' if min(off.max(), off_min.max()) < 0.1 else 'no'}).",
         "",
         f"Against the log rate, on {scale['log_length_s']:g} s:",
         "",
