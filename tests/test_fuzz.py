@@ -149,3 +149,36 @@ def test_the_undamaged_job_runs(tmp_path):
     (tmp_path / "job.yaml").write_text(yaml.safe_dump(JOB))
     result = run_job(read_job(tmp_path / "job.yaml"))
     assert result.error is None and result.summary["tcp"]["max_distance_mm"] < 0.05
+
+
+matrix_entry = st.one_of(st.floats(-10, 10), st.sampled_from([np.nan, np.inf, -np.inf, 1e300, 0.0]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(matrix_entry, min_size=16, max_size=16), st.booleans())
+def test_malformed_poses_give_only_clear_errors(entries, homogeneous):
+    robot = Robot.load("comau-nj130")
+    pose = np.array(entries).reshape(4, 4)
+    if homogeneous:
+        pose[3] = [0, 0, 0, 1]
+    try:
+        result = robot.ik(pose)
+    except ServoarmError as exc:
+        assert str(exc)
+        return
+    for s in result.solutions:
+        assert np.all(np.isfinite(s.joints))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 1e-3),
+       st.lists(st.floats(-4, 4), min_size=3, max_size=3))
+def test_any_rigid_pose_gives_finite_solutions_or_a_reach_status(quaternion, position):
+    from servoarm.poses import Pose
+    robot = Robot.load("comau-nj130")
+    result = robot.ik(Pose.from_quaternion(position, quaternion), include_unusable=True)
+    assert result.reach in ("reachable", "beyond_reach", "inside_reach", "inside_shoulder_offset")
+    for s in result.solutions:
+        assert np.all(np.isfinite(s.joints))
+        if s.usable:
+            assert np.allclose(robot.fk(s.joints).matrix, Pose.from_quaternion(position, quaternion).matrix, atol=1e-9)

@@ -14,6 +14,7 @@ import numpy as np
 from . import _core
 from .poses import angles_from_rotation, rotation_angle
 
+SPEED_BAND = 0.02  # settled at the start of a move: speed errors within 2 % of the peak target speed
 SATURATIONS = {"torque limit": _core.TORQUE_LIMIT, "voltage limit": _core.VOLTAGE_LIMIT,
                "speed limit": _core.SPEED_LIMIT, "joint range": _core.JOINT_LIMIT}
 
@@ -106,7 +107,7 @@ def _settling_time(t: np.ndarray, distance: np.ndarray, band: float, t_from: flo
 
 def move_transients(plan, sim, tr: Tracks, band: float) -> list[dict]:
     """Per move, the start (the actual TCP's delay and its largest deviation while the target
-    speeds up, the joints' speed overshoot) and the end (how far the TCP overshoots the end
+    speeds up, the joints' speed overshoot, the time until the speeds follow) and the end (how far the TCP overshoots the end
     point along the last direction of motion, how long until it stays within `band` [m], each
     joint's overshoot beyond its end angle)."""
     out = []
@@ -128,6 +129,12 @@ def move_transients(plan, sim, tr: Tracks, band: float) -> list[dict]:
         during = (tr.t >= t0) & (tr.t <= t_end)
         peak_target = np.abs(tr.qd_target[during]).max(axis=0)
         peak_actual = np.abs(sim.v[during]).max(axis=0)
+        # Settled at the start: the joint speeds follow their targets to 2 % of the largest
+        # target speed, from then on through the first half of the move.
+        first_half = (tr.t >= t0) & (tr.t <= (t0 + t_end) / 2)
+        speed_error = np.abs(sim.v[first_half] - tr.qd_target[first_half]).max(axis=1)
+        start_settling = (_settling_time(tr.t[first_half], speed_error, SPEED_BAND * peak_target.max(), t0)
+                          if first_half.any() and peak_target.max() > 1e-6 else 0.0)
         speed_overshoot = [float(max(0.0, a / p - 1.0)) if p > 1e-6 else None for a, p in zip(peak_actual, peak_target)]
         # End: from the target's stop to the next move.
         after = (tr.t >= t_end) & (tr.t < t_next)
@@ -143,7 +150,7 @@ def move_transients(plan, sim, tr: Tracks, band: float) -> list[dict]:
             "start": {"delay_s": delay,
                       "peak_deviation_mm": float(np.linalg.norm(tr.deviation[start], axis=1).max() * 1e3)
                       if start.any() else 0.0,
-                      "joint_speed_overshoot": speed_overshoot},
+                      "joint_speed_overshoot": speed_overshoot, "settling_time_s": start_settling},
             "end": {"overshoot_mm": float(max(0.0, along.max()) * 1e3) if len(along) else 0.0,
                     "settling_time_s": _settling_time(tr.t[after], np.linalg.norm(err, axis=1), band, t_end)
                     if len(err) else None,

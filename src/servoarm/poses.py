@@ -58,8 +58,10 @@ def _finite(values, name: str, last_shape: tuple[int, ...]) -> np.ndarray:
 def check_rotation(rotation, name: str = "rotation") -> np.ndarray:
     """Return `rotation` (..., 3, 3) as an array after checking it is a proper rotation."""
     r = _finite(rotation, name, (3, 3))
-    err = np.abs(np.swapaxes(r, -1, -2) @ r - np.eye(3)).max(initial=0.0)
-    if err > ORTHONORMAL_TOLERANCE or np.any(np.linalg.det(r) <= 0):
+    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: refused below, not warned about
+        err = np.abs(np.swapaxes(r, -1, -2) @ r - np.eye(3)).max(initial=0.0)
+        improper = np.any(~(np.linalg.det(r) > 0))
+    if not err <= ORTHONORMAL_TOLERANCE or improper:
         raise ServoarmError(f"{name}: not a rotation matrix (orthonormality error {err:.2e}, "
                             f"allowed {ORTHONORMAL_TOLERANCE:g}, determinant must be +1)")
     return r

@@ -143,9 +143,10 @@ def summary_section(summary: dict) -> str:
                         [["angle target to actual", tcp["max_orientation_deviation_deg"],
                           tcp["rms_orientation_deviation_deg"]]])]
     rows = [[m["move"], m["start_s"], m["end_s"], m["start"]["delay_s"], m["start"]["peak_deviation_mm"],
-             m["end"]["overshoot_mm"], m["end"]["settling_time_s"]] for m in summary["moves"]]
-    parts.append(html_table(["move", "start [s]", "end [s]", "start delay [s]", "start peak deviation [mm]",
-                             "end overshoot [mm]", "settling [s]"], rows))
+             m["start"]["settling_time_s"], m["end"]["overshoot_mm"], m["end"]["settling_time_s"]]
+            for m in summary["moves"]]
+    parts.append(html_table(["move", "start [s]", "end [s]", "start: delay [s]", "peak deviation [mm]",
+                             "speeds settled [s]", "end: overshoot [mm]", "settled [s]"], rows))
     p = summary["peaks"]
     rows = [[j + 1, p["joint_speed_rad_s"]["target"][j], p["joint_speed_rad_s"]["actual"][j],
              p["joint_acceleration_rad_s2"]["actual"][j], p["joint_jerk_rad_s3"]["actual"][j],
