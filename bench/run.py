@@ -304,7 +304,7 @@ def main() -> int:
     compare = comparisons(robot, size)
     plan = planning_benchmark(robot, size.repeats, size.plan_seconds)
     trips = ik_round_trips(size.round_trips)
-    command = "python bench/run.py" + (" --smoke" if args.smoke else "")
+    command = "python bench/run.py --smoke" if args.smoke else "make bench (= .venv/bin/python bench/run.py)"
     text = report(cpp, py, compare, plan, trips, size.n, size.repeats, command)
     print(text)
     output = args.output or (None if args.smoke else ROOT / "bench" / "RESULTS.md")

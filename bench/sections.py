@@ -36,10 +36,11 @@ def closed_loop_section(loop: dict) -> list[str]:
     lines = [
         "## Closed loop against other tools (issue 8)",
         "",
-        f"The paper's P1 -> P2 LIN at 0.5 m/s as `servoarm.paper.paper_move` runs it: comau-nj130, six cascades "
-        f"(current loop equivalent T_Ei, speed PI at T_An = 125 us, position P at T_Ax = 4 ms; `consistent` tuning; "
-        f"speed and torque feedforward; speed setpoint interpolated), the rigid multi-body model with rotor inertias "
-        f"and gear friction, semi-implicit Euler at 125 us; {loop['simulated_s']:g} s simulated "
+        f"The paper's P1 -> P2 LIN at 0.5 m/s as `servoarm paper` runs it (`servoarm.paper.paper_job`): "
+        f"comau-nj130, six cascades (current loop equivalent T_Ei, speed PI at T_An = 125 us, position P at "
+        f"T_Ax = 4 ms; `consistent` tuning; speed and torque feedforward; speed setpoint interpolated), the rigid "
+        f"multi-body model with rotor inertias and gear friction, semi-implicit Euler at 125 us; "
+        f"{loop['simulated_s']:g} s simulated "
         f"({loop['targets']:,} targets, {loop['steps']:,} control steps).",
         "",
         "The peers run the same cascade in a Python loop at the same rates (bench/peers.py: numpy over the six "
@@ -75,7 +76,8 @@ def closed_loop_section(loop: dict) -> list[str]:
         "",
         "| one control step, measured in this run [us] | value | control step / it |",
         "|---|---|---|",
-        f"| one control step of servoarm, all six axes (wall per run / control steps) | {span(step_us, digits=2)} | 1 |",
+        f"| one control step of servoarm, all six axes (wall per run / control steps) | "
+        f"{span(step_us, digits=2)} | 1 |",
         f"| one plain `pinocchio::aba` of the link-side model (C++, `_core.time_forward_dynamics`) | "
         f"{span(loop['aba_us'], digits=2)} | {step / aba:.2f} |",
         f"| the motor-side forward dynamics: ABA with armature and the gear friction (C++) | "
@@ -200,5 +202,6 @@ def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
     for m in memory:
         growth = m["peak_during"] - m["resident_before"]
         lines.append(f"| {m['simulated_s']:g} | {m['log_every']} | {m['rows']:,} | {m['log_bytes'] / 1e6:.1f} | "
-                     f"{m['resident_before'] / 1e6:.1f} | {m['peak_during'] / 1e6:.1f} | {growth / m['log_bytes']:.2f} |")
+                     f"{m['resident_before'] / 1e6:.1f} | {m['peak_during'] / 1e6:.1f} | "
+                     f"{growth / m['log_bytes']:.2f} |")
     return lines
