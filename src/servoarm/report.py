@@ -98,14 +98,15 @@ def robot_animation(result, frames: int) -> dict:
     step = {"mode": "immediate", "frame": {"duration": 0, "redraw": True}, "transition": {"duration": 0}}
     layout = {
         "title": {"text": "robot along the trajectory (links as boxes between the DH frames)"}, "height": 650,
-        "scene": {"aspectmode": "data", **{f"{a}axis": {"range": [float(low[n]), float(high[n])],
+        "scene": {"aspectmode": "data", "camera": {"eye": {"x": 1.6, "y": -1.6, "z": 1.0}}, **{f"{a}axis": {"range": [float(low[n]), float(high[n])],
                                                          "title": {"text": f"{a} [m]"}} for n, a in enumerate("xyz")}},
-        "updatemenus": [{"type": "buttons", "showactive": False, "x": 0.05, "y": 0.05, "buttons": [
+        "updatemenus": [{"type": "buttons", "showactive": False, "direction": "left", "x": 0.0, "y": 0.0,
+                         "xanchor": "right", "yanchor": "top", "pad": {"t": 60, "r": 10}, "buttons": [
             {"label": "play", "method": "animate",
              "args": [None, {"frame": {"duration": 40, "redraw": True}, "fromcurrent": True,
                              "transition": {"duration": 0}}]},
             {"label": "pause", "method": "animate", "args": [[None], step]}]}],
-        "sliders": [{"currentvalue": {"prefix": "t = ", "suffix": " s"}, "pad": {"t": 30},
+        "sliders": [{"currentvalue": {"prefix": "t = ", "suffix": " s"}, "pad": {"t": 30}, "x": 0.1, "len": 0.9,
                      "steps": [{"label": n, "method": "animate", "args": [[n], step]} for n in names]}],
     }
     return {"data": data, "layout": layout, "frames": frame_list}
