@@ -1,3 +1,7 @@
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -36,3 +40,13 @@ def make_robot(kinematics: dict, lower=(-np.pi,) * 6, upper=(np.pi,) * 6, **extr
     spec = RobotSpec.model_validate({"format": "servoarm-robot/1", "name": "test", "kinematics": kinematics,
                                      "joints": joints, **extra})
     return Robot(spec, "<test>")
+
+
+SCRIPT = str(Path(sys.executable).with_name("servoarm"))  # the installed console script
+
+
+def servoarm_cli(*argv, env=None) -> subprocess.CompletedProcess:
+    """Run the console script; a user error must never show a traceback."""
+    proc = subprocess.run([SCRIPT, *map(str, argv)], capture_output=True, text=True, env=env)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    return proc

@@ -1,10 +1,9 @@
 import json
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SCRIPT
 
 from servoarm.cli import main
 from servoarm.paper import P0, P1
@@ -71,7 +70,6 @@ def test_user_errors_exit_2_with_one_message(capsys, argv, needle):
     assert code == 2 and needle in err and "Traceback" not in err
 
 
-SCRIPT = str(Path(sys.executable).parent / "servoarm")  # the installed console script
 
 
 def test_the_console_script_and_bad_arguments():

@@ -1,15 +1,12 @@
 """`servoarm compare`: deviations at equal times and in space, told apart, on generated measurements."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from conftest import servoarm_cli
 
-SCRIPT = str(Path(sys.executable).with_name("servoarm"))
 JOB = """format: servoarm-job/1
 robot: comau-nj130
 task:
@@ -24,17 +21,11 @@ output: {formats: [parquet], plots: false, report: false}
 """
 
 
-def cli(*argv):
-    proc = subprocess.run([SCRIPT, *map(str, argv)], capture_output=True, text=True)
-    assert "Traceback" not in proc.stderr, proc.stderr
-    return proc
-
-
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
     folder = tmp_path_factory.mktemp("run")
     (folder / "job.yaml").write_text(JOB)
-    assert cli("run", folder / "job.yaml", "--out", folder / "out", "--quiet").returncode == 0
+    assert servoarm_cli("run", folder / "job.yaml", "--out", folder / "out", "--quiet").returncode == 0
     cols = pq.read_table(folder / "out" / "timeseries.parquet").to_pydict()
     return folder / "out", {k: np.asarray(v) for k, v in cols.items()}
 
@@ -55,7 +46,7 @@ def write_csv(path, header, rows):
 
 
 def compare(result, tmp_path, csv):
-    proc = cli("compare", result, csv, "--out", tmp_path / "cmp")
+    proc = servoarm_cli("compare", result, csv, "--out", tmp_path / "cmp")
     assert proc.returncode == 0, proc.stderr
     return json.loads((tmp_path / "cmp" / "compare.json").read_text())
 
@@ -85,7 +76,7 @@ def test_a_path_offset_shows_in_space(result, tmp_path):
     t = cols["t_s"][::40]
     p = np.stack([cols[f"{n}_actual_m"][::40] for n in "xyz"], axis=1) + [0.0, 0.0, 0.002]
     write_csv(tmp_path / "m.csv", ["t_s", "x_m", "y_m", "z_m"], np.column_stack([t, p]))
-    assert cli("compare", folder, tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0").returncode == 0
+    assert servoarm_cli("compare", folder, tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0").returncode == 0
     s = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     # Along the first line (in y) the offset is normal to the path: 2 mm in z, in space and in time.
     assert s["spatial"]["tcp_position_mm"]["max"]["z"] == pytest.approx(2.0, abs=1e-3)
@@ -101,7 +92,7 @@ def test_controller_joints_and_torques_at_equal_times(result, tmp_path, nj130):
     header = ["t_s", *(f"controller_q{j}_deg" for j in range(1, 7)), *(f"motor_torque{j}_Nm" for j in range(1, 7))]
     write_csv(tmp_path / "m.csv", header, np.column_stack([cols["t_s"][k], np.degrees(nj130.controller_from_dh(q)),
                                                            torque]))
-    proc = cli("compare", folder, tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0")
+    proc = servoarm_cli("compare", folder, tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0")
     s = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert proc.returncode == 0 and s["time_alignment"] == "given"
     assert max(s["equal_times"]["joints_rad"]["max"].values()) < 1e-8  # the run's own angles, mapped back
@@ -121,11 +112,11 @@ def test_controller_joints_and_torques_at_equal_times(result, tmp_path, nj130):
 ])
 def test_bad_measurements_get_one_clear_message(result, tmp_path, text, message):
     (tmp_path / "m.csv").write_text(text)
-    proc = cli("compare", result[0], tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0")
+    proc = servoarm_cli("compare", result[0], tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0")
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr
 
 
 def test_a_folder_that_is_no_result(tmp_path):
     (tmp_path / "m.csv").write_text("t_s,x_m,y_m,z_m\n0,1,0,1\n1,1,0,1\n")
-    proc = cli("compare", tmp_path, tmp_path / "m.csv", "--out", tmp_path / "cmp")
+    proc = servoarm_cli("compare", tmp_path, tmp_path / "m.csv", "--out", tmp_path / "cmp")
     assert proc.returncode == 2 and "not a servoarm result folder" in proc.stderr

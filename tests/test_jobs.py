@@ -2,19 +2,17 @@
 `servoarm paper --out`, and the errors of bad job files."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
+from conftest import servoarm_cli
 
 from servoarm.cli import main
 from servoarm.errors import ServoarmError
 
-SCRIPT = str(Path(sys.executable).with_name("servoarm"))
 NAME = "short lin <b>&</b>"  # markup in user text, which the report must escape
 JOB = f"""format: servoarm-job/1
 name: "{NAME}"
@@ -32,18 +30,12 @@ output: {{animation_frames: 40}}
 """
 
 
-def run_cli(*argv):
-    proc = subprocess.run([SCRIPT, *map(str, argv)], capture_output=True, text=True)
-    assert "Traceback" not in proc.stderr, proc.stderr
-    return proc
-
-
 @pytest.fixture(scope="module")
 def job_result(tmp_path_factory):
     folder = tmp_path_factory.mktemp("job")
     (folder / "job.yaml").write_text(JOB)
     out = folder / "out"
-    proc = run_cli("run", folder / "job.yaml", "--out", out, "--quiet")
+    proc = servoarm_cli("run", folder / "job.yaml", "--out", out, "--quiet")
     assert proc.returncode == 0 and proc.stdout == "" and proc.stderr == ""
     return out
 
@@ -100,7 +92,7 @@ def test_without_feedforward_the_tcp_lags_by_v_over_kv(tmp_path):
     job = job.replace("[1397.5, 200, 1346.9", "[1397.5, 600, 1346.9")  # long enough to cruise at 0.5 m/s
     (tmp_path / "job.yaml").write_text(job.replace("output: {animation_frames: 40}",
                                                    "output: {formats: [parquet], plots: false, report: false}"))
-    assert run_cli("run", tmp_path / "job.yaml", "--out", tmp_path, "--quiet").returncode == 0
+    assert servoarm_cli("run", tmp_path / "job.yaml", "--out", tmp_path, "--quiet").returncode == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     c = columns(tmp_path / "timeseries.parquet")
     plan = columns(tmp_path / "setpoints.parquet")
@@ -112,18 +104,18 @@ def test_without_feedforward_the_tcp_lags_by_v_over_kv(tmp_path):
 
 
 def test_limits_reached_are_reported_and_warned(tmp_path):
-    job = f"""format: servoarm-job/1
+    job = """format: servoarm-job/1
 robot: comau-nj130
-payload: {{mass: 150, com: [0, 0, 0.2]}}
+payload: {mass: 150, com: [0, 0, 0.2]}
 task:
   angle_set: paper
-  start: {{joints: [0, 0, 0.35, 0, -0.35, 0]}}
-  moves: [{{type: ptp, joints: [0.5, 0.2, 0.5, 0.3, -0.5, 0.5]}}]
-simulation: {{velocity_feedforward: 1, torque_feedforward: 1, settle_time: 0.1}}
-output: {{formats: [parquet], plots: false, report: false}}
+  start: {joints: [0, 0, 0.35, 0, -0.35, 0]}
+  moves: [{type: ptp, joints: [0.5, 0.2, 0.5, 0.3, -0.5, 0.5]}]
+simulation: {velocity_feedforward: 1, torque_feedforward: 1, settle_time: 0.1}
+output: {formats: [parquet], plots: false, report: false}
 """
     (tmp_path / "heavy.yaml").write_text(job)
-    proc = run_cli("run", tmp_path / "heavy.yaml", "--out", tmp_path)
+    proc = servoarm_cli("run", tmp_path / "heavy.yaml", "--out", tmp_path)
     assert proc.returncode == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     torque_limited = {e["axis"] for e in s["limits_reached"] if e["limit"] == "torque limit"}
@@ -151,14 +143,14 @@ output: {{formats: [parquet], plots: false, report: false}}
 ])
 def test_bad_jobs_get_one_clear_message(tmp_path, change, message):
     (tmp_path / "job.yaml").write_text(change(JOB))
-    proc = run_cli("run", tmp_path / "job.yaml", "--out", tmp_path / "out")
+    proc = servoarm_cli("run", tmp_path / "job.yaml", "--out", tmp_path / "out")
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr
     assert not (tmp_path / "out" / "summary.json").exists()
 
 
 def test_a_missing_task_file_is_named(tmp_path):
     (tmp_path / "job.yaml").write_text("format: servoarm-job/1\nrobot: comau-nj130\ntask_file: nowhere.yaml\n")
-    proc = run_cli("run", tmp_path / "job.yaml", "--out", tmp_path)
+    proc = servoarm_cli("run", tmp_path / "job.yaml", "--out", tmp_path)
     assert proc.returncode == 2 and "nowhere.yaml: cannot read task file" in proc.stderr
 
 
@@ -272,8 +264,7 @@ def test_a_job_is_bit_identical_whatever_the_number_of_threads(tmp_path):
     for threads in ("1", "2"):
         env = dict(os.environ, OMP_NUM_THREADS=threads, OPENBLAS_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
         out = tmp_path / f"threads-{threads}"
-        proc = subprocess.run([SCRIPT, "run", str(tmp_path / "job.yaml"), "--out", str(out), "--quiet"], env=env,
-                              capture_output=True, text=True)
+        proc = servoarm_cli("run", tmp_path / "job.yaml", "--out", out, "--quiet", env=env)
         assert proc.returncode == 0, proc.stderr
         runs.append(columns(out / "timeseries.parquet"))
     assert runs[0].keys() == runs[1].keys()
