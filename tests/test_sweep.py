@@ -210,7 +210,8 @@ def test_a_worker_killed_in_the_middle_loses_nothing(cluster, reference, tmp_pat
         os.kill(next(iter(pids.values())), signal.SIGKILL)
         killed.append(pids)
 
-    outcome = run_sweep(sweep, out, local_cluster.scheduler_address, show_progress=False, on_record=kill_a_busy_worker)
+    outcome = run_sweep(sweep, out, local_cluster.scheduler_address, show_progress=False, on_record=kill_a_busy_worker,
+                        batch=3)  # the first record arrives (as an event) while the rest of its batch runs
     assert killed and before and outcome.lost == [] and outcome.done + outcome.failed == 10
     assert all((out / "runs" / name).read_bytes() == data for name, data in before.items())
     assert records(out, sweep) == reference[1]
@@ -267,3 +268,16 @@ def test_command_line_errors(tmp_path, capsys):
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
         assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
     assert "--scheduler tcp://127.0.0.1:9: cannot connect" in capsys.readouterr().err
+
+
+def test_the_example_sweep_file_and_the_benchmark_smoke(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    assert len(read_sweep(root / "examples" / "sweep-kv-speed.yaml").runs) == 30
+    out = tmp_path / "RESULTS-sweep.md"
+    proc = subprocess.run([sys.executable, str(root / "bench" / "sweep_bench.py"), "--smoke", "--output", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "parallel efficiency = serial / (2 x cluster)" in out.read_text()

@@ -534,11 +534,20 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
+# The embedded cluster's housekeeping at a slower pace (event loop tick, system and memory
+# monitors) and without the sampling profiler, whose thread interrupts the runs every 10 ms:
+# together some 4 % of a core per process when idle, with Dask's defaults.
+LOCAL_CLUSTER_CONFIG = {"distributed.admin.tick.interval": "200ms", "distributed.admin.system-monitor.interval": "2s",
+                        "distributed.worker.memory.monitor-interval": "1s", "distributed.worker.profile.enabled": False}
+MAX_BATCH = 8  # runs per Dask task at most
+
+
 @contextmanager
 def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
     """A Dask client: of the cluster at `scheduler` (an address such as tcp://host:8786), or of an
     embedded local cluster with `workers` processes (default: every core), one thread each."""
     import logging
+    import dask
     from distributed import Client, LocalCluster
     if scheduler is not None:
         try:
@@ -548,10 +557,28 @@ def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
         with client:
             yield client
         return
-    n = workers or available_cores()
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
+    with dask.config.set(LOCAL_CLUSTER_CONFIG), \
+            LocalCluster(n_workers=workers or available_cores(), threads_per_worker=1, processes=True,
+                         dashboard_address=":0", silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
         yield client
+
+
+def run_batch(runs: list[tuple[str, dict]], folder: str, source: str, topic: Optional[str] = None) -> list:
+    """Run (run id, job) pairs one after the other (on a worker); each record is sent as an
+    event on `topic` as soon as it is ready, and all come back as [(run id, record)] at the end."""
+    records = []
+    for run_id, job in runs:
+        records.append((run_id, run_one(job, folder, source)))
+        if topic is not None:
+            from distributed import get_worker
+            get_worker().log_event(topic, records[-1])
+    return records
+
+
+def batch_size(runs: int, workers: int) -> int:
+    """Runs per task: at least eight tasks per worker (so that the last ones spread), at most
+    MAX_BATCH runs (so that Dask's cost per task, some milliseconds, is shared)."""
+    return max(1, min(MAX_BATCH, runs // (8 * max(1, workers))))
 
 
 @dataclass
@@ -566,52 +593,95 @@ class Outcome:
     lost: list = field(default_factory=list)  # (run id, error text)
 
 
+class _Recorder:
+    """Writes each run's record once, whichever comes first: its event or its batch's result."""
+
+    def __init__(self, sweep: Sweep, out, on_record, bar):
+        self.store, self.on_record, self.bar = RunStore(out, sweep), on_record, bar
+        self.runs = {r.id: r for r in sweep.runs}
+        self.written = self.store.done() & set(self.runs)
+        self.outcome = Outcome(len(sweep.runs), skipped=len(self.written))
+
+    def todo(self) -> list[Run]:
+        return [r for r in self.runs.values() if r.id not in self.written]
+
+    def record(self, run_id: str, record: dict) -> None:
+        if run_id in self.written:
+            return
+        self.store.write(self.runs[run_id], record)
+        self.written.add(run_id)
+        if record["status"] == "failed":
+            self.outcome.failed += 1
+        else:
+            self.outcome.done += 1
+        self.show()
+        if self.on_record is not None:
+            self.on_record(self.runs[run_id], record)
+
+    def batch_done(self, batch: list[Run], future) -> None:
+        try:
+            results = future.result()
+        except Exception as exc:  # noqa: BLE001 - the cluster lost it (KilledWorker, ...): retried next time
+            self.outcome.lost += [(r.id, f"{type(exc).__name__}: {exc}") for r in batch if r.id not in self.written]
+            self.show()
+            return
+        for run_id, record in results:
+            self.record(run_id, record)
+
+    def show(self) -> None:
+        o = self.outcome
+        finished = o.skipped + o.done + o.failed + len(o.lost)
+        self.bar.update(finished, f"{o.failed} failed, {len(o.lost)} lost, {o.total - finished} left")
+
+
 def run_sweep(sweep: Sweep, out, scheduler: Optional[str] = None, workers: Optional[int] = None,
-              show_progress: bool = True, on_record=None) -> Outcome:
-    """Run the sweep's runs that DIR `out` holds no file of, on Dask, writing each record at
-    once. on_record(run, record) is called after each file is written (a hook for tests)."""
-    from distributed import as_completed
+              show_progress: bool = True, on_record=None, batch: Optional[int] = None) -> Outcome:
+    """Run the sweep's runs that the folder `out` holds no file of, on Dask (see dask_client),
+    `batch` runs per task (default batch_size), and write each run's record the moment it
+    arrives. on_record(run, record) is called after each file is written (a hook for tests)."""
     from .progress import ProgressBar
-    store = RunStore(out, sweep)
-    done = store.done()
-    todo = [r for r in sweep.runs if r.id not in done]
-    outcome = Outcome(len(sweep.runs), skipped=len(sweep.runs) - len(todo))
-    bar = ProgressBar(outcome.total, f"sweep {sweep.name}", "runs", enabled=show_progress)
-
-    def show():
-        finished = outcome.skipped + outcome.done + outcome.failed
-        bar.update(finished + len(outcome.lost),
-                   f"{outcome.failed} failed, {len(outcome.lost)} lost, {outcome.total - finished - len(outcome.lost)} left")
-
-    show()
+    bar = ProgressBar(len(sweep.runs), f"sweep {sweep.name}", "runs", enabled=show_progress)
+    recorder = _Recorder(sweep, out, on_record, bar)
+    todo = recorder.todo()
+    recorder.show()
     try:
         if todo:
             with dask_client(scheduler, workers) as client:
-                folder = str(sweep.folder)
-                futures = {client.submit(run_one, r.job, folder, sweep.source, key=f"servoarm-run-{r.id}"): r
-                           for r in todo}
-                for future in as_completed(futures):
-                    _record(futures.pop(future), future, store, outcome, on_record)
-                    show()
+                _run_on(client, todo, sweep, recorder, batch)
     finally:
         bar.close()
-    return outcome
+    return recorder.outcome
 
 
-def _record(run: Run, future, store: RunStore, outcome: Outcome, on_record) -> None:
-    """Write the finished future's record, or note the run as lost."""
+def _run_on(client, todo: list[Run], sweep: Sweep, recorder: _Recorder, batch: Optional[int]) -> None:
+    """Submit the runs in batches and record what comes back (in this thread) until every batch is done."""
+    import queue
+    import uuid
+    arrived = queue.SimpleQueue()  # ("event", (run id, record)) or ("batch", runs, future), from Dask's thread
+    topic = f"servoarm-sweep-{uuid.uuid4().hex}"
+    client.subscribe_topic(topic, lambda event: arrived.put(("event", event[1])))
+    workers = sum(w["nthreads"] for w in client.scheduler_info()["workers"].values())
+    k = batch or batch_size(len(todo), workers)
+    folder = str(sweep.folder)
+    for i in range(0, len(todo), k):
+        runs = todo[i:i + k]
+        future = client.submit(run_batch, [(r.id, r.job) for r in runs], folder, sweep.source, topic,
+                               key=f"servoarm-runs-{runs[0].id}-{len(runs)}")
+        future.add_done_callback(lambda f, runs=runs: arrived.put(("batch", runs, f)))
+    left = -(-len(todo) // k)
     try:
-        record = future.result()
-    except Exception as exc:  # noqa: BLE001 - the cluster lost it (KilledWorker, ...): retried next time
-        outcome.lost.append((run.id, f"{type(exc).__name__}: {exc}"))
-        return
-    store.write(run, record)
-    if record["status"] == "failed":
-        outcome.failed += 1
-    else:
-        outcome.done += 1
-    if on_record is not None:
-        on_record(run, record)
+        while left:
+            try:
+                item = arrived.get(timeout=0.5)  # with a timeout, Ctrl-C gets through
+            except queue.Empty:
+                continue
+            if item[0] == "event":
+                recorder.record(*item[1])
+            else:
+                recorder.batch_done(item[1], item[2])
+                left -= 1
+    finally:
+        client.unsubscribe_topic(topic)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -680,8 +750,8 @@ def _plot_against(table, x: str, group: Optional[str], sweep: Sweep, path: Path)
             ax.plot(at, median, "-", color=ax.lines[-1].get_color(), label=f"{group} = {g}" if group else "median")
         ax.set_ylabel(_label(y))
         ax.grid(alpha=0.3)
-        if group:
-            ax.legend(loc="best", fontsize=8, title="lines: medians")
+        if group and ax is axes[0, 0]:
+            ax.legend(loc="best", fontsize=8, title="lines: medians", framealpha=0.6)
     axes[-1, 0].set_xlabel(x)
     axes[0, 0].set_title(f"sweep {sweep.name}: {table.num_rows} runs against {x}")
     save_figure(fig, path)
@@ -709,7 +779,7 @@ def summary_text(sweep: Sweep, table, limit: int = 10) -> str:
     rows = table.to_pylist()
     ok = sorted((r for r in rows if r["status"] != "failed"), key=lambda r: r["max_distance_mm"])
     shown = ok if len(ok) <= 2 * limit else ok[:limit] + [None] + ok[-limit:]
-    params = list(sweep.columns)[:6]
+    params = [c for c in sweep.columns if len({r[c] for r in rows}) > 1][:6]  # those that vary here
     head = ["run_id", *params, "status", "max_distance_mm", "max_orientation_deviation_deg", "limits_reached"]
     cells = [[_cell(r[h]) for h in head] if r else ["..."] * len(head) for r in shown]
     width = [max([len(h)] + [len(c[i]) for c in cells]) for i, h in enumerate(head)]
