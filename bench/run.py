@@ -178,7 +178,7 @@ def fmt(s: dict, scale: float = 1.0, digits: int = 0) -> str:
 
 
 def report(cpp: dict, py: dict, compare: dict, plan: dict, trips: list, n: int, repeats: int,
-           command: str) -> str:
+           command: str, load: tuple) -> str:
     import sections
 
     lines = [
@@ -186,6 +186,8 @@ def report(cpp: dict, py: dict, compare: dict, plan: dict, trips: list, n: int, 
         "",
         f"- machine: {machine()}",
         f"- date: {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}",
+        f"- load average (1 min) at the start and the end of the run: {load[0]:.2f}, {load[1]:.2f} "
+        f"(the machine is shared: other work slows some repeats, hence the spreads)",
         f"- command: `{command}`",
         f"- workload: comau-nj130 (paper Table 3), {n:,} random joint vectors inside the limits, "
         f"{repeats} repeats; median [min, max]",
@@ -299,13 +301,14 @@ def main() -> int:
     size = SMOKE if args.smoke else FULL
     from servoarm.robot import Robot
     robot = Robot.load("comau-nj130")
+    load_start = os.getloadavg()[0]
     cpp = cpp_benchmark(robot, size.n, size.repeats)
     py = python_benchmarks(robot, size.n, size.repeats)
     compare = comparisons(robot, size)
     plan = planning_benchmark(robot, size.repeats, size.plan_seconds)
     trips = ik_round_trips(size.round_trips)
     command = "python bench/run.py --smoke" if args.smoke else "make bench (= .venv/bin/python bench/run.py)"
-    text = report(cpp, py, compare, plan, trips, size.n, size.repeats, command)
+    text = report(cpp, py, compare, plan, trips, size.n, size.repeats, command, (load_start, os.getloadavg()[0]))
     print(text)
     output = args.output or (None if args.smoke else ROOT / "bench" / "RESULTS.md")
     if output is not None:

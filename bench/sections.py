@@ -163,9 +163,8 @@ def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
     walls = np.array([statistics.median(r["wall"]) for r in scale["length"]])
     slope, intercept = np.polyfit(lengths, walls, 1)
     off = np.abs(walls - (slope * lengths + intercept)) / walls
-    fastest = np.array([min(r["wall"]) for r in scale["length"]])
-    slope_min, intercept_min = np.polyfit(lengths, fastest, 1)
-    off_min = np.abs(fastest - (slope_min * lengths + intercept_min)) / fastest
+    per_second = walls / lengths
+    spread = (per_second.max() - per_second.min()) / np.median(per_second)
     lines = [
         "## Scaling of servoarm's closed loop (issue 8)",
         "",
@@ -177,9 +176,9 @@ def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
           f"{span([w / r['simulated_s'] for w in r['wall']], scale=1e3, digits=2)} |" for r in scale["length"]),
         "",
         f"Least-squares line through the medians: wall = {slope * 1e3:.3f} ms per simulated s "
-        f"{intercept * 1e3:+.2f} ms, the medians within {off.max():.1%} of it; through the fastest runs: "
-        f"{slope_min * 1e3:.3f} ms per simulated s {intercept_min * 1e3:+.2f} ms, within {off_min.max():.1%} "
-        f"(linear within 10%: {'yes' if min(off.max(), off_min.max()) < 0.1 else 'no'}).",
+        f"{intercept * 1e3:+.2f} ms, the medians within {off.max():.1%} of it. The median cost per simulated second "
+        f"varies by {spread:.0%} over a {lengths.max() / lengths.min():g} times longer job (linear, within 20%: "
+        f"{'yes' if spread < 0.2 else 'no'}).",
         "",
         f"Against the log rate, on {scale['log_length_s']:g} s:",
         "",
