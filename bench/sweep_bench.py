@@ -47,23 +47,39 @@ def make_sweep(folder: Path, runs: int) -> Path:
     return path
 
 
-def serial(sweep) -> float:
+def serial(sweep) -> tuple[float, float]:
+    """Wall and CPU time [s] of the sweep's runs one after the other in this process."""
     from servoarm.sweep import run_one
-    start = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     records = [run_one(run.job, str(sweep.folder), sweep.source) for run in sweep.runs]
-    elapsed = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     failed = [r["error"] for r in records if r["status"] != "ok"]
     assert not failed, failed[0]
-    return elapsed
+    return wall, cpu
 
 
-def on_cluster(sweep, address: str, folder: Path) -> float:
+def _cpu_seconds() -> float:
+    return time.process_time()
+
+
+def on_cluster(sweep, client, folder: Path) -> tuple[float, float]:
+    """Wall time [s] of run_sweep on the client's cluster, and the CPU time [s] that every
+    process of it spent meanwhile (workers, and this one: scheduler and client)."""
     from servoarm.sweep import run_sweep
-    start = time.perf_counter()
-    outcome = run_sweep(sweep, folder, address, show_progress=False)
-    elapsed = time.perf_counter() - start
+    workers, mine, wall = client.run(_cpu_seconds), time.process_time(), time.perf_counter()
+    outcome = run_sweep(sweep, folder, client.scheduler.address, show_progress=False)
+    wall, mine = time.perf_counter() - wall, time.process_time() - mine
+    workers = sum(client.run(_cpu_seconds).values()) - sum(workers.values())
     assert outcome.done == len(sweep.runs) and not outcome.lost and not outcome.failed, outcome
-    return elapsed
+    return wall, workers + mine
+
+
+def wait_until_quiet(limit: float, most_s: float = 600) -> float:
+    """Wait (at most most_s) until the 1-minute load average is below `limit`; returns it."""
+    start = time.monotonic()
+    while os.getloadavg()[0] >= limit and time.monotonic() - start < most_s:
+        time.sleep(5)
+    return os.getloadavg()[0]
 
 
 def cold_start(sweep, workers: int, folder: Path) -> float:
@@ -91,6 +107,8 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--output", type=Path, default=HERE / "RESULTS-sweep.md")
+    parser.add_argument("--quiet-below", type=float, metavar="LOAD",
+                        help="before each repeat, wait (at most 10 min) for a 1-minute load average below LOAD")
     parser.add_argument("--smoke", action="store_true", help="8 runs, 1 repeat (checks that it works)")
     args = parser.parse_args()
     if args.smoke:
@@ -102,27 +120,35 @@ def main() -> int:
         run_one(sweep.runs[0].job, str(sweep.folder), sweep.source)  # imports and caches, as a worker's first run
         load_before = os.getloadavg()
         cold = cold_start(sweep, args.workers, tmp / "cold")
-        serial_s, parallel_s = [], []
+        serial_s, serial_cpu, parallel_s, parallel_cpu, loads = [], [], [], [], []
         with dask_client(workers=args.workers) as client:  # the command's own local cluster, kept up
             client.run(run_one, sweep.runs[0].job, str(sweep.folder), "warm")
             for i in range(args.repeats):
-                serial_s.append(serial(sweep))
-                parallel_s.append(on_cluster(sweep, client.scheduler.address, tmp / f"run{i}"))
-                print(f"repeat {i + 1}: serial {serial_s[-1]:.2f} s, {args.workers} workers {parallel_s[-1]:.2f} s, "
-                      f"efficiency {serial_s[-1] / (args.workers * parallel_s[-1]):.1%}", file=sys.stderr)
+                if args.quiet_below:
+                    wait_until_quiet(args.quiet_below)
+                loads.append(os.getloadavg()[0])
+                wall, cpu = serial(sweep)
+                serial_s.append(wall), serial_cpu.append(cpu)
+                wall, cpu = on_cluster(sweep, client, tmp / f"run{i}")
+                parallel_s.append(wall), parallel_cpu.append(cpu)
+                print(f"repeat {i + 1} (load {loads[-1]:.2f}): serial {serial_s[-1]:.2f} s, {args.workers} workers "
+                      f"{parallel_s[-1]:.2f} s, efficiency {serial_s[-1] / (args.workers * parallel_s[-1]):.1%}, "
+                      f"CPU {serial_cpu[-1] / parallel_cpu[-1]:.1%}", file=sys.stderr)
         load_after = os.getloadavg()
     efficiency = [s / (args.workers * p) for s, p in zip(serial_s, parallel_s)]
+    cpu_efficiency = [s / p for s, p in zip(serial_cpu, parallel_cpu)]
     per_run = [s / len(sweep.runs) * 1e3 for s in serial_s]
     text = f"""# servoarm sweep: parallel efficiency (issue 9)
 
 - machine: {cpu_name()}, {os.cpu_count()} cores, Linux {platform.release()}, Python {platform.python_version()}
 - date: {datetime.datetime.now():%Y-%m-%d %H:%M}
-- command: `python bench/sweep_bench.py --runs {args.runs} --repeats {args.repeats} --workers {args.workers}`
+- command: `python bench/sweep_bench.py --runs {args.runs} --repeats {args.repeats} --workers {args.workers}\
+{f" --quiet-below {args.quiet_below:g}" if args.quiet_below else ""}`
 - workload: {len(sweep.runs)} runs of the issue's LIN job (comau-nj130, 0.3 m at 250-650 mm/s, K_v of axis 1
   from 10 to 80 1/s, 1.0-1.7 s simulated at 125 us with fine interpolation), {args.repeats} repeats, serial and
   cluster alternating; median [min, max]
 - load average before / after (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in load_before)} / \
-{' '.join(f'{x:.2f}' for x in load_after)} (the machine is shared: other work was running)
+{' '.join(f'{x:.2f}' for x in load_after)}
 
 | measure | value |
 |---|---|
@@ -130,10 +156,15 @@ def main() -> int:
 | per run, serial [ms] | {summary(per_run, 1)} |
 | on a {args.workers}-worker local cluster, up and warm [s] | {summary(parallel_s)} |
 | parallel efficiency = serial / ({args.workers} x cluster) (aim: 85 % or better) | {summary([e * 100 for e in efficiency], 1)} % |
+| CPU time: serial / all processes of the cluster meanwhile (what the sweep costs beyond the runs) | {summary([e * 100 for e in cpu_efficiency], 1)} % |
+| 1-minute load average at each repeat's start | {' '.join(f'{x:.2f}' for x in loads)} |
 | the same runs with a new local cluster, as the command starts one (once) [s] | {cold:.3f} |
 
 The cluster time includes the scheduler, the client and the writing of one Parquet file per run,
-all of which share the two cores with the two workers.
+all of which share the two cores with the two workers. The wall-time efficiency needs the machine
+to itself: work from elsewhere takes cores from the two workers but less from the one serial
+process. The CPU-time ratio is hardly touched by that and bounds what the wall-time efficiency
+can reach on an idle machine.
 """
     args.output.write_text(text)
     print(text)

@@ -121,6 +121,10 @@ BAD = [
     ([{"random": {"seed": 1, "samples": 2, "fields": {"payload.mass": {"uniform": [1, 5], "normal": [1, 2]}}}}],
      ["give exactly one of uniform, log_uniform, normal, integers, choice"]),
     ([{"grid": {"payload.mass": [1]}, "zip": {"payload.mass": [1]}}], ["give exactly one of 'grid', 'zip' or 'random'"]),
+    ([{"random": {"seed": 1, "samples": 2, "fields": {"task.start.pose": {"uniform": [[0, 0], [1, 1, 1]]}}}}],
+     ["give two numbers, or two lists of one length"]),
+    ([{"random": {"seed": 1, "samples": 2, "fields": {"payload.mass": {"log_uniform": [0, 1]}}}}],
+     ["log_uniform [0.0, 1.0]: low must be above 0"]),
     ([], ["field 'vary': List should have at least 1 item"]),
 ]
 

@@ -61,6 +61,15 @@ RECORD = ("status", *VALUE_NAMES, "error", "wall_time_s")  # what a worker retur
 # ---------------------------------------------------------------------------------------------
 
 Bounds = Annotated[list[Union[FiniteFloat, list[FiniteFloat]]], Field(min_length=2, max_length=2)]
+DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
+
+
+def bounds(pair: list) -> tuple[np.ndarray, np.ndarray]:
+    """[low, high] (numbers, or lists of one length) as two arrays of one shape."""
+    try:
+        return np.broadcast_arrays(np.asarray(pair[0], float), np.asarray(pair[1], float))
+    except ValueError:
+        raise ValueError(f"{pair}: give two numbers, or two lists of one length") from None
 
 
 class DistributionSpec(_Strict):
@@ -79,19 +88,17 @@ class DistributionSpec(_Strict):
         given = [k for k in DISTRIBUTIONS if getattr(self, k) is not None]
         if len(given) != 1:
             raise ValueError(f"give exactly one of {', '.join(DISTRIBUTIONS)}")
-        kind, (a, b) = given[0], (getattr(self, given[0]) + [None, None])[:2]
-        if kind in ("uniform", "log_uniform", "normal", "integers"):
-            lo, hi = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
-            if kind == "normal" and np.any(hi < 0):
-                raise ValueError(f"normal [{a}, {b}]: the standard deviation must not be negative")
-            if kind != "normal" and np.any(lo > hi):
-                raise ValueError(f"{kind} [{a}, {b}]: low must not be above high")
-            if kind == "log_uniform" and np.any(lo <= 0):
-                raise ValueError(f"log_uniform [{a}, {b}]: low must be above 0")
+        if given[0] == "choice":
+            return self
+        pair = getattr(self, given[0])
+        lo, hi = bounds(pair)
+        if given[0] == "normal" and np.any(hi < 0):
+            raise ValueError(f"normal {pair}: the standard deviation must not be negative")
+        if given[0] != "normal" and np.any(lo > hi):
+            raise ValueError(f"{given[0]} {pair}: low must not be above high")
+        if given[0] == "log_uniform" and np.any(lo <= 0):
+            raise ValueError(f"log_uniform {pair}: low must be above 0")
         return self
-
-
-DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
 
 
 class RandomSpec(_Strict):
@@ -123,8 +130,8 @@ class SweepSpec(_Strict):
     name: str = ""
     job: Union[Annotated[str, Field(min_length=1)], dict[str, Any]]
     vary: Annotated[list[BlockSpec], Field(min_length=1)]
-    plot_values: Annotated[list[Literal[VALUE_NAMES]], Field(min_length=1)] = ["max_distance_mm",  # type: ignore
-                                                                               "max_orientation_deviation_deg"]
+    plot_values: Annotated[list[Literal[VALUE_NAMES]], Field(min_length=1)] = (  # type: ignore[valid-type]
+        ["max_distance_mm", "max_orientation_deviation_deg"])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -220,7 +227,7 @@ def _draw(spec: DistributionSpec, rng: np.random.Generator):
     if spec.choice is not None:
         return copy.deepcopy(spec.choice[int(_unit_draws(rng, 1)[0] * len(spec.choice))])
     kind = next(k for k in DISTRIBUTIONS if getattr(spec, k) is not None)
-    a, b = np.broadcast_arrays(*(np.asarray(x, float) for x in getattr(spec, kind)))
+    a, b = bounds(getattr(spec, kind))
     u = _unit_draws(rng, a.size).reshape(a.shape)
     if kind == "uniform":
         x = a + (b - a) * u
@@ -436,15 +443,14 @@ def summary_values(summary: dict) -> dict:
     """The flat values of a run's summary (servoarm.analysis.summarize): VALUES, in their units."""
     tcp, moves = summary["tcp"], summary["moves"]
     settling = [m["end"]["settling_time_s"] for m in moves]
-    out = {"duration_s": summary["duration_s"],
-           **{f"{kind}_deviation_{a}_mm": tcp[f"{kind}_deviation_mm"][a] for kind in ("max", "rms") for a in "xyz"},
-           **{k: tcp[k] for k in ("max_distance_mm", "max_orientation_deviation_deg", "rms_orientation_deviation_deg")},
-           "peak_start_deviation_mm": max(m["start"]["peak_deviation_mm"] for m in moves),
-           "max_overshoot_mm": max(m["end"]["overshoot_mm"] for m in moves),
-           "max_settling_time_s": None if None in settling else max(settling),
-           **{f"peak_motor_torque{j + 1}_Nm": v for j, v in enumerate(summary["peaks"]["motor_torque_Nm"])},
-           "limits_reached": len(summary["limits_reached"])}
-    return out
+    return {"duration_s": summary["duration_s"],
+            **{f"{kind}_deviation_{a}_mm": tcp[f"{kind}_deviation_mm"][a] for kind in ("max", "rms") for a in "xyz"},
+            **{k: tcp[k] for k in ("max_distance_mm", "max_orientation_deviation_deg", "rms_orientation_deviation_deg")},
+            "peak_start_deviation_mm": max(m["start"]["peak_deviation_mm"] for m in moves),
+            "max_overshoot_mm": max(m["end"]["overshoot_mm"] for m in moves),
+            "max_settling_time_s": None if None in settling else max(settling),
+            **{f"peak_motor_torque{j + 1}_Nm": v for j, v in enumerate(summary["peaks"]["motor_torque_Nm"])},
+            "limits_reached": len(summary["limits_reached"])}
 
 
 def run_one(job: dict, folder: str, source: str) -> dict:
@@ -822,13 +828,18 @@ def cmd_sweep(args) -> int:
         raise ServoarmError(f"--workers {args.workers}: must be 1 or more")
     sweep = read_sweep(args.sweep)
     out = output_folder(args.out)
-    outcome = run_sweep(sweep, out, args.scheduler, args.workers, show_progress=not args.quiet)
+    try:
+        outcome = run_sweep(sweep, out, args.scheduler, args.workers, show_progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"servoarm sweep: interrupted; {len(RunStore(out, sweep).done())} runs are recorded in {out}/runs, "
+              "the same command goes on from there", file=sys.stderr)
+        return 130
     table, written = write_summary(sweep, out)
+    failed = table.column("status").to_pylist().count("failed")
     write_text_atomically(out / "sweep.json", json_text(
         {"name": sweep.name, "sweep": str(args.sweep), "job": sweep.source, "fields": sweep.fields,
-         "runs": outcome.total, "recorded": table.num_rows, "skipped_as_recorded_before": outcome.skipped,
-         "recorded_now": outcome.done + outcome.failed, "failed": int(sum(s == "failed" for s in
-                                                                           table.column("status").to_pylist())),
+         "runs": outcome.total, "recorded": table.num_rows, "recorded_before": outcome.skipped,
+         "recorded_now": outcome.done + outcome.failed, "failed": failed,
          "lost": [{"run_id": i, "error": e} for i, e in outcome.lost]}))
     if not args.quiet:
         print(f"sweep {sweep.name}: {outcome.total} runs, {outcome.skipped} recorded before, {outcome.done} done "
@@ -837,6 +848,6 @@ def cmd_sweep(args) -> int:
         print(f"wrote {out}/: runs/ ({table.num_rows} Parquet files), sweep.json, {', '.join(written)}")
     if outcome.lost:
         print(f"servoarm sweep: {len(outcome.lost)} runs were lost with their workers (first: {outcome.lost[0][1]}); "
-              "run the command again to retry them", file=sys.stderr)
+              "the same command runs them again", file=sys.stderr)
         return 1
     return 0
