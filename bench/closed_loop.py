@@ -125,17 +125,18 @@ def servoarm_vs_peers(job: Job, names: list[str], repeats: int, rounds: int) -> 
         out["peers"][name] = {"name": plant.name, "version": plant_version(name), "substeps": substeps, "wall": [],
                               "tcp_to_servoarm_m": tcp_gap(job.robot, q, mine),
                               "tcp_to_reference_m": tcp_gap(job.robot, q, reference)}
+    dyn = job.robot.dynamics._core
+    q_mid, v_mid = job.q[len(job.q) // 2], job.v[len(job.v) // 2]
+    out.update(aba_us=[], fd_motor_us=[], python_aba_us=[])
     for _ in range(rounds):
-        out["servoarm"]["wall"] += timed(job.run, max(1, round(repeats / rounds)))[0]
+        for _ in range(max(1, round(repeats / rounds))):  # servoarm and the ABA calls side by side
+            out["servoarm"]["wall"] += timed(job.run, 1)[0]
+            out["aba_us"].append(_core.time_forward_dynamics(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6)
+            out["fd_motor_us"].append(_core.time_forward_dynamics_motor(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6)
+            out["python_aba_us"].append(python_aba_us(job.robot, q_mid, v_mid, 20000))
         for name, plant in plants.items():
             peer = out["peers"][name]
             peer["wall"] += timed(lambda: peers.run_cascade(plant, cascade, peer["substeps"]), 1)[0]
-    dyn = job.robot.dynamics._core
-    q_mid, v_mid = job.q[len(job.q) // 2], job.v[len(job.v) // 2]
-    out["aba_us"] = [_core.time_forward_dynamics(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6 for _ in range(repeats)]
-    out["fd_motor_us"] = [_core.time_forward_dynamics_motor(dyn, q_mid, v_mid, np.ones(6), 20000) * 1e6
-                          for _ in range(repeats)]
-    out["python_aba_us"] = [python_aba_us(job.robot, q_mid, v_mid, 20000) for _ in range(repeats)]
     return out
 
 

@@ -72,18 +72,24 @@ def closed_loop_section(loop: dict) -> list[str]:
                      f"{ratios[key]:.1f} |")
     aba, fdm = statistics.median(loop["aba_us"]), statistics.median(loop["fd_motor_us"])
     step = statistics.median(step_us)
+
+    def per(key: str) -> str:
+        return f"{step / statistics.median(loop[key]):.2f} | {min(step_us) / min(loop[key]):.2f}"
+
     lines += [
         "",
-        "| one control step, measured in this run [us] | value | control step / it |",
-        "|---|---|---|",
+        "Each ABA figure is timed right after a servoarm run, 20,000 calls in a loop.",
+        "",
+        "| one control step, measured in this run [us] | value | control step / it (medians) | (fastest) |",
+        "|---|---|---|---|",
         f"| one control step of servoarm, all six axes (wall per run / control steps) | "
-        f"{span(step_us, digits=2)} | 1 |",
+        f"{span(step_us, digits=2)} | 1 | 1 |",
         f"| one plain `pinocchio::aba` of the link-side model (C++, `_core.time_forward_dynamics`) | "
-        f"{span(loop['aba_us'], digits=2)} | {step / aba:.2f} |",
+        f"{span(loop['aba_us'], digits=2)} | {per('aba_us')} |",
         f"| the motor-side forward dynamics: ABA with armature and the gear friction (C++) | "
-        f"{span(loop['fd_motor_us'], digits=2)} | {step / fdm:.2f} |",
+        f"{span(loop['fd_motor_us'], digits=2)} | {per('fd_motor_us')} |",
         f"| one `pinocchio.aba` call from Python (the least a Python loop pays per step) | "
-        f"{span(loop['python_aba_us'], digits=2)} | {step / statistics.median(loop['python_aba_us']):.2f} |",
+        f"{span(loop['python_aba_us'], digits=2)} | {per('python_aba_us')} |",
         "",
         "Aims:",
         "",
@@ -92,7 +98,8 @@ def closed_loop_section(loop: dict) -> list[str]:
         name = loop["peers"].get(key, {}).get("name", key)
         lines.append(f"- closed loop faster than {name}: "
                      + (verdict(ratios[key], aim) if key in ratios else "not measured (not installed)"))
-    lines.append(f"- one control step in Pinocchio ABA calls: {verdict(step / aba, AIM_ABA, at_least=False)}")
+    lines.append(f"- one control step in Pinocchio ABA calls: {verdict(step / aba, AIM_ABA, at_least=False)}; "
+                 f"fastest runs: {min(step_us) / min(loop['aba_us']):.2f}")
     if "rtb" in ratios:
         lines.append(f"- Robotics Toolbox for Python (no aim): servoarm faster by {ratios['rtb']:.1f}")
     if "pinocchio" in ratios:
