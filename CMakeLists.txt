@@ -55,7 +55,8 @@ endif()
 # would switch to its own aligned allocator (malloc there need not align to 16 bytes), while the
 # uninstrumented libpinocchio keeps plain malloc: a Pinocchio model allocated in the library and
 # freed in our code then reads before its block. glibc's and ASan's malloc both align to 16 on
-# x86-64 (Eigen's alignment without -march flags), so the sanitized code keeps plain malloc too.
+# x86-64 (Eigen's alignment without -march flags), so the sanitized code keeps plain malloc too;
+# Eigen's own assertions (on in Debug) check every block it gets.
 option(SERVOARM_BUILD_TESTS "Build the C++ tests of the core (cpp/tests, run by ctest)" OFF)
 option(SERVOARM_SANITIZE "Build the core libraries and the C++ tests with ASan and UBSan" OFF)
 set(SERVOARM_SANITIZER_FLAGS)

@@ -270,3 +270,13 @@ def test_a_job_is_bit_identical_whatever_the_number_of_threads(tmp_path):
     assert runs[0].keys() == runs[1].keys()
     for name in runs[0]:
         assert np.array_equal(runs[0][name], runs[1][name]), name
+
+
+def test_a_new_run_replaces_every_file_of_the_old_one(job_result, tmp_path):
+    import shutil
+    out = tmp_path / "out"
+    shutil.copytree(job_result, out)
+    (tmp_path / "job.yaml").write_text(JOB.replace("output: {animation_frames: 40}",
+                                                   "output: {formats: [csv], plots: false, report: false}"))
+    assert servoarm_cli("run", tmp_path / "job.yaml", "--out", out, "--quiet").returncode == 0
+    assert {p.name for p in out.iterdir()} == {"timeseries.csv", "setpoints.csv", "summary.json"}

@@ -18,6 +18,14 @@ int whole_ratio(double slow, double fast, const char* what) {
     return static_cast<int>(k);
 }
 
+/// A whole number as text, also one beyond the range of int (or inf).
+std::string whole_number(double x) {
+    std::ostringstream s;
+    s.precision(17);
+    s << x;
+    return s.str();
+}
+
 /// Exact current over a step h under a held input: value at time s within the step.
 struct CurrentRelaxation {
     double start, end, tau;
@@ -56,7 +64,7 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
             throw std::invalid_argument(
                 "axis " + std::to_string(j + 1) + ": the gear friction is too stiff for the step of " + std::to_string(h) +
                 " s (slope " + std::to_string(slope) + " Nm s/rad over rotor inertia " + std::to_string(d.rotor_inertia) +
-                " kg m^2); use substeps >= " + std::to_string(int(std::ceil(opt_.T_Ai * slope / d.rotor_inertia))) +
+                " kg m^2); use substeps >= " + whole_number(std::ceil(opt_.T_Ai * slope / d.rotor_inertia)) +
                 " or a larger smoothing_speed");
     }
 }

@@ -257,7 +257,7 @@ def cmd_paper(args) -> int:
         from .job import write_results
         out = output_folder(args.out)
         written = write_results(run, out, "servoarm: the paper reproduced", report_sections(r), "run-summary.json")
-        write_text_atomically(out / "summary.json", json_text(r))
+        write_text_atomically(out / "summary.json", json_text(r))  # after the run's files: it marks them whole
         written.append("summary.json")
     if args.json:
         _print_json(json_safe(r))
@@ -320,8 +320,7 @@ def cmd_run(args) -> int:
 
     def progress(stage, done, total):
         nonlocal bar
-        if bar is None:
-            bar = ProgressBar(total, f"{job.name}", "s simulated", enabled=not args.quiet)
+        bar = bar or ProgressBar(total, job.name, "s simulated", enabled=not args.quiet)
         bar.update(done, stage)
 
     try:

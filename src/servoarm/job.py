@@ -159,6 +159,10 @@ def read_job(path) -> Job:
     return Job(spec, str(path), path.parent)
 
 
+RESULT_FILES = ("summary.json", "timeseries.parquet", "timeseries.csv", "setpoints.parquet", "setpoints.csv",
+                "tcp.png", "joints.png", "report.html")
+
+
 @dataclass
 class RunResult:
     """One run: the job, its plan, the simulation log, target and actual TCP, and the summary.
@@ -181,11 +185,10 @@ def _finite_rows(sim):
 
 
 def run_job(job: Job, progress=None) -> RunResult:
-    """Plan, simulate and analyse `job`. progress(stage, simulated_s, total_s) is called along."""
+    """Plan, simulate and analyse `job`. progress(stage, simulated_s, total_s) is called while
+    it simulates and once when it analyses."""
     from .setpoints import Planner
     spec = job.task.spec
-    if progress:
-        progress("planning", 0.0, 1.0)
     plan = Planner(job.robot, job.task.limits, spec.profile, spec.on_joint_limit).plan(job.task.moves, job.task.start)
     total = float(plan.t[-1]) + job.options.settle_time
     error = None
@@ -209,9 +212,16 @@ def run_job(job: Job, progress=None) -> RunResult:
 def write_results(result: RunResult, out: Path, title: str = "", extra_sections=(),
                   summary_name: str = "summary.json") -> list[str]:
     """Write the run's files into `out` (each atomically); returns their names. extra_sections:
-    (heading, html) pairs placed before the run in the report (already escaped)."""
+    (heading, html) pairs placed before the run in the report (already escaped). The files of
+    an earlier run in `out` are removed first and the summary is written last, so a folder with
+    a summary holds one whole run."""
     out = output_folder(out)
     job, spec = result.job, result.job.spec.output
+    for name in RESULT_FILES + (summary_name,):
+        try:
+            (out / name).unlink(missing_ok=True)
+        except OSError as exc:
+            raise ServoarmError(f"{out / name}: cannot remove the file of an earlier run ({exc.strerror})") from None
     written = []
     columns = analysis.timeseries_columns(job.robot, result.sim, result.tracks, job.angle_set)
     setpoints = plan_columns(result.plan, job.robot, job.angle_set)
@@ -219,8 +229,6 @@ def write_results(result: RunResult, out: Path, title: str = "", extra_sections=
         paths = {fmt: out / f"{stem}.{fmt}" for fmt in spec.formats}
         write_table(cols, paths.get("csv"), paths.get("parquet"))
         written += [p.name for p in paths.values()]
-    write_text_atomically(out / summary_name, json_text(result.summary))
-    written.append(summary_name)
     if spec.plots:
         from .figures import save_run_figures
         written += save_run_figures(result, out, title or job.name)
@@ -228,4 +236,5 @@ def write_results(result: RunResult, out: Path, title: str = "", extra_sections=
         from .report import write_run_report
         write_run_report(result, out / "report.html", title or job.name, extra_sections)
         written.append("report.html")
-    return written
+    write_text_atomically(out / summary_name, json_text(result.summary))
+    return written + [summary_name]

@@ -167,32 +167,34 @@ def _unwrap(annotation, metadata=()) -> tuple[Any, Optional[int]]:
     return annotation, (hi if lo is not None and lo == hi else None)
 
 
+def _step(kind, length: Optional[int], part: str, here, where: str):
+    """One part of a path: its key into `here` (a mapping or a list of the type `kind`, of
+    fixed `length` or None) and the type and fixed length of what it leads to."""
+    if isinstance(kind, type) and issubclass(kind, BaseModel):
+        if part not in kind.model_fields:
+            raise ValueError(f"'{part}' is no field of {where} (allowed: {', '.join(kind.model_fields)})")
+        info = kind.model_fields[part]
+        return (part, *_unwrap(info.annotation, info.metadata))
+    if typing.get_origin(kind) is list:
+        if not part.isdigit():
+            raise ValueError(f"{where} is a list: '{part}' is no index (0, 1, ...)")
+        size = length if length is not None else len(here)
+        if int(part) >= size:
+            raise ValueError(f"{where} has {size} entries: index {part} is beyond them")
+        return (int(part), *_unwrap(typing.get_args(kind)[0]))
+    if typing.get_origin(kind) is dict:
+        return (part, *_unwrap(typing.get_args(kind)[1]))
+    raise ValueError(f"{where} is a single value: it has no field '{part}'")
+
+
 def place(data: dict, parts: tuple[str, ...], value, model: type[BaseModel]) -> None:
     """Set the field at `parts` of the mapping `data` (a `model` as read from YAML) to `value`,
-    creating the mappings and fixed-length lists on the way that `data` leaves out. Raises
+    making the mappings and fixed-length lists on the way that `data` leaves out. Raises
     ValueError naming the part of the path that `model` does not have."""
     here, kind, length = data, model, None
     for i, part in enumerate(parts):
-        where = ".".join(parts[:i]) or "the job"
-        last = i == len(parts) - 1
-        if isinstance(kind, type) and issubclass(kind, BaseModel):
-            if part not in kind.model_fields:
-                raise ValueError(f"'{part}' is no field of {where} (allowed: {', '.join(kind.model_fields)})")
-            info = kind.model_fields[part]
-            key, (kind, length) = part, _unwrap(info.annotation, info.metadata)
-        elif typing.get_origin(kind) is list:
-            if not part.isdigit():
-                raise ValueError(f"{where} is a list: '{part}' is no index (0, 1, ...)")
-            key = int(part)
-            size = length if length is not None else len(here)
-            if key >= size:
-                raise ValueError(f"{where} has {size} entries: index {key} is beyond them")
-            kind, length = _unwrap(typing.get_args(kind)[0])
-        elif typing.get_origin(kind) is dict:
-            key, (kind, length) = part, _unwrap(typing.get_args(kind)[1])
-        else:
-            raise ValueError(f"{where} is a single value: it has no field '{part}'")
-        if last:
+        key, kind, length = _step(kind, length, part, here, ".".join(parts[:i]) or "the job")
+        if i == len(parts) - 1:
             here[key] = copy.deepcopy(value)
             return
         child = here[key] if isinstance(here, list) or key in here else None
