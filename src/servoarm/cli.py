@@ -325,10 +325,11 @@ def cmd_run(args) -> int:
 
     try:
         result = run_job(job, progress)
+        bar.update(bar.total, "writing the files")
+        written = write_results(result, out)
     finally:
         if bar is not None:
             bar.close()
-    written = write_results(result, out)
     if result.error:
         raise ServoarmError(f"{result.error}; the log up to then is in {out}/")
     s = result.summary
