@@ -340,16 +340,16 @@ class Robot:
         reference = np.zeros(6) if reference is None else self.checked_joints(reference, "reference", single=True)
         if not self.analytic:
             return self._ik_numeric(pose, reference)
-        batch = self.ik_batch(pose, reference)
-        reach = _REACH[int(batch.reach[0])]
+        q_all, status_all, reach_code = self._ik.solve_batch(pose, reference[None])  # both checked above
+        reach = _REACH[int(reach_code[0])]
         if reach != "reachable":
             return IKResult(reach, [], reference)
         solutions = []
         for b in range(8):
-            status = int(batch.status[0, b])
+            status = int(status_all[0, b])
             if status & _UNUSABLE and not include_unusable:
                 continue
-            q = batch.q[0, b]
+            q = q_all[0, b]
             arm, elbow, flip = (int(v) for v in BRANCH_FLAGS[b])
             flags = tuple(name for bit, name in _FLAGS if status & bit)
             solutions.append(IKSolution(q, self.controller_from_dh(q), arm, elbow, flip, flags))
