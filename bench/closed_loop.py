@@ -60,11 +60,10 @@ def paper_job(robot) -> Job:
     """The paper's P1 -> P2 LIN through the closed loop as `servoarm paper` runs it
     (servoarm.paper.paper_job: 0.5 m/s, the ``consistent`` tuning, speed and torque feedforward,
     the speed setpoint interpolated, 0.5 s to settle), with the targets of its plan."""
-    from servoarm.job import run_job
     from servoarm.paper import paper_job as servoarm_paper_job
 
     job = servoarm_paper_job(robot)
-    plan = run_job(job).plan
+    plan = job.plan()
     return Job(robot, plan.q, plan.qd, plan.qdd, job.controllers, job.options)
 
 

@@ -141,6 +141,13 @@ class Job:
     def angle_set(self) -> str:
         return self.task.spec.angle_set
 
+    def plan(self):
+        """The task's setpoints every T_Ax (a servoarm.setpoints.Plan)."""
+        from .setpoints import Planner
+        spec = self.task.spec
+        return Planner(self.robot, self.task.limits, spec.profile, spec.on_joint_limit).plan(self.task.moves,
+                                                                                             self.task.start)
+
 
 def job_from_dict(data: dict, source: str = "<job>", folder: Path = Path(".")) -> Job:
     """A job from its fields as a mapping (as read from YAML)."""
@@ -187,9 +194,7 @@ def _finite_rows(sim):
 def run_job(job: Job, progress=None) -> RunResult:
     """Plan, simulate and analyse `job`. progress(stage, simulated_s, total_s) is called while
     it simulates and once when it analyses."""
-    from .setpoints import Planner
-    spec = job.task.spec
-    plan = Planner(job.robot, job.task.limits, spec.profile, spec.on_joint_limit).plan(job.task.moves, job.task.start)
+    plan = job.plan()
     total = float(plan.t[-1]) + job.options.settle_time
     error = None
     try:
