@@ -108,7 +108,8 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--output", type=Path, default=HERE / "RESULTS-sweep.md")
     parser.add_argument("--quiet-below", type=float, metavar="LOAD",
-                        help="before each repeat, wait (at most 10 min) for a 1-minute load average below LOAD")
+                        help="before each repeat, wait (at most --max-wait s) for a 1-minute load average below LOAD")
+    parser.add_argument("--max-wait", type=float, default=600, metavar="S")
     parser.add_argument("--smoke", action="store_true", help="8 runs, 1 repeat (checks that it works)")
     args = parser.parse_args()
     if args.smoke:
@@ -125,7 +126,7 @@ def main() -> int:
             client.run(run_one, sweep.runs[0].job, str(sweep.folder), "warm")
             for i in range(args.repeats):
                 if args.quiet_below:
-                    wait_until_quiet(args.quiet_below)
+                    wait_until_quiet(args.quiet_below, args.max_wait)
                 loads.append(os.getloadavg()[0])
                 wall, cpu = serial(sweep)
                 serial_s.append(wall), serial_cpu.append(cpu)
