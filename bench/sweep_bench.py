@@ -51,7 +51,7 @@ def serial(sweep) -> tuple[float, float]:
     """Wall and CPU time [s] of the sweep's runs one after the other in this process."""
     from servoarm.sweep import run_one
     wall, cpu = time.perf_counter(), time.process_time()
-    records = [run_one(run.job, str(sweep.folder), sweep.source) for run in sweep.runs]
+    records = [run_one(sweep.job(run), str(sweep.folder), sweep.source) for run in sweep.runs]
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     failed = [r["error"] for r in records if r["status"] != "ok"]
     assert not failed, failed[0]
@@ -118,12 +118,12 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         sweep = read_sweep(make_sweep(tmp, args.runs))
-        run_one(sweep.runs[0].job, str(sweep.folder), sweep.source)  # imports and caches, as a worker's first run
+        run_one(sweep.job(sweep.runs[0]), str(sweep.folder), sweep.source)  # imports and caches, as a worker's first run
         load_before = os.getloadavg()
         cold = cold_start(sweep, args.workers, tmp / "cold")
         serial_s, serial_cpu, parallel_s, parallel_cpu, loads = [], [], [], [], []
         with dask_client(workers=args.workers) as client:  # the command's own local cluster, kept up
-            client.run(run_one, sweep.runs[0].job, str(sweep.folder), "warm")
+            client.run(run_one, sweep.job(sweep.runs[0]), str(sweep.folder), "warm")
             for i in range(args.repeats):
                 if args.quiet_below:
                     wait_until_quiet(args.quiet_below, args.max_wait)

@@ -56,8 +56,9 @@ def test_grid_zip_and_random_blocks_multiply(tmp_path):
     sweep = read_sweep(write_sweep(tmp_path, vary))
     assert len(sweep.runs) == 3 * 2 * 2 * 3 and len({r.id for r in sweep.runs}) == len(sweep.runs)
     first = sweep.runs[0]
-    assert first.job["controller"]["axes"][0] == {"K_v": 10} and first.job["payload"] == {"mass": 0, "com": [0, 0, 0.1]}
-    assert first.job["controller"]["axes"][2:] == [None] * 4 and JobSpec.model_validate(first.job)
+    job = sweep.job(first)
+    assert job["controller"]["axes"][0] == {"K_v": 10} and job["payload"] == {"mass": 0, "com": [0, 0, 0.1]}
+    assert job["controller"]["axes"][2:] == [None] * 4 and JobSpec.model_validate(job)
     randomised = list(vary[2]["random"]["fields"])
     samples = [{k: r.parameters[k] for k in randomised} for r in sweep.runs[:3]]  # the last block varies fastest
     for s in samples:
@@ -95,8 +96,8 @@ def test_job_file_with_a_task_file_relative_to_the_sweep(tmp_path):
     job = {k: v for k, v in JOB.items() if k != "task"} | {"task_file": "lin.yaml"}
     (tmp_path / "jobs" / "job.yaml").write_text(yaml.safe_dump(job))
     sweep = read_sweep(write_sweep(tmp_path, [{"grid": {"task.limits.path_speed": [250, 500]}}], job="jobs/job.yaml"))
-    assert [r.job["task"]["limits"]["path_speed"] for r in sweep.runs] == [250, 500]
-    assert "task_file" not in sweep.runs[0].job and sweep.folder == (tmp_path / "jobs").resolve()
+    assert [sweep.job(r)["task"]["limits"]["path_speed"] for r in sweep.runs] == [250, 500]
+    assert "task_file" not in sweep.job(sweep.runs[0]) and sweep.folder == (tmp_path / "jobs").resolve()
 
 
 BAD = [

@@ -261,23 +261,30 @@ def block_values(block: BlockSpec) -> list[dict[str, Any]]:
 
 @dataclass(frozen=True)
 class Run:
-    """One run of a sweep: its id (a hash of the whole job it runs), the varied fields' values
-    and the job (as a mapping)."""
+    """One run of a sweep: its id (a hash of the whole job it runs) and the varied fields' values."""
 
     id: str
     parameters: dict
-    job: dict
 
 
 @dataclass
 class Sweep:
     name: str
-    source: str
+    source: str  # the base job's source, for messages
     folder: Path  # the job's folder: its relative paths (robot file, task CSVs) start here
-    fields: list[str]  # the varied field paths, in the file's order
+    base: dict  # the base job as a mapping
+    paths: dict[str, tuple]  # the varied fields, in the file's order: name -> parsed path
     runs: list[Run]
     plot_values: list[str]
     columns: dict[str, str] = field(default_factory=dict)  # parameter column -> "float", "int", "bool" or "string"
+
+    @property
+    def fields(self) -> list[str]:
+        return list(self.paths)
+
+    def job(self, run: Run) -> dict:
+        """The run's job: the base with the run's values in place."""
+        return job_with(self.base, run.parameters, self.paths)
 
 
 def _run_id(job: dict, robot_digest: str) -> str:
@@ -290,8 +297,9 @@ def _inline_task(job: dict, folder: Path) -> dict:
     fields can be varied and the run id covers the task."""
     from .task import FORMAT as TASK_FORMAT, TaskSpec
     path = folder / job["task_file"]
-    task = validate_yaml(TaskSpec, read_text_file(path, "task"), str(path), "task", TASK_FORMAT).model_dump(
-        exclude_unset=True)
+    text = read_text_file(path, "task")
+    validate_yaml(TaskSpec, text, str(path), "task", TASK_FORMAT)
+    task = load_yaml(text, str(path))
     task.pop("format")
     for move in task["moves"]:
         if move.get("csv") is not None:
@@ -370,14 +378,16 @@ def _check_fields(names: list[str], where: _Where) -> dict[str, tuple]:
     return paths
 
 
-def _job_of(base: dict, values: dict, paths: dict, where: _Where) -> dict:
+def job_with(base: dict, values: dict, paths: dict, where=None) -> dict:
+    """A copy of the job mapping `base` with `values` ({field name: value}) placed at `paths`
+    ({field name: parsed path}); where(name) names a field in the error message."""
     from .job import JobSpec
     job = copy.deepcopy(base)
     for name, value in values.items():
         try:
             place(job, paths[name], value, JobSpec)
         except ValueError as exc:
-            raise ServoarmError(f"{where(name)}: {exc}") from None
+            raise ServoarmError(f"{where(name) if where else name}: {exc}") from None
     return job
 
 
@@ -412,12 +422,12 @@ def parse_sweep(text: str, source: str, folder: Path) -> Sweep:
     runs, seen = [], {}
     for combo in itertools.product(*sets):
         values = {k: v for part in combo for k, v in part.items()}
-        job = _job_of(base, values, paths, where)
+        job = job_with(base, values, paths, where)
         try:
             JobSpec.model_validate(job)
         except ValidationError as exc:
             raise ServoarmError(_refusal(exc, values, paths, where)) from None
-        run = Run(_run_id(job, digest), values, job)
+        run = Run(_run_id(job, digest), values)
         if run.id in seen:
             raise ServoarmError(f"{source}: field 'vary': runs {seen[run.id] + 1} and {len(runs) + 1} are the same job "
                                 f"({json.dumps(values)}); give each run once")
@@ -425,7 +435,8 @@ def parse_sweep(text: str, source: str, folder: Path) -> Sweep:
         runs.append(run)
     flat = [flatten(r.parameters[n], n) for r in runs for n in names]
     columns = {c: _column_kind([f.get(c) for f in flat if c in f]) for c in dict.fromkeys(k for f in flat for k in f)}
-    return Sweep(spec.name or Path(source).stem, job_source, job_folder, names, runs, list(spec.plot_values), columns)
+    return Sweep(spec.name or Path(source).stem, job_source, job_folder, base, paths, runs, list(spec.plot_values),
+                 columns)
 
 
 def read_sweep(path) -> Sweep:
@@ -673,7 +684,7 @@ def _run_on(client, todo: list[Run], sweep: Sweep, recorder: _Recorder, batch: O
     folder = str(sweep.folder)
     for i in range(0, len(todo), k):
         runs = todo[i:i + k]
-        future = client.submit(run_batch, [(r.id, r.job) for r in runs], folder, sweep.source, topic,
+        future = client.submit(run_batch, [(r.id, sweep.job(r)) for r in runs], folder, sweep.source, topic,
                                key=f"servoarm-runs-{runs[0].id}-{len(runs)}")
         future.add_done_callback(lambda f, runs=runs: arrived.put(("batch", runs, f)))
     left = -(-len(todo) // k)
