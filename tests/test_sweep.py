@@ -152,6 +152,13 @@ def test_bad_base_job_and_file_fields(tmp_path):
         read_sweep(write_sweep(tmp_path, extra=1))
 
 
+def test_batches_shrink_towards_the_end():
+    from servoarm.sweep import MAX_BATCH, batches
+    sizes = [len(b) for b in batches(list(range(200)), 2)]
+    assert sum(sizes) == 200 and max(sizes) == MAX_BATCH and sizes == sorted(sizes, reverse=True) and sizes[-1] == 1
+    assert [len(b) for b in batches(list(range(7)), 2, size=3)] == [3, 3, 1]
+
+
 def test_a_failing_run_gives_its_error_as_its_record(tmp_path):
     job = copy.deepcopy(JOB)
     job["task"]["moves"][0]["to"] = UNREACHABLE

@@ -594,10 +594,17 @@ def run_batch(runs: list[tuple[str, dict]], folder: str, source: str, topic: Opt
     return records
 
 
-def batch_size(runs: int, workers: int) -> int:
-    """Runs per task: at least eight tasks per worker (so that the last ones spread), at most
-    MAX_BATCH runs (so that Dask's cost per task, some milliseconds, is shared)."""
-    return max(1, min(MAX_BATCH, runs // (8 * max(1, workers))))
+def batches(runs: list, workers: int, size: Optional[int] = None) -> list[list]:
+    """The runs cut into batches (one Dask task each) of `size`, or by default guided: each a
+    half of what is left per worker, at most MAX_BATCH (so that Dask's cost per task, some
+    milliseconds, is shared) and down to single runs at the end (so that the workers finish
+    together)."""
+    out, i = [], 0
+    while i < len(runs):
+        k = size or max(1, min(MAX_BATCH, (len(runs) - i) // (2 * max(1, workers))))
+        out.append(runs[i:i + k])
+        i += k
+    return out
 
 
 @dataclass
@@ -656,7 +663,7 @@ class _Recorder:
 def run_sweep(sweep: Sweep, out, scheduler: Optional[str] = None, workers: Optional[int] = None,
               show_progress: bool = True, on_record=None, batch: Optional[int] = None) -> Outcome:
     """Run the sweep's runs that the folder `out` holds no file of, on Dask (see dask_client),
-    `batch` runs per task (default batch_size), and write each run's record the moment it
+    `batch` runs per task (default: see batches), and write each run's record the moment it
     arrives. on_record(run, record) is called after each file is written (a hook for tests)."""
     from .progress import ProgressBar
     bar = ProgressBar(len(sweep.runs), f"sweep {sweep.name}", "runs", enabled=show_progress)
@@ -680,14 +687,13 @@ def _run_on(client, todo: list[Run], sweep: Sweep, recorder: _Recorder, batch: O
     topic = f"servoarm-sweep-{uuid.uuid4().hex}"
     client.subscribe_topic(topic, lambda event: arrived.put(("event", event[1])))
     workers = sum(w["nthreads"] for w in client.scheduler_info()["workers"].values())
-    k = batch or batch_size(len(todo), workers)
     folder = str(sweep.folder)
-    for i in range(0, len(todo), k):
-        runs = todo[i:i + k]
+    cut = batches(todo, workers, batch)
+    for runs in cut:
         future = client.submit(run_batch, [(r.id, sweep.job(r)) for r in runs], folder, sweep.source, topic,
                                key=f"servoarm-runs-{runs[0].id}-{len(runs)}")
         future.add_done_callback(lambda f, runs=runs: arrived.put(("batch", runs, f)))
-    left = -(-len(todo) // k)
+    left = len(cut)
     try:
         while left:
             try:
