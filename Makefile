@@ -33,15 +33,18 @@ test: install sanitize browser
 	$(PY) -m pytest
 
 # The C++ core's tests under AddressSanitizer (with LeakSanitizer) and UndefinedBehaviorSanitizer,
-# in their own incremental build tree (Debug: Eigen's assertions on as well). GCC's runtimes
-# (libasan, libubsan) come with g++. Any report fails the run: UBSan is compiled not to recover,
-# ASan stops at its first error, and a leak at exit fails it too.
+# in their own incremental build tree: Debug, so that Eigen's and our assertions are on, but at
+# -O1 with line tables only (-g1), which compiles the Pinocchio unit as fast as -O0 -g and runs
+# the tests about six times faster. GCC's runtimes (libasan, libubsan) come with g++ (libgcc-12-dev
+# depends on them). Any report fails the run: UBSan is compiled not to recover, ASan stops at its
+# first error, and LeakSanitizer fails the run on a leak at exit.
 SANITIZE_DIR := build/sanitize
 ASAN_OPTIONS := halt_on_error=1:detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1:strict_init_order=1:strict_string_checks=1
 UBSAN_OPTIONS := halt_on_error=1:print_stacktrace=1
 sanitize: tools
-	$(VENV)/bin/cmake -S . -B $(SANITIZE_DIR) -G Ninja -DCMAKE_MAKE_PROGRAM=$(abspath $(VENV))/bin/ninja \
-	  -DPython_EXECUTABLE=$(abspath $(PY)) -DCMAKE_BUILD_TYPE=Debug -DSERVOARM_BUILD_TESTS=ON -DSERVOARM_SANITIZE=ON
+	$(VENV)/bin/cmake -Wno-dev -S . -B $(SANITIZE_DIR) -G Ninja -DCMAKE_MAKE_PROGRAM=$(abspath $(VENV))/bin/ninja \
+	  -DPython_EXECUTABLE=$(abspath $(PY)) -DCMAKE_BUILD_TYPE=Debug '-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1' \
+	  -DSERVOARM_BUILD_TESTS=ON -DSERVOARM_SANITIZE=ON
 	$(VENV)/bin/cmake --build $(SANITIZE_DIR) --target test_core
 	ASAN_OPTIONS=$(ASAN_OPTIONS) UBSAN_OPTIONS=$(UBSAN_OPTIONS) $(VENV)/bin/ctest --test-dir $(SANITIZE_DIR) --output-on-failure
 
