@@ -25,7 +25,6 @@ Eigen::Matrix3d rot_z(double c, double s) {
     r << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
     return r;
 }
-Eigen::Matrix3d rot_z(double a) { return rot_z(std::cos(a), std::sin(a)); }
 Eigen::Matrix3d rot_x(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
 
 std::string describe(int row, const char* field, double value, const char* needed) {
