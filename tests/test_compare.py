@@ -120,3 +120,13 @@ def test_a_folder_that_is_no_result(tmp_path):
     (tmp_path / "m.csv").write_text("t_s,x_m,y_m,z_m\n0,1,0,1\n1,1,0,1\n")
     proc = servoarm_cli("compare", tmp_path, tmp_path / "m.csv", "--out", tmp_path / "cmp")
     assert proc.returncode == 2 and "not a servoarm result folder" in proc.stderr
+
+
+def test_a_measurement_from_python_is_checked(result):
+    from servoarm.compare import Measurement, compare, read_result
+    from servoarm.errors import ServoarmError
+    sim = read_result(result[0])
+    with pytest.raises(ServoarmError, match="measurement position: shape"):
+        compare(sim, Measurement(np.array([0.0, 1.0]), position=np.array([[0, 0, np.nan], [0, 0, 0]])))
+    with pytest.raises(ServoarmError, match="measurement t: needs at least two finite times"):
+        compare(sim, Measurement(np.array([1.0, 0.0]), joints=np.zeros((2, 6))))

@@ -183,9 +183,24 @@ def _axis_stats(d: np.ndarray, scale: float, names) -> dict:
             "rms": {n: float(np.sqrt(np.mean(d[:, i] ** 2)) * scale) for i, n in enumerate(names)}}
 
 
+def _check_measurement(meas: Measurement) -> None:
+    """A Measurement built in Python gets the checks a measured CSV gets."""
+    t = np.asarray(meas.t, float)
+    if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ServoarmError("measurement t: needs at least two finite times [s] that increase")
+    for name, shape in (("position", (3,)), ("rotation", (3, 3)), ("joints", (6,)), ("motor_torque", (6,))):
+        x = getattr(meas, name)
+        if x is None:
+            continue
+        x = np.asarray(x, float)
+        if x.shape != (len(t), *shape) or not np.all(np.isfinite(x)):
+            raise ServoarmError(f"measurement {name}: shape {x.shape}, {(len(t), *shape)} of finite values needed")
+
+
 def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -> tuple[dict, dict]:
     """The comparison (JSON-ready summary) and its per-sample columns. offset [s]: added to the
     measured times (None: found by aligning the motion onsets)."""
+    _check_measurement(meas)
     how = "given"
     if offset is None:
         offset, how = time_offset(sim, meas)
