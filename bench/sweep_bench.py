@@ -165,7 +165,8 @@ The cluster time includes the scheduler, the client and the writing of one Parqu
 all of which share the two cores with the two workers. The wall-time efficiency needs the machine
 to itself: work from elsewhere takes cores from the two workers but less from the one serial
 process. The CPU-time ratio is hardly touched by that and bounds what the wall-time efficiency
-can reach on an idle machine.
+can reach on an idle machine. The load averages count this benchmark's own processes too (about 1
+while it runs).
 """
     args.output.write_text(text)
     print(text)
