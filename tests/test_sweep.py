@@ -41,7 +41,8 @@ def write_sweep(folder, vary=VARY, job=JOB, name="sweep.yaml", **extra):
 
 def records(out, sweep):
     """The recorded runs as {run id: row} without the wall time (which is no result)."""
-    return {r["run_id"]: {k: v for k, v in r.items() if k != "wall_time_s"} for r in RunStore(out, sweep).read().to_pylist()}
+    rows = RunStore(out, sweep).read().to_pylist()
+    return {r["run_id"]: {k: v for k, v in r.items() if k != "wall_time_s"} for r in rows}
 
 
 # ----------------------------------------------------------------------------- variations, paths
@@ -52,7 +53,8 @@ def test_grid_zip_and_random_blocks_multiply(tmp_path):
             {"random": {"seed": 7, "samples": 3, "fields": {
                 "controller.axes[1].K_v": {"log_uniform": [5, 50]},
                 "task.start.pose": {"uniform": [[1390, -10, 1340, 0, 90, 0], [1400, 10, 1350, 0, 90, 0]]},
-                "simulation.substeps": {"integers": [1, 3]}, "controller.preset": {"choice": ["paper", "consistent"]}}}}]
+                "simulation.substeps": {"integers": [1, 3]},
+                "controller.preset": {"choice": ["paper", "consistent"]}}}}]
     sweep = read_sweep(write_sweep(tmp_path, vary))
     assert len(sweep.runs) == 3 * 2 * 2 * 3 and len({r.id for r in sweep.runs}) == len(sweep.runs)
     first = sweep.runs[0]

@@ -458,7 +458,8 @@ def summary_values(summary: dict) -> dict:
     settling = [m["end"]["settling_time_s"] for m in moves]
     return {"duration_s": summary["duration_s"],
             **{f"{kind}_deviation_{a}_mm": tcp[f"{kind}_deviation_mm"][a] for kind in ("max", "rms") for a in "xyz"},
-            **{k: tcp[k] for k in ("max_distance_mm", "max_orientation_deviation_deg", "rms_orientation_deviation_deg")},
+            **{k: tcp[k] for k in ("max_distance_mm", "max_orientation_deviation_deg",
+                                   "rms_orientation_deviation_deg")},
             "peak_start_deviation_mm": max(m["start"]["peak_deviation_mm"] for m in moves),
             "max_overshoot_mm": max(m["end"]["overshoot_mm"] for m in moves),
             "max_settling_time_s": None if None in settling else max(settling),
@@ -811,8 +812,7 @@ def summary_text(sweep: Sweep, table, limit: int = 10) -> str:
     lines = ["  ".join(h.rjust(w) for h, w in zip(head, width))]
     lines += ["  ".join(c.rjust(w) for c, w in zip(row, width)) for row in cells]
     failed = [r for r in rows if r["status"] == "failed"]
-    lines += [f"failed {r['run_id']}: {json.dumps(json.loads(r['parameters']))}: {(r['error'] or '').splitlines()[0] if r['error'] else ''}"
-              for r in failed[:limit]]
+    lines += [f"failed {r['run_id']}: {r['parameters']}: {(r['error'] or '-').splitlines()[0]}" for r in failed[:limit]]
     if len(failed) > limit:
         lines.append(f"... and {len(failed) - limit} more failed runs (summary.csv has them all)")
     return "\n".join(lines)
