@@ -280,3 +280,15 @@ def test_a_new_run_replaces_every_file_of_the_old_one(job_result, tmp_path):
                                                    "output: {formats: [csv], plots: false, report: false}"))
     assert servoarm_cli("run", tmp_path / "job.yaml", "--out", out, "--quiet").returncode == 0
     assert {p.name for p in out.iterdir()} == {"timeseries.csv", "setpoints.csv", "summary.json"}
+
+
+def test_a_robot_passed_in_gets_the_jobs_payload_or_its_files(nj130):
+    from servoarm.job import JobSpec, Job
+    base = {"format": "servoarm-job/1", "robot": "comau-nj130",
+            "task": {"angle_set": "paper", "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
+                     "moves": [{"type": "ptp", "joints": [0, 0, 0.3, 0, -0.3, 0]}]}}
+    empty = nj130.dynamics.motor_holding_torque(np.zeros(6))
+    Job(JobSpec.model_validate({**base, "payload": {"mass": 50.0}}), robot=nj130)
+    assert not np.allclose(nj130.dynamics.motor_holding_torque(np.zeros(6)), empty)
+    Job(JobSpec.model_validate(base), robot=nj130)  # no payload in the job: the robot file's (none)
+    assert np.array_equal(nj130.dynamics.motor_holding_torque(np.zeros(6)), empty)

@@ -15,7 +15,7 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
-def _replace_from_temporary(path, write) -> None:
+def replace_from_temporary(path, write) -> None:
     """Call write(temporary path) for a file beside `path`, then rename it to `path`; an
     OSError on the way becomes one message naming `path`, and no temporary file is left."""
     path = Path(path)
@@ -37,7 +37,7 @@ def _replace_from_temporary(path, write) -> None:
 
 def write_text_atomically(path, text: str) -> None:
     """Write `text` (UTF-8) to `path` through a temporary file beside it and a rename."""
-    _replace_from_temporary(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    replace_from_temporary(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
 
 def write_table(columns: dict, csv_path=None, parquet_path=None) -> None:
@@ -48,14 +48,14 @@ def write_table(columns: dict, csv_path=None, parquet_path=None) -> None:
 
     table = pa.table({name: np.asarray(values) for name, values in columns.items()})
     if csv_path is not None:
-        _replace_from_temporary(csv_path, lambda tmp: pacsv.write_csv(table, tmp))
+        replace_from_temporary(csv_path, lambda tmp: pacsv.write_csv(table, tmp))
     if parquet_path is not None:
-        _replace_from_temporary(parquet_path, lambda tmp: pq.write_table(table, tmp))
+        replace_from_temporary(parquet_path, lambda tmp: pq.write_table(table, tmp))
 
 
 def save_figure(figure, path, dpi: int = 100) -> None:
     """Save a matplotlib figure as PNG, atomically."""
-    _replace_from_temporary(path, lambda tmp: figure.savefig(tmp, dpi=dpi, format="png"))
+    replace_from_temporary(path, lambda tmp: figure.savefig(tmp, dpi=dpi, format="png"))
 
 
 def output_folder(path, what: str = "--out") -> Path:

@@ -24,7 +24,7 @@ from . import analysis
 from .errors import ServoarmError
 from .files import json_text, output_folder, write_table, write_text_atomically
 from .robot import Robot
-from .robotfile import BodySpec, NonNegative, Positive, _Strict, read_text_file, validate_yaml
+from .robotfile import BodySpec, NonNegative, Positive, _Strict, read_text_file, validate_mapping, validate_yaml
 from .simulate import SimulationDiverged, SimulationOptions, simulate
 from .task import Task, TaskBody, Values6, plan_columns, read_task
 from .tuning import AxisTuning, tune_robot
@@ -122,12 +122,15 @@ class Job:
     """A loaded job: robot (with the job's payload), controllers, task and simulation options."""
 
     def __init__(self, spec: JobSpec, source: str = "<job>", folder: Path = Path("."), robot: Robot | None = None):
-        """robot: an already loaded robot to use instead of loading spec.robot."""
+        """robot: an already loaded robot to use instead of loading spec.robot (it gets the
+        job's payload)."""
         from .dynamics import Body
         self.spec, self.source, self.name = spec, source, spec.name or Path(source).stem
         self.robot = robot if robot is not None else _load_robot(spec.robot, folder, source)
-        if spec.payload is not None:
-            self.robot.dynamics.set_payload(Body.from_spec(spec.payload))
+        # The job's payload, else the robot file's (a robot given may carry another job's).
+        dynamics = self.robot.require_dynamics()
+        payload = spec.payload if spec.payload is not None else dynamics.spec.payload
+        dynamics.set_payload(None if payload is None else Body.from_spec(payload))
         if spec.task is not None:
             self.task = Task(spec.task, self.robot, f"{source}: task", folder)
         else:
@@ -151,13 +154,7 @@ class Job:
 
 def job_from_dict(data: dict, source: str = "<job>", folder: Path = Path(".")) -> Job:
     """A job from its fields as a mapping (as read from YAML)."""
-    from pydantic import ValidationError
-    from .robotfile import _describe
-    try:
-        spec = JobSpec.model_validate(data)
-    except ValidationError as exc:
-        raise ServoarmError("\n".join(_describe(e, source, {}) for e in exc.errors())) from None
-    return Job(spec, source, folder)
+    return Job(validate_mapping(JobSpec, data, source), source, folder)
 
 
 def read_job(path) -> Job:

@@ -333,7 +333,7 @@ def load_yaml(text: str, source: str):
         raise ServoarmError(f"{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
 
 
-def _line_numbers(text: str) -> dict[tuple, int]:
+def yaml_line_numbers(text: str) -> dict[tuple, int]:
     """Map each key path of a YAML document to its 1-based line."""
     lines: dict[tuple, int] = {}
 
@@ -356,7 +356,7 @@ def _line_numbers(text: str) -> dict[tuple, int]:
     return lines
 
 
-def _describe(error: dict, source: str, lines: dict[tuple, int]) -> str:
+def describe_error(error: dict, source: str, lines: dict[tuple, int]) -> str:
     loc = tuple(p for p in error["loc"] if not (isinstance(p, str) and p.startswith("function-")))
     field = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in loc).replace(".[", "[") or "(top level)"
     line = next((lines[loc[:n]] for n in range(len(loc), -1, -1) if loc[:n] in lines), None)
@@ -371,16 +371,22 @@ def _describe(error: dict, source: str, lines: dict[tuple, int]) -> str:
     return f"{where}: field '{field}'{shown}: {msg}"
 
 
+def validate_mapping(model, data, source: str, text: str | None = None):
+    """`data` (as read from YAML) as `model` (a pydantic model); errors name `source`, the
+    field and, given the YAML `text`, the line."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        lines = yaml_line_numbers(text) if text is not None else {}
+        raise ServoarmError("\n".join(describe_error(e, source, lines) for e in exc.errors())) from None
+
+
 def validate_yaml(model, text: str, source: str, kind: str, format_: str):
     """The YAML text as `model` (a pydantic model); errors name `source`, the line and the field."""
     data = load_yaml(text, source)
     if not isinstance(data, dict):
         raise ServoarmError(f"{source}: a {kind} file must be a YAML mapping with 'format: {format_}'")
-    try:
-        return model.model_validate(data)
-    except ValidationError as exc:
-        lines = _line_numbers(text)
-        raise ServoarmError("\n".join(_describe(e, source, lines) for e in exc.errors())) from None
+    return validate_mapping(model, data, source, text)
 
 
 def read_text_file(path, kind: str) -> str:

@@ -39,7 +39,8 @@ from pydantic import BaseModel, Field, FiniteFloat, ValidationError, model_valid
 from pydantic.fields import FieldInfo
 
 from .errors import ServoarmError
-from .robotfile import _describe, _line_numbers, _Strict, load_yaml, read_text_file, validate_yaml
+from .robotfile import (_Strict, describe_error, load_yaml, read_text_file, validate_mapping, validate_yaml,
+                        yaml_line_numbers)
 
 FORMAT = "servoarm-sweep/1"
 MAX_RUNS = 1_000_000
@@ -318,10 +319,7 @@ def _base_job(spec: SweepSpec, source: str, folder: Path) -> tuple[dict, str, Pa
         data, job_source, job_folder = load_yaml(text, str(path)), str(path), path.parent
     else:
         job_source, job_folder, data = f"{source}: job", folder, spec.job
-        try:
-            job_spec = JobSpec.model_validate(data)
-        except ValidationError as exc:
-            raise ServoarmError("\n".join(_describe(e, job_source, {}) for e in exc.errors())) from None
+        job_spec = validate_mapping(JobSpec, data, job_source)
     Job(job_spec, job_source, job_folder)
     if data.get("task_file") is not None:
         data = _inline_task(data, job_folder)
@@ -349,7 +347,7 @@ class _Where:
     """Line numbers of a sweep file's fields, for messages 'FILE:LINE: field ...'."""
 
     def __init__(self, text: str, source: str, spec: SweepSpec):
-        self.lines, self.source = _line_numbers(text), source
+        self.lines, self.source = yaml_line_numbers(text), source
         self.blocks = {name: (i, kind) for i, b in enumerate(spec.vary)
                        for kind in ("grid", "zip", "random") if getattr(b, kind) is not None
                        for name in (getattr(b, kind) if kind != "random" else b.random.fields)}
@@ -397,7 +395,7 @@ def _refusal(exc: ValidationError, values: dict, paths: dict, where: _Where) -> 
     for e in exc.errors():
         loc = tuple(str(p) for p in e["loc"] if not str(p).startswith("function-"))
         name = next((n for n, p in paths.items() if p[:len(loc)] == loc or loc[:len(p)] == p), None)
-        why = _describe(e, "the job", {}).removeprefix("the job: ")
+        why = describe_error(e, "the job", {}).removeprefix("the job: ")
         if name is None:
             lines.append(f"the job with {json.dumps(values)}: {why}")
         else:
@@ -523,9 +521,9 @@ class RunStore:
     def write(self, run: Run, record: dict) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
-        from .files import _replace_from_temporary
+        from .files import replace_from_temporary
         table = pa.Table.from_pylist([self._row(run, record)], schema=self.schema)
-        _replace_from_temporary(self.path(run.id), lambda tmp: pq.write_table(table, tmp))
+        replace_from_temporary(self.path(run.id), lambda tmp: pq.write_table(table, tmp))
 
     def read(self):
         """The sweep's runs that have a file, in the sweep's order, as a pyarrow Table (parameter
