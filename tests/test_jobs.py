@@ -292,3 +292,24 @@ def test_a_robot_passed_in_gets_the_jobs_payload_or_its_files(nj130):
     assert not np.allclose(nj130.dynamics.motor_holding_torque(np.zeros(6)), empty)
     Job(JobSpec.model_validate(base), robot=nj130)  # no payload in the job: the robot file's (none)
     assert np.array_equal(nj130.dynamics.motor_holding_torque(np.zeros(6)), empty)
+
+
+def test_a_move_that_does_not_move_and_a_run_that_stops_early(nj130):
+    from servoarm.analysis import move_transients
+    from servoarm.job import job_from_dict, run_job
+    job = job_from_dict({"format": "servoarm-job/1", "robot": "comau-nj130",
+                         "task": {"angle_set": "paper", "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
+                                  "moves": [{"type": "ptp", "joints": [0, 0, 0.35, 0, -0.35, 0], "dwell": 0.1},
+                                            {"type": "ptp", "joints": [0.1, 0, 0.35, 0, -0.35, 0]}]},
+                         "simulation": {"settle_time": 0.1}})
+    r = run_job(job)
+    still, moved = r.summary["moves"]
+    assert still["start_s"] == still["end_s"] == 0.0 and still["end"]["overshoot_mm"] == 0.0
+    assert moved["start_s"] == pytest.approx(0.1) and moved["end"]["settling_time_s"] is not None
+    # The log of a run that stopped during the first move: the second is left out, nothing fails.
+    import dataclasses
+    n = int(np.searchsorted(r.sim.t, 0.05))
+    cut = dataclasses.replace(r.sim, **{f.name: getattr(r.sim, f.name)[:n] for f in dataclasses.fields(r.sim)
+                                        if f.name != "tuning"})
+    from servoarm.analysis import tracks
+    assert [m["move"] for m in move_transients(r.plan, cut, tracks(nj130, r.plan, cut), 5e-5)] == [1]

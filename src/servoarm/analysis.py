@@ -94,6 +94,12 @@ def deviation_summary(tr: Tracks) -> dict:
             "rms_orientation_deviation_deg": float(np.sqrt(np.mean(turn ** 2)))}
 
 
+def _within(t: np.ndarray, start: float, end: float) -> np.ndarray:
+    """Samples of t in [start, end] [s], with 1 ns to spare: the log's times (k T_Ai) and the
+    plan's (k T_Ax) may differ by rounding."""
+    return (t >= start - 1e-9) & (t <= end + 1e-9)
+
+
 def _settling_time(t: np.ndarray, distance: np.ndarray, band: float, t_from: float):
     """Time after t_from [s] from which `distance` stays within `band`; None if it does not
     within the samples given."""
@@ -105,58 +111,68 @@ def _settling_time(t: np.ndarray, distance: np.ndarray, band: float, t_from: flo
     return float(t[outside[-1] + 1] - t_from)
 
 
+def _move_start(plan, sim, tr: Tracks, k: np.ndarray, t_end: float, band: float) -> dict:
+    """The start of the move whose plan samples are `k`: the actual TCP's delay, its largest
+    deviation while the target speeds up (until its path speed first peaks), the joints' speed
+    overshoot, and the time until the joint speeds follow their targets (within SPEED_BAND of
+    the largest target speed, through the first half of the move)."""
+    t0 = float(plan.t[k[0]])
+    k_peak = int(k[0] + np.argmax(np.abs(plan.s_dot[k])))
+    speeding_up = _within(tr.t, t0, float(plan.t[k_peak]))
+    p_start = plan.pose[k[0], :3, 3]
+    onset = [tr.t[_within(tr.t, t0, np.inf) & (np.linalg.norm(T[:, :3, 3] - p_start, axis=1) > band)]
+             for T in (tr.target, tr.actual)]
+    during = _within(tr.t, t0, t_end)
+    peak_target = np.abs(tr.qd_target[during]).max(axis=0)
+    peak_actual = np.abs(sim.v[during]).max(axis=0)
+    first_half = _within(tr.t, t0, (t0 + t_end) / 2)
+    speed_error = np.abs(sim.v[first_half] - tr.qd_target[first_half]).max(axis=1)
+    return {"delay_s": float(onset[1][0] - onset[0][0]) if len(onset[0]) and len(onset[1]) else None,
+            "peak_deviation_mm": float(np.linalg.norm(tr.deviation[speeding_up], axis=1).max() * 1e3),
+            "joint_speed_overshoot": [float(max(0.0, a / p - 1.0)) if p > 1e-6 else None
+                                      for a, p in zip(peak_actual, peak_target)],
+            "settling_time_s": (_settling_time(tr.t[first_half], speed_error, SPEED_BAND * peak_target.max(), t0)
+                                if peak_target.max() > 1e-6 else 0.0)}
+
+
+def _move_end(plan, sim, tr: Tracks, k: np.ndarray, k_end: int, t_next: float, band: float) -> dict:
+    """The end of the move whose plan samples are `k` and whose target stops at sample k_end:
+    from then until the next move, how far the TCP overshoots the end point along the last
+    direction of motion, how long until it stays within `band` [m], each joint's overshoot
+    beyond its end angle."""
+    t_end = float(plan.t[k_end])
+    after = _within(tr.t, t_end, t_next - 2e-9)
+    if not after.any():
+        return {"overshoot_mm": 0.0, "settling_time_s": None, "joint_overshoot_rad": [0.0] * 6}
+    p_end = plan.pose[k_end, :3, 3]
+    err = tr.actual[after, :3, 3] - p_end
+    direction = p_end - plan.pose[max(k_end - 1, 0), :3, 3]
+    norm = np.linalg.norm(direction)
+    along = err @ (direction / norm) if norm > 1e-12 else np.linalg.norm(err, axis=1)
+    beyond = np.sign(plan.q[k_end] - plan.q[k[0]]) * (sim.q[after] - plan.q[k_end])
+    return {"overshoot_mm": float(max(0.0, along.max()) * 1e3),
+            "settling_time_s": _settling_time(tr.t[after], np.linalg.norm(err, axis=1), band, t_end),
+            "joint_overshoot_rad": [float(max(0.0, b)) for b in beyond.max(axis=0)]}
+
+
 def move_transients(plan, sim, tr: Tracks, band: float) -> list[dict]:
-    """Per move, the start (the actual TCP's delay and its largest deviation while the target
-    speeds up, the joints' speed overshoot, the time until the speeds follow) and the end (how far the TCP overshoots the end
-    point along the last direction of motion, how long until it stays within `band` [m], each
-    joint's overshoot beyond its end angle)."""
+    """Per move: when it starts and when its target stops [s], and the transients at its start
+    and end (_move_start, _move_end). Moves after the end of the log (of a run that stopped
+    early) are left out."""
     out = []
     moves = np.unique(plan.move)
     for number, m in enumerate(moves):
         k = np.nonzero(plan.move == m)[0]
+        t0 = float(plan.t[k[0]]) + 0.0  # + 0.0: no -0.0 in the summary
+        if t0 > tr.t[-1]:
+            break
         moving = k[np.abs(plan.s_dot[k]) > 1e-12]
-        k_end = int(moving[-1]) + 1 if len(moving) else int(k[0])
-        k_end = min(k_end, len(plan.t) - 1)
-        t0, t_end = float(plan.t[k[0]]) + 0.0, float(plan.t[k_end])  # + 0.0: no -0.0
+        k_end = min(int(moving[-1]) + 1 if len(moving) else int(k[0]), len(plan.t) - 1)
+        t_end = float(plan.t[k_end]) + 0.0
         t_next = float(plan.t[np.nonzero(plan.move == moves[number + 1])[0][0]]) if number + 1 < len(moves) else np.inf
-        # Start: until the target's path speed first peaks.
-        k_peak = int(k[0] + np.argmax(np.abs(plan.s_dot[k])))
-        start = (tr.t >= t0) & (tr.t <= max(float(plan.t[k_peak]), t0))
-        p_start = plan.pose[k[0], :3, 3]
-        onset = [tr.t[(tr.t >= t0) & (np.linalg.norm(T[:, :3, 3] - p_start, axis=1) > band)]
-                 for T in (tr.target, tr.actual)]
-        delay = float(onset[1][0] - onset[0][0]) if len(onset[0]) and len(onset[1]) else None
-        during = (tr.t >= t0) & (tr.t <= t_end)
-        peak_target = np.abs(tr.qd_target[during]).max(axis=0)
-        peak_actual = np.abs(sim.v[during]).max(axis=0)
-        # Settled at the start: the joint speeds follow their targets to 2 % of the largest
-        # target speed, from then on through the first half of the move.
-        first_half = (tr.t >= t0) & (tr.t <= (t0 + t_end) / 2)
-        speed_error = np.abs(sim.v[first_half] - tr.qd_target[first_half]).max(axis=1)
-        start_settling = (_settling_time(tr.t[first_half], speed_error, SPEED_BAND * peak_target.max(), t0)
-                          if first_half.any() and peak_target.max() > 1e-6 else 0.0)
-        speed_overshoot = [float(max(0.0, a / p - 1.0)) if p > 1e-6 else None for a, p in zip(peak_actual, peak_target)]
-        # End: from the target's stop to the next move.
-        after = (tr.t >= t_end) & (tr.t < t_next)
-        p_end = plan.pose[k_end, :3, 3]
-        err = tr.actual[after, :3, 3] - p_end
-        direction = p_end - plan.pose[max(k_end - 1, 0), :3, 3]
-        norm = np.linalg.norm(direction)
-        along = err @ (direction / norm) if norm > 1e-12 else np.linalg.norm(err, axis=1)
-        q_move = plan.q[k_end] - plan.q[k[0]]
-        beyond = np.sign(q_move) * (sim.q[after] - plan.q[k_end])
-        out.append({
-            "move": int(m) + 1, "start_s": t0, "end_s": t_end,
-            "start": {"delay_s": delay,
-                      "peak_deviation_mm": float(np.linalg.norm(tr.deviation[start], axis=1).max() * 1e3)
-                      if start.any() else 0.0,
-                      "joint_speed_overshoot": speed_overshoot, "settling_time_s": start_settling},
-            "end": {"overshoot_mm": float(max(0.0, along.max()) * 1e3) if len(along) else 0.0,
-                    "settling_time_s": _settling_time(tr.t[after], np.linalg.norm(err, axis=1), band, t_end)
-                    if len(err) else None,
-                    "joint_overshoot_rad": [float(max(0.0, b)) for b in beyond.max(axis=0)] if len(beyond) else
-                    [0.0] * 6},
-        })
+        out.append({"move": int(m) + 1, "start_s": t0, "end_s": t_end,
+                    "start": _move_start(plan, sim, tr, k, t_end, band),
+                    "end": _move_end(plan, sim, tr, k, k_end, t_next, band)})
     return out
 
 
