@@ -313,3 +313,26 @@ def test_a_move_that_does_not_move_and_a_run_that_stops_early(nj130):
                                         if f.name != "tuning"})
     from servoarm.analysis import tracks
     assert [m["move"] for m in move_transients(r.plan, cut, tracks(nj130, r.plan, cut), 5e-5)] == [1]
+
+
+def test_a_diverged_run_keeps_its_log_and_exits_2(tmp_path, monkeypatch, capsys):
+    import dataclasses
+    import servoarm.job
+    from servoarm.simulate import SimulationDiverged, simulate
+
+    def diverging(*args, **kwargs):  # the real run, cut at 0.3 s with a NaN row as the core leaves it
+        r = simulate(*args, **kwargs)
+        n = int(np.searchsorted(r.t, 0.3))
+        cut = dataclasses.replace(r, **{f.name: getattr(r, f.name)[:n].copy() for f in dataclasses.fields(r)
+                                        if f.name != "tuning"})
+        cut.q[-1, 2] = np.nan
+        raise SimulationDiverged("the simulation diverged at t = 0.3 s on axis 3", cut)
+
+    monkeypatch.setattr(servoarm.job, "simulate", diverging)
+    (tmp_path / "job.yaml").write_text(JOB)
+    assert main(["run", str(tmp_path / "job.yaml"), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    assert "diverged at t = 0.3 s on axis 3; the log up to then is in" in capsys.readouterr().err
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    c = columns(tmp_path / "out" / "timeseries.parquet")
+    assert s["error"].startswith("the simulation diverged") and c["t_s"][-1] < 0.3
+    assert all(np.all(np.isfinite(v)) for v in c.values())  # up to the last finite sample
