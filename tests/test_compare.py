@@ -126,7 +126,7 @@ def test_a_measurement_from_python_is_checked(result):
     from servoarm.compare import Measurement, compare, read_result
     from servoarm.errors import ServoarmError
     sim = read_result(result[0])
-    with pytest.raises(ServoarmError, match="measurement position: shape"):
+    with pytest.raises(ServoarmError, match="measurement: position has shape"):
         compare(sim, Measurement(np.array([0.0, 1.0]), position=np.array([[0, 0, np.nan], [0, 0, 0]])))
-    with pytest.raises(ServoarmError, match="measurement t: needs at least two finite times"):
+    with pytest.raises(ServoarmError, match="measurement: t needs at least two finite times"):
         compare(sim, Measurement(np.array([1.0, 0.0]), joints=np.zeros((2, 6))))

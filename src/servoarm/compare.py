@@ -29,7 +29,7 @@ from .poses import rotation_angle, rotation_from_angles
 
 ONSET_LENGTH = 1e-3  # m: the TCP has started to move once it is this far from where it began
 ONSET_ANGLE = 1e-3   # rad, the same for the joints
-GROUPS = ("tcp position", "tcp orientation", "joints", "controller joints", "motor torques")
+COMPARISON_FILES = ("compare.json", "comparison.csv", "comparison.png")
 _ALLOWED = ("t_s, x_m|x_mm, y_.., z_.., a_rad|a_deg, b_.., c_.., q1_rad|q1_deg .. q6_.., "
             "controller_q1_rad|controller_q1_deg .. controller_q6_.., motor_torque1_Nm .. motor_torque6_Nm")
 
@@ -56,8 +56,9 @@ def _group(cols: dict, names: list[str], what: str, path) -> Optional[np.ndarray
     return np.stack([cols[n] for n in names], axis=1)
 
 
-def read_measurement(path, angle_set: str, robot) -> Measurement:
-    """A measured CSV (see the module text); controller joints are mapped to DH by `robot`."""
+def read_measurement(path, angle_set: str, robot_loader) -> Measurement:
+    """A measured CSV (see the module text). Controller joints are mapped to DH by the robot
+    that robot_loader() returns (called only if the file has them)."""
     units = {"t": TIME, **{n: LENGTH for n in "xyz"}, **{n: ANGLE for n in "abc"},
              **{f"q{j}": ANGLE for j in range(1, 7)}, **{f"controller_q{j}": ANGLE for j in range(1, 7)},
              **{f"motor_torque{j}": TORQUE for j in range(1, 7)}}
@@ -72,13 +73,37 @@ def read_measurement(path, angle_set: str, robot) -> Measurement:
         raise ServoarmError(f"{path}: give DH joints (q1..) or controller joints (controller_q1..), not both")
     m = Measurement(cols["t"], _group(cols, list("xyz"), "position (x, y, z)", path),
                     None if angles is None else rotation_from_angles(angles, angle_set),
-                    joints if controller is None else robot.dh_from_controller(controller),
+                    joints if controller is None else robot_loader().dh_from_controller(controller),
                     _group(cols, [f"motor_torque{j}" for j in range(1, 7)], "motor torque", path))
-    if m.position is None and m.joints is None and m.motor_torque is None:
-        raise ServoarmError(f"{path}: no TCP position, joint or motor torque columns; allowed: {_ALLOWED}")
-    if m.rotation is not None and m.position is None:
-        raise ServoarmError(f"{path}: an orientation (a, b, c) needs the TCP position (x, y, z) too")
-    return m
+    return checked_measurement(m, str(path))
+
+
+def checked_measurement(meas: Measurement, source: str = "measurement") -> Measurement:
+    """`meas` with float arrays, after the checks every measurement gets (from a CSV or built
+    in Python): increasing finite times, finite values of the right shapes, proper rotations,
+    an orientation only with a position, and something to compare."""
+    from .poses import check_rotation
+    t = np.asarray(meas.t, dtype=float)
+    if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ServoarmError(f"{source}: t needs at least two finite times [s] that increase")
+    arrays = {}
+    for name, shape in (("position", (3,)), ("rotation", (3, 3)), ("joints", (6,)), ("motor_torque", (6,))):
+        x = getattr(meas, name)
+        if x is not None:
+            try:
+                x = np.asarray(x, dtype=float)
+            except (TypeError, ValueError):
+                raise ServoarmError(f"{source}: {name} is not an array of numbers") from None
+            if x.shape != (len(t), *shape) or not np.all(np.isfinite(x)):
+                raise ServoarmError(f"{source}: {name} has shape {x.shape}; {(len(t), *shape)} finite values needed")
+        arrays[name] = x
+    if arrays["rotation"] is not None:
+        check_rotation(arrays["rotation"], f"{source}: orientation")
+        if arrays["position"] is None:
+            raise ServoarmError(f"{source}: an orientation (a, b, c) needs the TCP position (x, y, z) too")
+    if arrays["position"] is None and arrays["joints"] is None and arrays["motor_torque"] is None:
+        raise ServoarmError(f"{source}: no TCP position, joints or motor torques to compare; allowed: {_ALLOWED}")
+    return Measurement(t, **arrays)
 
 
 @dataclass
@@ -92,7 +117,26 @@ class Simulated:
     joints: np.ndarray
     motor_torque: np.ndarray
     angle_set: str
-    robot: str
+    robot_file: Optional[str]
+    robot_file_sha256: Optional[str]
+    error: Optional[str]
+
+    def load_robot(self):
+        """The run's robot, from its file, which must not have changed since the run."""
+        import hashlib
+        from .robot import Robot
+        if self.robot_file is None:
+            raise ServoarmError("the run's robot was built in Python, not read from a file; controller joints "
+                                "need its file")
+        try:
+            data = Path(self.robot_file).read_bytes()
+        except OSError as exc:
+            raise ServoarmError(f"the run's robot file {self.robot_file} cannot be read ({exc.strerror}); "
+                                "controller joints need it") from None
+        if hashlib.sha256(data).hexdigest() != self.robot_file_sha256:
+            raise ServoarmError(f"the run's robot file {self.robot_file} has changed since the run; "
+                                "run the job again to compare controller joints")
+        return Robot.from_file(self.robot_file)
 
 
 def read_result(folder) -> Simulated:
@@ -103,7 +147,7 @@ def read_result(folder) -> Simulated:
     folder = Path(folder)
     try:
         summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
-        angle_set, robot = summary["angle_set"], summary["robot"]
+        angle_set, robot_file, sha = summary["angle_set"], summary["robot_file"], summary["robot_file_sha256"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ServoarmError(f"{folder}: not a servoarm result folder (summary.json: {exc})") from None
     try:
@@ -119,7 +163,8 @@ def read_result(folder) -> Simulated:
         t = col["t_s"]
     except (OSError, KeyError, ValueError) as exc:
         raise ServoarmError(f"{folder}: the time series of the run cannot be read ({exc})") from None
-    return Simulated(t, position, rotation_from_angles(angles, angle_set), joints, torque, angle_set, robot)
+    return Simulated(t, position, rotation_from_angles(angles, angle_set), joints, torque, angle_set, robot_file, sha,
+                     summary.get("error"))
 
 
 def onset(t: np.ndarray, values: np.ndarray, threshold: float) -> Optional[float]:
@@ -183,24 +228,10 @@ def _axis_stats(d: np.ndarray, scale: float, names) -> dict:
             "rms": {n: float(np.sqrt(np.mean(d[:, i] ** 2)) * scale) for i, n in enumerate(names)}}
 
 
-def _check_measurement(meas: Measurement) -> None:
-    """A Measurement built in Python gets the checks a measured CSV gets."""
-    t = np.asarray(meas.t, float)
-    if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-        raise ServoarmError("measurement t: needs at least two finite times [s] that increase")
-    for name, shape in (("position", (3,)), ("rotation", (3, 3)), ("joints", (6,)), ("motor_torque", (6,))):
-        x = getattr(meas, name)
-        if x is None:
-            continue
-        x = np.asarray(x, float)
-        if x.shape != (len(t), *shape) or not np.all(np.isfinite(x)):
-            raise ServoarmError(f"measurement {name}: shape {x.shape}, {(len(t), *shape)} of finite values needed")
-
-
 def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -> tuple[dict, dict]:
     """The comparison (JSON-ready summary) and its per-sample columns. offset [s]: added to the
     measured times (None: found by aligning the motion onsets)."""
-    _check_measurement(meas)
+    meas = checked_measurement(meas)
     how = "given"
     if offset is None:
         offset, how = time_offset(sim, meas)
@@ -211,7 +242,7 @@ def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -
                             f"does not overlap the simulated run ({sim.t[0]:.4g} to {sim.t[-1]:.4g} s)")
     cols = {"t_measured_s": meas.t[inside], "t_s": t[inside]}
     out = {"time_offset_s": offset, "time_alignment": how, "samples_compared": int(inside.sum()),
-           "samples_outside_the_run": int((~inside).sum())}
+           "samples_outside_the_run": int((~inside).sum()), "run_error": sim.error}
     equal = {}
     if meas.position is not None:
         p = meas.position[inside]
@@ -249,21 +280,22 @@ def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -
 
 
 def write_comparison(result_dir, measured_csv, out, offset: Optional[float] = None) -> dict:
-    """Compare, and write compare.json, comparison.csv and comparison.png into `out`."""
-    from .files import json_text, output_folder, save_figure, write_table, write_text_atomically
-    from .robot import Robot
+    """Compare, and write comparison.csv, comparison.png (with TCP positions) and, last,
+    compare.json into `out`, after removing those of an earlier comparison there."""
+    from .files import json_text, output_folder, remove_files, save_figure, write_table, write_text_atomically
     sim = read_result(result_dir)
-    meas = read_measurement(measured_csv, sim.angle_set, Robot.load(sim.robot))
+    meas = read_measurement(measured_csv, sim.angle_set, sim.load_robot)
     summary, cols = compare(sim, meas, offset)
     summary = {"result": str(result_dir), "measured": str(measured_csv), **summary}
     folder = output_folder(out)
+    remove_files(folder, COMPARISON_FILES)
     write_table(cols, folder / "comparison.csv")
-    write_text_atomically(folder / "compare.json", json_text(summary))
     if meas.position is not None:
         import matplotlib.pyplot as plt
         fig = comparison_figure(sim, meas, summary["time_offset_s"], cols)
         save_figure(fig, folder / "comparison.png")
         plt.close(fig)
+    write_text_atomically(folder / "compare.json", json_text(summary))
     return summary
 
 

@@ -27,6 +27,11 @@ def replace_from_temporary(path, write) -> None:
     try:
         write(tmp)
         os.chmod(tmp, 0o666 & ~_UMASK)  # as open() would have made it (mkstemp makes 0600)
+        fd = os.open(tmp, os.O_RDONLY)  # on disk before the rename, so that a crash leaves no empty file
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
     except BaseException as exc:
         os.unlink(tmp)
@@ -82,3 +87,13 @@ def json_safe(value):
 def json_text(data) -> str:
     """Indented JSON of `data`, NaN and infinities as null."""
     return json.dumps(json_safe(data), indent=2) + "\n"
+
+
+def remove_files(folder: Path, names) -> None:
+    """Remove the files `names` from `folder` where they are (the outputs of an earlier run)."""
+    for name in names:
+        try:
+            (Path(folder) / name).unlink(missing_ok=True)
+        except OSError as exc:
+            raise ServoarmError(f"{Path(folder) / name}: cannot remove the file of an earlier run "
+                                f"({exc.strerror})") from None

@@ -13,6 +13,7 @@ See docs/job-files.md for every field. Units: SI and radians.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal, Optional
@@ -22,7 +23,7 @@ from pydantic import Field, FiniteFloat, model_validator
 
 from . import analysis
 from .errors import ServoarmError
-from .files import json_text, output_folder, write_table, write_text_atomically
+from .files import json_text, output_folder, remove_files, write_table, write_text_atomically
 from .robot import Robot
 from .robotfile import BodySpec, NonNegative, Positive, _Strict, read_text_file, validate_mapping, validate_yaml
 from .simulate import SimulationDiverged, SimulationOptions, simulate
@@ -99,8 +100,15 @@ class JobSpec(_Strict):
 
 def _load_robot(name: str, folder: Path, source: str) -> Robot:
     """A bundled robot, or a robot file relative to the job's folder."""
-    candidate = folder / name
-    robot = Robot.load(str(candidate) if candidate.is_file() else name)
+    from .robot import bundled_robot_files
+    bundled = bundled_robot_files()
+    if name in bundled:
+        robot = Robot.from_file(bundled[name])
+    elif (folder / name).is_file():
+        robot = Robot.from_file(folder / name)
+    else:
+        raise ServoarmError(f"{source}: field 'robot' = {name!r}: neither a bundled robot "
+                            f"({', '.join(sorted(bundled))}) nor a robot file in {folder}")
     if robot.dynamics is None:
         raise ServoarmError(f"{source}: field 'robot': {robot.name} has no dynamics block, which a job needs")
     return robot
@@ -188,6 +196,15 @@ def _finite_rows(sim):
     return dataclasses.replace(sim, t=sim.t[:n], **{k: a[:n] for k, a in arrays.items()})
 
 
+def _robot_file(robot: Robot) -> dict:
+    """Where the robot came from, and its file's hash (None for a robot built in Python), so
+    that `servoarm compare` can map controller joints with the very same file."""
+    path = Path(robot.source)
+    if not path.is_file():
+        return {"robot_file": None, "robot_file_sha256": None}
+    return {"robot_file": str(path.resolve()), "robot_file_sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+
+
 def run_job(job: Job, progress=None) -> RunResult:
     """Plan, simulate and analyse `job`. progress(stage, simulated_s, total_s) is called while
     it simulates and once when it analyses."""
@@ -204,7 +221,7 @@ def run_job(job: Job, progress=None) -> RunResult:
     if progress:
         progress("analysing", total, total)
     tr = analysis.tracks(job.robot, plan, sim)
-    summary = {"job": job.name, "robot": job.robot.name, "angle_set": job.angle_set,
+    summary = {"job": job.name, "robot": job.robot.name, **_robot_file(job.robot), "angle_set": job.angle_set,
                "controller": {"preset": job.spec.controller.preset, "axes": [t.to_dict() for t in job.controllers]},
                "simulation": job.spec.simulation.model_dump(), "error": error,
                **analysis.summarize(job.robot, plan, sim, tr, job.spec.analysis.settle_band)}
@@ -219,11 +236,7 @@ def write_results(result: RunResult, out: Path, title: str = "", extra_sections=
     a summary holds one whole run."""
     out = output_folder(out)
     job, spec = result.job, result.job.spec.output
-    for name in RESULT_FILES + (summary_name,):
-        try:
-            (out / name).unlink(missing_ok=True)
-        except OSError as exc:
-            raise ServoarmError(f"{out / name}: cannot remove the file of an earlier run ({exc.strerror})") from None
+    remove_files(out, RESULT_FILES + (summary_name,))
     written = []
     columns = analysis.timeseries_columns(job.robot, result.sim, result.tracks, job.angle_set)
     setpoints = plan_columns(result.plan, job.robot, job.angle_set)
