@@ -300,12 +300,15 @@ def test_a_move_that_does_not_move_and_a_run_that_stops_early(nj130):
     job = job_from_dict({"format": "servoarm-job/1", "robot": "comau-nj130",
                          "task": {"angle_set": "paper", "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
                                   "moves": [{"type": "ptp", "joints": [0, 0, 0.35, 0, -0.35, 0], "dwell": 0.1},
+                                            {"type": "ptp", "joints": [0.1, 0, 0.35, 0, -0.35, 0]},
                                             {"type": "ptp", "joints": [0.1, 0, 0.35, 0, -0.35, 0]}]},
-                         "simulation": {"settle_time": 0.1}})
+                         "simulation": {"settle_time": 0.1, "log_every": 3}})  # moves shorter than a log step
     r = run_job(job)
-    still, moved = r.summary["moves"]
+    still, moved, again = r.summary["moves"]
     assert still["start_s"] == still["end_s"] == 0.0 and still["end"]["overshoot_mm"] == 0.0
-    assert moved["start_s"] == pytest.approx(0.1) and moved["end"]["settling_time_s"] is not None
+    assert again["start_s"] == again["end_s"] and again["joint_speed_overshoot"] == [None] * 6
+    assert moved["start_s"] == pytest.approx(0.1) and moved["end_s"] > moved["start_s"]
+    assert again["end"]["settling_time_s"] is not None  # the robot comes to rest after the last move
     # The log of a run that stopped during the first move: the second is left out, nothing fails.
     import dataclasses
     n = int(np.searchsorted(r.sim.t, 0.05))
@@ -336,3 +339,26 @@ def test_a_diverged_run_keeps_its_log_and_exits_2(tmp_path, monkeypatch, capsys)
     c = columns(tmp_path / "out" / "timeseries.parquet")
     assert s["error"].startswith("the simulation diverged") and c["t_s"][-1] < 0.3
     assert all(np.all(np.isfinite(v)) for v in c.values())  # up to the last finite sample
+
+
+def test_the_end_of_each_move_recomputed_from_the_files(job_result):
+    s = json.loads((job_result / "summary.json").read_text())
+    c, plan = columns(job_result / "timeseries.parquet"), columns(job_result / "setpoints.parquet")
+    band = s["settle_band_m"]
+    for m in s["moves"]:
+        k = np.nonzero(plan["move"] == m["move"] - 1)[0]
+        k_end = k[np.abs(plan["s_dot"][k]) > 1e-12][-1] + 1
+        assert m["end_s"] == pytest.approx(plan["t_s"][k_end], abs=1e-12)
+        p_end = np.array([plan[f"{n}_m"][k_end] for n in "xyz"])
+        later = plan["t_s"][plan["move"] > m["move"] - 1]
+        after = (c["t_s"] >= m["end_s"] - 1e-9) & (c["t_s"] < (later[0] if len(later) else np.inf) - 1e-9)
+        err = np.stack([c[f"{n}_actual_m"][after] for n in "xyz"], axis=1) - p_end
+        direction = p_end - np.array([plan[f"{n}_m"][k_end - 1] for n in "xyz"])
+        assert m["end"]["overshoot_mm"] == pytest.approx(max(0, (err @ direction).max() / np.linalg.norm(direction)) * 1e3,
+                                                         abs=1e-12)
+        outside = np.nonzero(np.linalg.norm(err, axis=1) > band)[0]
+        t_after = c["t_s"][after]
+        expected = 0.0 if len(outside) == 0 else t_after[outside[-1] + 1] - m["end_s"]
+        assert m["end"]["settling_time_s"] == pytest.approx(expected, abs=1e-12)
+        # With feedforward the axes stop on their end points to within micrometres.
+        assert m["end"]["overshoot_mm"] < 0.01

@@ -94,10 +94,13 @@ def deviation_summary(tr: Tracks) -> dict:
             "rms_orientation_deviation_deg": float(np.sqrt(np.mean(turn ** 2)))}
 
 
-def _within(t: np.ndarray, start: float, end: float) -> np.ndarray:
-    """Samples of t in [start, end] [s], with 1 ns to spare: the log's times (k T_Ai) and the
-    plan's (k T_Ax) may differ by rounding."""
-    return (t >= start - 1e-9) & (t <= end + 1e-9)
+def _span(t: np.ndarray, start: float, end: float, at_least_one: bool = True) -> slice:
+    """The log samples from start to end [s] (1 ns to spare: the log's times k T_Ai and the
+    plan's k T_Ax may differ by rounding), at least the first at or after start if asked: a
+    move may be shorter than the log interval."""
+    i0 = int(np.searchsorted(t, start - 1e-9))
+    i1 = int(np.searchsorted(t, end + 1e-9, side="right"))
+    return slice(i0, max(i1, min(i0 + 1, len(t))) if at_least_one else i1)
 
 
 def _settling_time(t: np.ndarray, distance: np.ndarray, band: float, t_from: float):
@@ -112,27 +115,23 @@ def _settling_time(t: np.ndarray, distance: np.ndarray, band: float, t_from: flo
 
 
 def _move_start(plan, sim, tr: Tracks, k: np.ndarray, t_end: float, band: float) -> dict:
-    """The start of the move whose plan samples are `k`: the actual TCP's delay, its largest
-    deviation while the target speeds up (until its path speed first peaks), the joints' speed
-    overshoot, and the time until the joint speeds follow their targets (within SPEED_BAND of
-    the largest target speed, through the first half of the move)."""
+    """The start of the move whose plan samples are `k`: the actual TCP's delay (when it has
+    moved `band` [m] from where it was, after the target has), its largest deviation while the
+    target speeds up (until its path speed first peaks), and the time until the joint speeds
+    follow their targets (within SPEED_BAND of the largest target speed, through the first
+    half of the move)."""
     t0 = float(plan.t[k[0]])
-    k_peak = int(k[0] + np.argmax(np.abs(plan.s_dot[k])))
-    speeding_up = _within(tr.t, t0, float(plan.t[k_peak]))
-    p_start = plan.pose[k[0], :3, 3]
-    onset = [tr.t[_within(tr.t, t0, np.inf) & (np.linalg.norm(T[:, :3, 3] - p_start, axis=1) > band)]
+    speeding_up = _span(tr.t, t0, float(plan.t[k[0] + np.argmax(np.abs(plan.s_dot[k]))]))
+    from_start = _span(tr.t, t0, np.inf)
+    onset = [tr.t[from_start][np.linalg.norm(T[from_start, :3, 3] - T[from_start.start, :3, 3], axis=1) > band]
              for T in (tr.target, tr.actual)]
-    during = _within(tr.t, t0, t_end)
-    peak_target = np.abs(tr.qd_target[during]).max(axis=0)
-    peak_actual = np.abs(sim.v[during]).max(axis=0)
-    first_half = _within(tr.t, t0, (t0 + t_end) / 2)
+    first_half = _span(tr.t, t0, (t0 + t_end) / 2)
     speed_error = np.abs(sim.v[first_half] - tr.qd_target[first_half]).max(axis=1)
+    peak_target = np.abs(tr.qd_target[_span(tr.t, t0, t_end)]).max()
     return {"delay_s": float(onset[1][0] - onset[0][0]) if len(onset[0]) and len(onset[1]) else None,
             "peak_deviation_mm": float(np.linalg.norm(tr.deviation[speeding_up], axis=1).max() * 1e3),
-            "joint_speed_overshoot": [float(max(0.0, a / p - 1.0)) if p > 1e-6 else None
-                                      for a, p in zip(peak_actual, peak_target)],
-            "settling_time_s": (_settling_time(tr.t[first_half], speed_error, SPEED_BAND * peak_target.max(), t0)
-                                if peak_target.max() > 1e-6 else 0.0)}
+            "settling_time_s": (_settling_time(tr.t[first_half], speed_error, SPEED_BAND * peak_target, t0)
+                                if peak_target > 1e-6 else 0.0)}
 
 
 def _move_end(plan, sim, tr: Tracks, k: np.ndarray, k_end: int, t_next: float, band: float) -> dict:
@@ -141,8 +140,8 @@ def _move_end(plan, sim, tr: Tracks, k: np.ndarray, k_end: int, t_next: float, b
     direction of motion, how long until it stays within `band` [m], each joint's overshoot
     beyond its end angle."""
     t_end = float(plan.t[k_end])
-    after = _within(tr.t, t_end, t_next - 2e-9)
-    if not after.any():
+    after = _span(tr.t, t_end, t_next - 2e-9, at_least_one=False)
+    if after.stop <= after.start:
         return {"overshoot_mm": 0.0, "settling_time_s": None, "joint_overshoot_rad": [0.0] * 6}
     p_end = plan.pose[k_end, :3, 3]
     err = tr.actual[after, :3, 3] - p_end
@@ -155,9 +154,17 @@ def _move_end(plan, sim, tr: Tracks, k: np.ndarray, k_end: int, t_next: float, b
             "joint_overshoot_rad": [float(max(0.0, b)) for b in beyond.max(axis=0)]}
 
 
+def _speed_overshoot(sim, tr: Tracks, t0: float, t_end: float) -> list:
+    """Per joint, its largest actual speed over its largest target speed during the move, - 1
+    (None for a joint that does not move)."""
+    during = _span(tr.t, t0, t_end)
+    peak_target, peak_actual = np.abs(tr.qd_target[during]).max(axis=0), np.abs(sim.v[during]).max(axis=0)
+    return [float(max(0.0, a / p - 1.0)) if p > 1e-6 else None for a, p in zip(peak_actual, peak_target)]
+
+
 def move_transients(plan, sim, tr: Tracks, band: float) -> list[dict]:
-    """Per move: when it starts and when its target stops [s], and the transients at its start
-    and end (_move_start, _move_end). Moves after the end of the log (of a run that stopped
+    """Per move: when it starts and when its target stops [s], the joints' speed overshoot, and
+    the transients at its start and end (_move_start, _move_end). Moves after the end of the log (of a run that stopped
     early) are left out."""
     out = []
     moves = np.unique(plan.move)
@@ -171,6 +178,7 @@ def move_transients(plan, sim, tr: Tracks, band: float) -> list[dict]:
         t_end = float(plan.t[k_end]) + 0.0
         t_next = float(plan.t[np.nonzero(plan.move == moves[number + 1])[0][0]]) if number + 1 < len(moves) else np.inf
         out.append({"move": int(m) + 1, "start_s": t0, "end_s": t_end,
+                    "joint_speed_overshoot": _speed_overshoot(sim, tr, t0, t_end),
                     "start": _move_start(plan, sim, tr, k, t_end, band),
                     "end": _move_end(plan, sim, tr, k, k_end, t_next, band)})
     return out
