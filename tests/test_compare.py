@@ -130,3 +130,58 @@ def test_a_measurement_from_python_is_checked(result):
         compare(sim, Measurement(np.array([0.0, 1.0]), position=np.array([[0, 0, np.nan], [0, 0, 0]])))
     with pytest.raises(ServoarmError, match="measurement: t needs at least two finite times"):
         compare(sim, Measurement(np.array([1.0, 0.0]), joints=np.zeros((2, 6))))
+
+
+def test_the_nearest_point_on_a_path_with_a_dwell_is_exact():
+    from servoarm.compare import nearest_on_path
+    # A long segment, then many samples bunched at its end (a dwell): a point beside the long
+    # segment is nearest to it, though all its nearest vertices lie in the bunch.
+    path = np.vstack([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], np.array([1.0, 0.0, 0.0]) + np.zeros((50, 3))])
+    path[2:, 1] = np.linspace(0.3, 0.31, 50)
+    point = np.array([[0.7, 0.01, 0.0]])
+    assert np.allclose(nearest_on_path(point, path), [[0.7, 0.0, 0.0]], atol=1e-15)
+    rng = np.random.default_rng(1)
+    walk = np.cumsum(rng.normal(size=(300, 3)), axis=0)
+    points = rng.normal(size=(200, 3)) * 5 + walk.mean(axis=0)
+    found = nearest_on_path(points, walk)
+    # Brute force over every segment.
+    a, ab = walk[:-1], np.diff(walk, axis=0)
+    u = np.clip(np.einsum("mij,ij->mi", points[:, None] - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+    feet = a + u[..., None] * ab
+    brute = feet[np.arange(len(points)), np.argmin(np.linalg.norm(points[:, None] - feet, axis=2), axis=1)]
+    assert np.allclose(np.linalg.norm(points - found, axis=1), np.linalg.norm(points - brute, axis=1), atol=1e-12)
+
+
+def test_line_numbers_count_blank_lines(result, tmp_path):
+    (tmp_path / "m.csv").write_text("t_s,x_mm,y_mm,z_mm\n\n0,1,2,3\n\n1,nan,2,3\n")
+    proc = servoarm_cli("compare", result[0], tmp_path / "m.csv", "--out", tmp_path / "cmp")
+    assert proc.returncode == 2 and "m.csv:5: column 'x_mm' holds nan" in proc.stderr
+
+
+def test_a_second_run_at_half_the_speed(result, tmp_path):
+    # An independent "measurement": the same task run again at 0.25 m/s instead of 0.5 m/s.
+    folder, _ = result
+    (tmp_path / "slow.yaml").write_text(JOB.replace("angle_set: paper", "angle_set: paper\n  limits: {path_speed: 250}"))
+    assert servoarm_cli("run", tmp_path / "slow.yaml", "--out", tmp_path / "slow", "--quiet").returncode == 0
+    slow = pq.read_table(tmp_path / "slow" / "timeseries.parquet").to_pydict()
+    k = slice(None, None, 80)  # 100 Hz
+    header = ["t_s", "x_m", "y_m", "z_m", "a_rad", "b_rad", "c_rad"]
+    values = [slow["t_s"][k], *(slow[f"{n}_actual_m"][k] for n in "xyz"),
+              *(slow[f"{n}_actual_paper_rad"][k] for n in "abc")]
+    write_csv(tmp_path / "m.csv", header, np.column_stack(values))
+    s = compare(folder, tmp_path, tmp_path / "m.csv")
+    assert s["equal_times"]["tcp_position_mm"]["max_distance"] > 50  # half the speed: far behind
+    assert s["spatial"]["tcp_position_mm"]["max_distance"] < 0.01  # both follow the lines to micrometres
+    assert s["equal_times"]["tcp_orientation_deg"]["max"] < 1e-3  # the orientation is held along both
+
+
+def test_joints_alone_align_the_clocks(result, tmp_path):
+    folder, cols = result
+    k = slice(None, None, 25)
+    header = ["t_s", *(f"q{j}_rad" for j in range(1, 7))]
+    q = np.stack([cols[f"q{j}_rad"][k] for j in range(1, 7)], axis=1)
+    write_csv(tmp_path / "m.csv", header, np.column_stack([cols["t_s"][k] + 0.7, q]))
+    s = compare(folder, tmp_path, tmp_path / "m.csv")
+    assert s["time_alignment"].startswith("motion onsets aligned (joints")
+    assert s["time_offset_s"] == pytest.approx(-0.7, abs=1e-3)
+    assert max(s["equal_times"]["joints_rad"]["max"].values()) < 1e-4

@@ -199,27 +199,31 @@ def _interpolate(t_new, t, values):
     return np.stack([np.interp(t_new, t, values[:, j]) for j in range(values.shape[1])], axis=1)
 
 
-def nearest_on_path(points: np.ndarray, path: np.ndarray, candidates: int = 8) -> np.ndarray:
-    """For each of `points` (m, 3), the nearest point on the polyline `path` (n, 3): the segments
-    next to its `candidates` nearest vertices are searched (exact for a path that does not come
-    back within that many samples of itself)."""
+def nearest_on_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """For each of `points` (m, 3), the nearest point on the polyline `path` (n, 3), exactly:
+    the segment that holds it has an end within (distance to the nearest vertex + the longest
+    segment) of the point, so only the segments at the vertices within that radius are tried."""
     from scipy.spatial import cKDTree
     if len(path) == 1:
         return np.repeat(path, len(points), axis=0)
-    _, idx = cKDTree(path).query(points, k=min(candidates, len(path)))
-    idx = np.atleast_2d(idx.T).T if idx.ndim == 1 else idx
+    tree = cKDTree(path)
+    nearest_vertex, _ = tree.query(points)
+    longest = float(np.linalg.norm(np.diff(path, axis=0), axis=1).max())
+    candidates = tree.query_ball_point(points, nearest_vertex + longest + 1e-12)
+    point_of = np.repeat(np.arange(len(points)), [len(c) for c in candidates])
+    vertex = np.concatenate([np.asarray(c, dtype=int) for c in candidates])
+    # Each candidate vertex with the segments before and after it.
+    point_of = np.concatenate([point_of, point_of])
+    start = np.clip(np.concatenate([vertex - 1, vertex]), 0, len(path) - 2)
+    a, ab = path[start], path[start + 1] - path[start]
+    length2 = np.einsum("ij,ij->i", ab, ab)
+    u = np.einsum("ij,ij->i", points[point_of] - a, ab) / np.where(length2 > 0, length2, 1.0)
+    foot = a + np.clip(u, 0.0, 1.0)[:, None] * ab
+    distance = np.linalg.norm(points[point_of] - foot, axis=1)
+    order = np.lexsort((distance, point_of))  # by point, nearest first
+    first = order[np.r_[True, point_of[order][1:] != point_of[order][:-1]]]
     best = np.empty_like(points)
-    best_d = np.full(len(points), np.inf)
-    for col in idx.T:
-        for start in (np.clip(col - 1, 0, len(path) - 2), np.clip(col, 0, len(path) - 2)):
-            a, b = path[start], path[start + 1]
-            ab = b - a
-            length2 = np.einsum("ij,ij->i", ab, ab)
-            u = np.where(length2 > 0, np.einsum("ij,ij->i", points - a, ab) / np.where(length2 > 0, length2, 1), 0)
-            p = a + np.clip(u, 0, 1)[:, None] * ab
-            d = np.linalg.norm(points - p, axis=1)
-            better = d < best_d
-            best[better], best_d[better] = p[better], d[better]
+    best[point_of[first]] = foot[first]
     return best
 
 

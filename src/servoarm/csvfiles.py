@@ -21,14 +21,16 @@ def read_unit_csv(path, columns: dict[str, dict[str, float]], allowed_text: str)
     `allowed_text` describes the allowed columns in the error message. Blank lines are skipped."""
     try:
         with open(path, newline="", encoding="utf-8-sig") as f:
-            rows = [row for row in csv.reader(f) if any(cell.strip() for cell in row)]
+            reader = csv.reader(f)
+            # (line number, cells): the numbers count the blank lines that are skipped
+            rows = [(reader.line_num, row) for row in reader if any(cell.strip() for cell in row)]
     except OSError as exc:
         raise ServoarmError(f"{path}: cannot read the CSV file ({exc.strerror})") from None
     except (UnicodeDecodeError, csv.Error) as exc:
         raise ServoarmError(f"{path}: not a readable CSV text file ({exc})") from None
     if len(rows) < 2:
         raise ServoarmError(f"{path}: needs a header and at least one row of values")
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in rows[0][1]]
     names, scale = [], []
     for i, h in enumerate(header):
         name, _, unit = h.rpartition("_")
@@ -37,17 +39,18 @@ def read_unit_csv(path, columns: dict[str, dict[str, float]], allowed_text: str)
         names.append(name)
         scale.append(columns[name][unit])
     values = np.zeros((len(rows) - 1, len(header)))
-    for r, row in enumerate(rows[1:], start=2):
+    for i, (line, row) in enumerate(rows[1:]):
         if len(row) != len(header):
-            raise ServoarmError(f"{path}:{r}: {len(row)} values, {len(header)} expected")
+            raise ServoarmError(f"{path}:{line}: {len(row)} values, {len(header)} expected")
         try:
-            values[r - 2] = [float(x) for x in row]
+            values[i] = [float(x) for x in row]
         except ValueError:
-            raise ServoarmError(f"{path}:{r}: {row} holds a value that is not a number") from None
+            raise ServoarmError(f"{path}:{line}: {row} holds a value that is not a number") from None
     bad = ~np.isfinite(values)
     if bad.any():
-        r, c = np.argwhere(bad)[0]
-        raise ServoarmError(f"{path}:{r + 2}: column '{header[c]}' holds {values[r, c]}, not a finite number")
+        i, c = np.argwhere(bad)[0]
+        raise ServoarmError(f"{path}:{rows[i + 1][0]}: column '{header[c]}' holds {values[i, c]}, "
+                            "not a finite number")
     return {name: values[:, i] * s for i, (name, s) in enumerate(zip(names, scale))}
 
 
