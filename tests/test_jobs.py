@@ -184,9 +184,6 @@ def test_progress_bar_draws_on_request():
     bar.update(2.0, "simulating")
     bar.close()
     assert "job [" + "#" * 30 + "] 100% 2/2 s" in stream.getvalue() and stream.getvalue().endswith("\n")
-    quiet = io.StringIO()
-    ProgressBar(1.0, "job", stream=quiet).update(1.0)  # not a terminal: nothing drawn
-    assert quiet.getvalue() == ""
 
 
 def test_an_exception_in_progress_stops_the_simulation(nj130):

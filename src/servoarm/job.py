@@ -73,7 +73,8 @@ class AnalysisSpec(_Strict):
 
 
 class OutputSpec(_Strict):
-    formats: list[Literal["parquet", "csv"]] = Field(default_factory=lambda: ["parquet", "csv"])
+    formats: Annotated[list[Literal["parquet", "csv"]], Field(min_length=1)] = Field(
+        default_factory=lambda: ["parquet", "csv"])
     plots: bool = True
     report: bool = True
     animation_frames: Annotated[int, Field(ge=2, le=2000)] = 120

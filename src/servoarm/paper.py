@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import ServoarmError
 from .poses import Pose, rotation_angle
 from .robot import Robot
 
@@ -48,7 +49,11 @@ PAPER_VARIANTS = {
 
 def joints_at(robot: Robot, pose) -> np.ndarray:
     """The DH joints [rad] of a paper pose row [X Y Z A B C] in the configuration of P0."""
-    return robot.ik(Pose.from_xyzabc(pose, "paper")).select(*P0_CONFIG).solutions[0].joints
+    found = robot.ik(Pose.from_xyzabc(pose, "paper")).select(*P0_CONFIG).solutions
+    if not found:
+        raise ServoarmError(f"robot {robot.name}: the paper's pose {list(pose)} has no IK solution in the "
+                            f"configuration {P0_CONFIG} inside the joint limits")
+    return found[0].joints
 
 
 def paper_job(robot: Robot, preset: str = "consistent", **simulation):
@@ -115,6 +120,7 @@ def reproduce(robot: Robot | None = None):
 
 def report_sections(result: dict) -> list[tuple[str, str]]:
     """The paper's values beside servoarm's, as report sections (heading, escaped HTML)."""
+    import html
     from .report import html_table
     deg = 180 / np.pi
 
@@ -137,7 +143,7 @@ def report_sections(result: dict) -> list[tuple[str, str]]:
     axes = result["controller"]["axes"]
     params = list(TABLE2_AXIS1)
     rows = [[p, TABLE2_AXIS1[p], *(a[p] for a in axes)] for p in params]
-    notes = "".join(f"<li>{n}</li>" for n in axes[0]["notes"])
+    notes = "".join(f"<li>{html.escape(n)}</li>" for n in axes[0]["notes"])
     sections.append(("Table 2: controller parameters (preset paper; SI units)",
                      html_table(["", "paper (axis 1)", *(f"axis {j + 1}" for j in range(6))], rows) +
                      f"<ul>{notes}</ul>"))

@@ -19,11 +19,11 @@ MAX_POINTS = 3000  # per trace; longer series are shown at a coarser stride (the
 
 
 def html_table(header: list[str], rows: list[list]) -> str:
-    """An HTML table of escaped cells; floats shown with 5 significant digits."""
+    """An HTML table of escaped cells; floats shown with 5 significant digits, None as a dash."""
     def cell(v):
         if isinstance(v, float):
             return f"{v:.5g}"
-        return "" if v is None else str(v)
+        return "–" if v is None else str(v)  # a dash: no value (e.g. not settled)
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(cell(v))}</td>" for v in row) + "</tr>" for row in rows)
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
@@ -93,13 +93,14 @@ def robot_animation(result, frames: int) -> dict:
             dict(tcp(picks[0]), mode="markers", name="TCP", marker={"size": 5, "color": "#000"})]
     all_points = np.concatenate([np.concatenate(origins), target, actual])
     low, high = all_points.min(axis=0) - width, all_points.max(axis=0) + width
-    names = [f"{sim.t[i]:.3f}" for i in picks]
+    names = [str(n) for n in range(len(picks))]  # by index: times may round alike
     frame_list = [{"name": n, "data": [mesh(o), tcp(i)], "traces": [0, 3]} for n, o, i in zip(names, origins, picks)]
     step = {"mode": "immediate", "frame": {"duration": 0, "redraw": True}, "transition": {"duration": 0}}
     layout = {
         "title": {"text": "robot along the trajectory (links as boxes between the DH frames)"}, "height": 650,
-        "scene": {"aspectmode": "data", "camera": {"eye": {"x": 1.6, "y": -1.6, "z": 1.0}}, **{f"{a}axis": {"range": [float(low[n]), float(high[n])],
-                                                         "title": {"text": f"{a} [m]"}} for n, a in enumerate("xyz")}},
+        "scene": {"aspectmode": "data", "camera": {"eye": {"x": 1.6, "y": -1.6, "z": 1.0}},
+                  **{f"{a}axis": {"range": [float(low[n]), float(high[n])], "title": {"text": f"{a} [m]"}}
+                     for n, a in enumerate("xyz")}},
         "updatemenus": [{"type": "buttons", "showactive": False, "direction": "left", "x": 0.0, "y": 0.0,
                          "xanchor": "right", "yanchor": "top", "pad": {"t": 60, "r": 10}, "buttons": [
             {"label": "play", "method": "animate",
@@ -107,7 +108,8 @@ def robot_animation(result, frames: int) -> dict:
                              "transition": {"duration": 0}}]},
             {"label": "pause", "method": "animate", "args": [[None], step]}]}],
         "sliders": [{"currentvalue": {"prefix": "t = ", "suffix": " s"}, "pad": {"t": 30}, "x": 0.1, "len": 0.9,
-                     "steps": [{"label": n, "method": "animate", "args": [[n], step]} for n in names]}],
+                     "steps": [{"label": f"{sim.t[i]:.3f}", "method": "animate", "args": [[n], step]}
+                               for n, i in zip(names, picks)]}],
     }
     return {"data": data, "layout": layout, "frames": frame_list}
 

@@ -50,7 +50,7 @@ VALUES = (("duration_s", float),
           *((f"{kind}_deviation_{axis}_mm", float) for kind in ("max", "rms") for axis in "xyz"),
           ("max_distance_mm", float), ("max_orientation_deviation_deg", float),
           ("rms_orientation_deviation_deg", float), ("peak_start_deviation_mm", float),
-          ("max_overshoot_mm", float), ("max_settling_time_s", float),
+          ("max_overshoot_mm", float), ("final_settling_time_s", float),
           *((f"peak_motor_torque{j}_Nm", float) for j in range(1, 7)),
           ("limits_reached", int))
 VALUE_NAMES = tuple(name for name, _ in VALUES)
@@ -453,14 +453,14 @@ _ONE_AT_A_TIME = threading.Lock()  # servoarm's Dynamics is not thread-safe: one
 def summary_values(summary: dict) -> dict:
     """The flat values of a run's summary (servoarm.analysis.summarize): VALUES, in their units."""
     tcp, moves = summary["tcp"], summary["moves"]
-    settling = [m["end"]["settling_time_s"] for m in moves]
     return {"duration_s": summary["duration_s"],
             **{f"{kind}_deviation_{a}_mm": tcp[f"{kind}_deviation_mm"][a] for kind in ("max", "rms") for a in "xyz"},
             **{k: tcp[k] for k in ("max_distance_mm", "max_orientation_deviation_deg",
                                    "rms_orientation_deviation_deg")},
             "peak_start_deviation_mm": max(m["start"]["peak_deviation_mm"] for m in moves),
             "max_overshoot_mm": max(m["end"]["overshoot_mm"] for m in moves),
-            "max_settling_time_s": None if None in settling else max(settling),
+            # The last move's: moves that run into the next without a dwell have none of their own.
+            "final_settling_time_s": moves[-1]["end"]["settling_time_s"] if moves else None,
             **{f"peak_motor_torque{j + 1}_Nm": v for j, v in enumerate(summary["peaks"]["motor_torque_Nm"])},
             "limits_reached": len(summary["limits_reached"])}
 
