@@ -26,14 +26,8 @@ from pathlib import Path
 import yaml
 
 HERE = Path(__file__).resolve().parent
-JOB = {"format": "servoarm-job/1", "name": "lin-test", "robot": "comau-nj130",
-       "task": {"units": {"length": "mm", "angle": "deg"}, "angle_set": "paper",
-                "start": {"pose": [1397.5, 0, 1346.9, 0, 90, 0], "config": [-1, -1, 1]},
-                "limits": {"path_speed": 500},
-                "moves": [{"type": "lin", "to": [1397.5, 300, 1346.9, 0, 90, 0]}]},
-       "simulation": {"velocity_feedforward": 1, "torque_feedforward": 1, "fine_interpolation": True,
-                      "settle_time": 0.3},
-       "controller": {"preset": "consistent", "axes": [{"K_v": 30}, None, None, None, None, None]}}
+# The LIN job of the example sweep (0.3 m along y at P1, K_v of axis 1 given).
+JOB = yaml.safe_load((HERE.parent / "examples" / "sweep-kv-speed.yaml").read_text())["job"]
 
 
 def make_sweep(folder: Path, runs: int) -> Path:

@@ -5,6 +5,7 @@ No timing is asserted; the summary values are deterministic, so runs are compare
 import copy
 import os
 import signal
+from pathlib import Path
 
 import numpy as np
 import pyarrow.csv as pacsv
@@ -17,14 +18,9 @@ from servoarm.errors import ServoarmError
 from servoarm.job import JobSpec
 from servoarm.sweep import RECORD, VALUE_NAMES, RunStore, parse_path, place, read_sweep, run_one, run_sweep
 
-JOB = {"format": "servoarm-job/1", "name": "lin-test", "robot": "comau-nj130",
-       "task": {"units": {"length": "mm", "angle": "deg"}, "angle_set": "paper",
-                "start": {"pose": [1397.5, 0, 1346.9, 0, 90, 0], "config": [-1, -1, 1]},
-                "limits": {"path_speed": 500},
-                "moves": [{"type": "lin", "to": [1397.5, 300, 1346.9, 0, 90, 0]}]},
-       "simulation": {"velocity_feedforward": 1, "torque_feedforward": 1, "fine_interpolation": True,
-                      "settle_time": 0.3},
-       "controller": {"preset": "consistent", "axes": [{"K_v": 30}, None, None, None, None, None]}}
+# The LIN job of the example sweep (0.3 m along y at P1, K_v of axis 1 given).
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "sweep-kv-speed.yaml"
+JOB = yaml.safe_load(EXAMPLE.read_text())["job"]
 REACHABLE, UNREACHABLE = [1397.5, 300, 1346.9, 0, 90, 0], [3000, 0, 1346.9, 0, 90, 0]
 # 10 runs: 5 gains (the last one with a target out of reach, so its runs fail) x 2 path speeds.
 VARY = [{"zip": {"controller.axes.0.K_v": [10, 20, 40, 80, 30],
