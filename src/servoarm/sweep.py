@@ -288,8 +288,8 @@ class Sweep:
         return job_with(self.base, run.parameters, self.paths)
 
 
-def _run_id(job: dict, robot_digest: str) -> str:
-    text = json.dumps({"job": job, "robot_file": robot_digest}, sort_keys=True, separators=(",", ":"))
+def _run_id(job: dict, inputs_digest: str) -> str:
+    text = json.dumps({"job": job, "inputs": inputs_digest}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -326,10 +326,20 @@ def _base_job(spec: SweepSpec, source: str, folder: Path) -> tuple[dict, str, Pa
     return data, job_source, job_folder.resolve()
 
 
-def _robot_digest(job: dict, folder: Path) -> str:
-    """sha256 of the job's robot file ('' for a bundled robot)."""
-    path = folder / job["robot"]
-    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else ""
+def _inputs_digest(job: dict, folder: Path, file_digests: dict) -> str:
+    """sha256 over what a run reads besides its job: servoarm's version, the robot file
+    (bundled or not) and the task's path CSVs, so that a changed input never reuses a result.
+    file_digests caches each file's hash by path."""
+    from importlib.metadata import version
+    from .robot import bundled_robot_files
+    files = [bundled_robot_files().get(job["robot"], folder / job["robot"])]
+    files += [folder / m["csv"] for m in job.get("task", {}).get("moves", []) if m.get("csv")]
+    parts = [version("servoarm")]
+    for path in map(Path, files):
+        if path not in file_digests:
+            file_digests[path] = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else ""
+        parts.append(file_digests[path])
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()
 
 
 def _column_kind(values: list) -> str:
@@ -416,7 +426,7 @@ def parse_sweep(text: str, source: str, folder: Path) -> Sweep:
     names = [n for s in sets for n in s[0]]
     paths = _check_fields(names, where)
     base, job_source, job_folder = _base_job(spec, source, folder)
-    digest = _robot_digest(base, job_folder)
+    file_digests = {}
     runs, seen = [], {}
     for combo in itertools.product(*sets):
         values = {k: v for part in combo for k, v in part.items()}
@@ -425,7 +435,7 @@ def parse_sweep(text: str, source: str, folder: Path) -> Sweep:
             JobSpec.model_validate(job)
         except ValidationError as exc:
             raise ServoarmError(_refusal(exc, values, paths, where)) from None
-        run = Run(_run_id(job, digest), values)
+        run = Run(_run_id(job, _inputs_digest(job, job_folder, file_digests)), values)
         if run.id in seen:
             raise ServoarmError(f"{source}: field 'vary': runs {seen[run.id] + 1} and {len(runs) + 1} are the same job "
                                 f"({json.dumps(values)}); give each run once")
