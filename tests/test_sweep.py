@@ -291,3 +291,25 @@ def test_the_example_sweep_file_and_the_benchmark_smoke(tmp_path):
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "parallel efficiency = serial / (2 x cluster)" in out.read_text()
+
+
+def test_the_command_killed_while_it_runs_then_resumed(cluster, tmp_path):
+    import subprocess
+    import time
+    from conftest import SCRIPT
+    job = copy.deepcopy(JOB)
+    job["simulation"]["settle_time"] = 1.5  # about a quarter of a second a run
+    path = write_sweep(tmp_path, [{"grid": {"controller.axes.0.K_v": [10, 20, 30, 40, 50, 60, 70, 80]}}], job)
+    sweep, address, out = read_sweep(path), cluster[0].scheduler_address, tmp_path / "out"
+    proc = subprocess.Popen([SCRIPT, "sweep", str(path), "--out", str(out), "--scheduler", address, "--quiet"])
+    deadline = time.monotonic() + 120
+    while len(list((out / "runs").glob("*.parquet"))) < 2 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+    proc.kill()  # as a crash would: no chance to tidy up
+    proc.wait()
+    assert 2 <= len(list((out / "runs").glob("*.parquet"))) < 8
+    assert main(["sweep", str(path), "--out", str(out), "--scheduler", address, "--quiet"]) == 0
+    whole = tmp_path / "whole"
+    run_sweep(sweep, whole, address, show_progress=False)
+    assert records(out, sweep) == records(whole, sweep) and len(records(out, sweep)) == 8
+    assert pq.read_table(out / "runs").num_rows == 8  # what the kill left half-written is no part of it
