@@ -41,3 +41,13 @@ def test_benchmark_smoke(tmp_path):
     servoarm_line = next(line for line in text.splitlines() if line.startswith("Answers checked: servoarm"))
     assert " 0 of them off by more than 1e-09 m or rad" in servoarm_line  # servoarm's answers are all right
     assert "planning and IK of the whole move" in text and "one control step" in text
+
+
+def test_the_readmes_python_lines_run(tmp_path):
+    import re
+    code = re.search(r"## Ten lines that work\n\n```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
+    (tmp_path / "readme.py").write_text(code.replace('"examples/', f'"{ROOT}/examples/'))
+    proc = subprocess.run([sys.executable, str(tmp_path / "readme.py")], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "out" / "lin-circ" / "summary.json").is_file()
