@@ -173,6 +173,9 @@ def test_paper_out_writes_the_summary_beside_the_papers_values(tmp_path, capsys)
     assert np.hypot(plain["x"], plain["y"]) == pytest.approx(0.5 / 58.8 * 1e3, rel=0.05)
     for name in ("report.html", "tcp.png", "joints.png", "timeseries.parquet", "run-summary.json"):
         assert (tmp_path / name).stat().st_size > 1000, name
+    report = (tmp_path / "report.html").read_text()
+    assert "Table 4: motor torques holding P0 [Nm]" in report and "K_v &lt;= 1/(2 T_x)" in report  # escaped
+    assert_drawn(open_in_chromium(tmp_path / "report.html"), frames=120)
     assert "Table 2" in printed and "wrote" in printed
 
 
@@ -220,17 +223,15 @@ def test_job_from_a_mapping_names_the_field():
                        "controller": {"preset": "fast"}}, "sweep run 3")
 
 
-def test_the_report_in_headless_chromium(job_result):
-    import html
+def open_in_chromium(report: Path) -> dict:
+    """Open a report in headless Chromium: its console errors, the requests it made, the
+    animation's frames, which plots were drawn, and a screenshot (RGB pixels) of the 3D view."""
     import io
     import shutil
     from PIL import Image
     from playwright.sync_api import sync_playwright
     chromium = shutil.which("chromium")
     assert chromium, "Debian's chromium is needed (make test installs it)"
-    page_text = (job_result / "report.html").read_text()
-    assert "<script src" not in page_text and "<link" not in page_text  # everything inline
-    assert html.escape(NAME) in page_text and NAME not in page_text
     errors, requests = [], []
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
@@ -238,7 +239,7 @@ def test_the_report_in_headless_chromium(job_result):
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.on("request", lambda r: requests.append(r.url))
-        page.goto((job_result / "report.html").as_uri())
+        page.goto(report.as_uri())
         page.wait_for_function("() => { const g = document.getElementById('robot3d');"
                                " return g && g._transitionData && g._transitionData._frames.length > 0; }",
                                timeout=60_000)
@@ -246,11 +247,27 @@ def test_the_report_in_headless_chromium(job_result):
         plots = page.evaluate("[...document.querySelectorAll('div.plot')].map(d => !!d.querySelector('.main-svg'))")
         shot = page.locator("#robot3d").screenshot()
         browser.close()
-    assert errors == [] and [u for u in requests if not u.startswith("file:")] == []
-    assert frames == 40 and plots == [True] * 10  # TCP x, y, z, deviation, orientation, 4 per axis, 3D
     pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB")).reshape(-1, 3)
-    not_white = np.any(pixels < 240, axis=1).mean()
-    assert not_white > 0.03 and len(np.unique(pixels, axis=0)) > 50  # the robot and its paths are drawn
+    return {"errors": errors, "requests": [u for u in requests if not u.startswith("file:")], "frames": frames,
+            "plots": plots, "pixels": pixels}
+
+
+def assert_drawn(page: dict, frames: int) -> None:
+    """No console error, no request beyond the file, every plot and every frame there, and a 3D
+    view that is not blank (the robot and its paths drawn)."""
+    assert page["errors"] == [] and page["requests"] == []
+    assert page["frames"] == frames and page["plots"] == [True] * 10  # TCP x, y, z, deviation, orientation,
+    #                                                                   4 per axis, 3D
+    pixels = page["pixels"]
+    assert np.any(pixels < 240, axis=1).mean() > 0.03 and len(np.unique(pixels, axis=0)) > 50
+
+
+def test_the_report_in_headless_chromium(job_result):
+    import html
+    page_text = (job_result / "report.html").read_text()
+    assert "<script src" not in page_text and "<link" not in page_text  # everything inline
+    assert html.escape(NAME) in page_text and NAME not in page_text
+    assert_drawn(open_in_chromium(job_result / "report.html"), frames=40)
 
 
 def test_a_job_is_bit_identical_whatever_the_number_of_threads(tmp_path):
