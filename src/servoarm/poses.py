@@ -55,13 +55,18 @@ def _finite(values, name: str, last_shape: tuple[int, ...]) -> np.ndarray:
     return arr
 
 
+_EYE3 = np.eye(3)
+
+
 def check_rotation(rotation, name: str = "rotation") -> np.ndarray:
     """Return `rotation` (..., 3, 3) as an array after checking it is a proper rotation."""
     r = _finite(rotation, name, (3, 3))
-    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: refused below, not warned about
-        err = np.abs(np.swapaxes(r, -1, -2) @ r - np.eye(3)).max(initial=0.0)
-        improper = np.any(~(np.linalg.det(r) > 0))
-    if not err <= ORTHONORMAL_TOLERANCE or improper:
+    largest = float(np.abs(r).max(initial=0.0))
+    if largest > 1.0 + ORTHONORMAL_TOLERANCE:  # no rotation (and its square could overflow)
+        raise ServoarmError(f"{name}: not a rotation matrix (an entry of magnitude {largest:.3g}; a rotation's "
+                            "are at most 1)")
+    err = np.abs(np.swapaxes(r, -1, -2) @ r - _EYE3).max(initial=0.0)
+    if err > ORTHONORMAL_TOLERANCE or np.any(np.linalg.det(r) <= 0):
         raise ServoarmError(f"{name}: not a rotation matrix (orthonormality error {err:.2e}, "
                             f"allowed {ORTHONORMAL_TOLERANCE:g}, determinant must be +1)")
     return r
