@@ -204,9 +204,13 @@ def limits_reached(robot, sim) -> list[dict]:
             found.append({"limit": what, "axis": axis + 1, "first_time_s": float(sim.t[np.argmax(hit)]),
                           "samples": int(hit.sum())})
 
+    drive = robot.require_dynamics().drive
+    # The torque command is limited by the motor's torque or by what its current limit allows.
+    by_current = drive.torque_constant * drive.max_current < drive.max_torque
     for what, bit in SATURATIONS.items():
         for j in range(6):
-            add(what, j, (sim.saturation[:, j] & bit) != 0)
+            name = "current limit" if what == "torque limit" and by_current[j] else what
+            add(name, j, (sim.saturation[:, j] & bit) != 0)
     for j in range(6):
         add("joint speed limit", j, np.abs(sim.v[:, j]) > robot.velocity[j] * (1 + 1e-9))
     return found
