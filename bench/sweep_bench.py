@@ -1,6 +1,7 @@
 """Parallel efficiency of `servoarm sweep` on this machine (issue 9).
 
     python bench/sweep_bench.py [--runs N] [--repeats R] [--workers W] [--output bench/RESULTS-sweep.md]
+    python bench/sweep_bench.py --smoke    # seconds, checks that it runs; writes nothing unless --output
 
 efficiency = serial time of N runs / (W * time of the same N runs on a W-worker local Dask
 cluster), W = 2 by default (this machine's cores). The serial time runs servoarm.sweep.run_one
@@ -100,7 +101,7 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=48)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--output", type=Path, default=HERE / "RESULTS-sweep.md")
+    parser.add_argument("--output", type=Path, help="default bench/RESULTS-sweep.md (with --smoke: none, nothing is written)")
     parser.add_argument("--quiet-below", type=float, metavar="LOAD",
                         help="before each repeat, wait (at most --max-wait s) for a 1-minute load average below LOAD")
     parser.add_argument("--max-wait", type=float, default=600, metavar="S")
@@ -108,6 +109,9 @@ def main() -> int:
     args = parser.parse_args()
     if args.smoke:
         args.runs, args.repeats = 8, 1
+    elif args.output is None:
+        args.output = HERE / "RESULTS-sweep.md"
+    from servoarm.files import write_text_atomically
     from servoarm.sweep import dask_client, read_sweep, run_one
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -162,7 +166,8 @@ process. The CPU-time ratio is hardly touched by that and bounds what the wall-t
 can reach on an idle machine. The load averages count this benchmark's own processes too (about 1
 while it runs).
 """
-    args.output.write_text(text)
+    if args.output is not None:
+        write_text_atomically(args.output, text)
     print(text)
     return 0
 
