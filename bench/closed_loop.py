@@ -114,7 +114,7 @@ def servoarm_vs_peers(job: Job, names: list[str], repeats: int, rounds: int) -> 
     reference = job.run(substeps=REFERENCE_SUBSTEPS, log_every=per_log).q
     mine = job.run().q[::per_log]  # and a warm-up
     cascade = job.for_peers()
-    found = {name: make_plant(name, job.robot) for name in names}
+    found = {name: peers.build_peer(peers.PLANTS[name], job.robot) for name in names}
     plants = {name: plant for name, plant in found.items() if not isinstance(plant, dict)}
     out = {"simulated_s": job.simulated_s(), "steps": cascade.ticks(), "targets": len(job.q),
            "servoarm": {"wall": [], "tcp_to_reference_m": tcp_gap(job.robot, mine, reference), "substeps": 1},
@@ -137,15 +137,6 @@ def servoarm_vs_peers(job: Job, names: list[str], repeats: int, rounds: int) -> 
             peer = out["peers"][name]
             peer["wall"] += timed(lambda: peers.run_cascade(plant, cascade, peer["substeps"]), 1)[0]
     return out
-
-
-def make_plant(name: str, robot):
-    """The peer's plant, or {name, missing} if its package is not installed."""
-    plant_class = peers.PLANTS[name]
-    try:
-        return plant_class(robot)
-    except ImportError as exc:
-        return {"name": plant_class.name, "missing": f"not installed ({exc.name})"}
 
 
 def accurate_substeps(plant, cascade: peers.CascadeJob, robot, reference: np.ndarray) -> tuple[int, np.ndarray]:

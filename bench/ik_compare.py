@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 import ik_peers
+import peers
 
 POSE_TOLERANCE = 1e-6  # m and rad
 NEAR_NOISE_RAD = 0.1
@@ -69,22 +70,13 @@ def solve_batch(robot, targets: np.ndarray, seeds: np.ndarray, record: dict) -> 
     record["answers"] = [None if b < 0 else x for x, b in zip(q, branch)]
 
 
-def make_solver(name: str, robot):
-    """The solver of ik_peers.SOLVERS[name], or {name, missing} if its package is not installed."""
-    solver_class = ik_peers.SOLVERS[name]
-    try:
-        return solver_class(robot)
-    except ImportError as exc:
-        return {"name": solver_class.name, "missing": f"not installed ({exc.name})"}
-
-
 def ik_comparison(robot, n: int, parts: int, solvers: list[str]) -> dict:
     """Every solver of `solvers` (keys of ik_peers.SOLVERS) with both seed kinds on the same n
     poses, and servoarm's batch form. Timed in `parts` rounds: each solver solves one part of the
     poses per round (and the batch all of them), so that a disturbance of the shared machine falls
     on all alike. A solver that is not installed is reported as such."""
     targets, seeds = poses_and_seeds(robot, n)
-    made = {name: make_solver(name, robot) for name in solvers}
+    made = {name: peers.build_peer(ik_peers.SOLVERS[name], robot) for name in solvers}
     ready = {name: s for name, s in made.items() if not isinstance(s, dict)}
     records = {(name, kind): {"answers": [], "per_pose": [], "rate": []}
                for name in [*ready, "servoarm_batch"] for kind in seeds}

@@ -16,12 +16,21 @@ on the motor side, q_motor = gear_ratio * q_joint.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
 # Columns of servoarm.simulate.cascade_table (see cpp/bindings/module.cpp).
 K_V, VELOCITY_FF, SPEED_LIMIT, K_P, T_N, T_GN, TORQUE_LIMIT, CURRENT_MODEL, K_M, T_EI = range(10)
+
+
+def build_peer(peer_class, robot):
+    """peer_class(robot), or {name, missing} if the peer's package is not installed."""
+    try:
+        return peer_class(robot)
+    except ImportError as exc:
+        return {"name": peer_class.name, "missing": f"not installed ({exc.name})"}
 
 
 @dataclass(frozen=True)
@@ -67,7 +76,7 @@ class CascadeJob:
         return (len(self.q) - 1) * per_position + math.ceil(self.settle_time / self.T_Ai - 1e-9)
 
 
-class GearedPlant:
+class GearedPlant(ABC):
     """The gears of a robot between motor torques and a joint-side multi-body model: the rotor
     inertias go into the model as armature (gear_ratio^2 rotor_inertia), the gear friction of
     servoarm's law (viscous, Coulomb with a tanh zero crossing, Stribeck) is applied as a joint
@@ -97,16 +106,17 @@ class GearedPlant:
         """Motor torques [Nm] for the motion (q, v, a): inverse dynamics through the gear."""
         return self.joint_torque_inverse(q, v, a) / self.gear + self.friction(self.gear * v)
 
+    @abstractmethod
     def joint_torque_inverse(self, q, v, a) -> np.ndarray:
-        raise NotImplementedError
+        """Joint torques [Nm] of the motion (q, v, a) by the peer's own inverse dynamics."""
 
+    @abstractmethod
     def reset(self, q0: np.ndarray, h: float) -> None:
         """At rest at q0 [rad]; integration step h [s]."""
-        raise NotImplementedError
 
+    @abstractmethod
     def step(self, tau_motor: np.ndarray) -> None:
         """One step of h under motor torques tau_motor [Nm]: v += h a, then q += h v."""
-        raise NotImplementedError
 
 
 class PinocchioPlant(GearedPlant):

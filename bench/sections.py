@@ -70,7 +70,7 @@ def closed_loop_section(loop: dict) -> list[str]:
                      f"{span([loop['simulated_s'] / w for w in peer['wall']], digits=2)} | "
                      f"{peer['tcp_to_reference_m'] * 1e6:.3f} | {peer['tcp_to_servoarm_m'] * 1e6:.2g} | "
                      f"{ratios[key]:.1f} |")
-    aba, fdm = statistics.median(loop["aba_us"]), statistics.median(loop["fd_motor_us"])
+    aba = statistics.median(loop["aba_us"])
     step = statistics.median(step_us)
 
     def per(key: str) -> str:

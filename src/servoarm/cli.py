@@ -4,13 +4,12 @@ usable solution exits 1."""
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
 
 from .errors import ServoarmError
-from .files import json_safe, json_text, output_folder, write_text_atomically
+from .files import json_text, output_folder, write_text_atomically
 from .poses import ANGLE_SETS, Pose
 
 DEG = 180.0 / np.pi
@@ -23,7 +22,7 @@ def _fmt(values, digits=6) -> str:
 
 
 def _print_json(data) -> None:
-    print(json.dumps(data, indent=2))
+    print(json_text(data), end="")
 
 
 def _add_joint_arguments(p) -> None:
@@ -260,7 +259,7 @@ def cmd_paper(args) -> int:
         write_text_atomically(out / "summary.json", json_text(r))  # after the run's files: it marks them whole
         written.append("summary.json")
     if args.json:
-        _print_json(json_safe(r))
+        _print_json(r)
         return 0
     print(f"servoarm reproduces: Schleinitz et al., 6DoF robot model, robot {r['robot']}")
     print("poses [X Y Z (m), A B C (rad)] in the paper's angle set, R = Rz(C) Ry(B) Rx(A)\n")
