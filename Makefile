@@ -63,7 +63,7 @@ sanitize: tools
 	$(VENV)/bin/cmake -Wno-dev -S . -B $(SANITIZE_DIR) -G Ninja -DCMAKE_MAKE_PROGRAM=$(abspath $(VENV))/bin/ninja \
 	  -DPython_EXECUTABLE=$(abspath $(PY)) -DCMAKE_BUILD_TYPE=Debug '-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1' \
 	  -DSERVOARM_BUILD_TESTS=ON -DSERVOARM_SANITIZE=ON
-	$(VENV)/bin/cmake --build $(SANITIZE_DIR) --target test_core
+	$(VENV)/bin/cmake --build $(SANITIZE_DIR) --target test_core test_chain_dynamics
 	ASAN_OPTIONS=$(ASAN_OPTIONS) UBSAN_OPTIONS=$(UBSAN_OPTIONS) $(VENV)/bin/ctest --test-dir $(SANITIZE_DIR) --output-on-failure
 
 bench: install

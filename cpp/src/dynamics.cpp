@@ -1,7 +1,8 @@
-// The only translation unit that includes Pinocchio.
+// The only translation unit of the library that includes Pinocchio.
 #include "servoarm/dynamics.hpp"
 
-#include <pinocchio/algorithm/aba.hpp>
+#include "pinocchio_chain.hpp"
+
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/energy.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
@@ -45,6 +46,23 @@ void check_elasticity(const JointElasticity& e, double rotor_inertia, int i) {
 
 }  // namespace
 
+ChainDynamics chain_dynamics_of(const pinocchio::Model& model) {
+    bool chain = model.njoints == kJoints + 1;
+    for (int i = 1; chain && i <= kJoints; ++i)
+        chain = model.parents[i] == pinocchio::JointIndex(i - 1) && model.joints[i].shortname() == "JointModelRZ";
+    if (!chain) throw std::invalid_argument("chain dynamics: the model is not a chain of six revolute z joints");
+    std::array<JointPlacement, kJoints> joints;
+    std::array<SpatialInertia, kJoints> bodies;
+    for (int i = 0; i < kJoints; ++i) {
+        const pinocchio::SE3& placement = model.jointPlacements[i + 1];
+        joints[i] = JointPlacement{placement.rotation(), placement.translation()};
+        const pinocchio::Inertia& body = model.inertias[i + 1];
+        // Pinocchio's 6x6 inertia is in (linear, angular) order: its angular block is about the origin.
+        bodies[i] = SpatialInertia{body.mass(), body.mass() * body.lever(), body.matrix().bottomRightCorner<3, 3>()};
+    }
+    return ChainDynamics(joints, bodies, model.armature, model.gravity.linear());
+}
+
 double GearFriction::torque(double w) const {
     const double breakaway = coulomb + stribeck * std::exp(-(w / stribeck_speed) * (w / stribeck_speed));
     return offset + viscous * w + breakaway * std::tanh(w / smoothing_speed) +
@@ -67,16 +85,19 @@ double SpringBalancer::energy(double length) const {
 
 // Two copies of the model: the link side without rotors, and the motor side whose armature
 // holds the reflected rotor inertias G^2 J_rotor (Pinocchio's RNEA, CRBA and ABA all add it).
-// A third copy for elastic joints holds the armature of the rigid axes only.
+// A third copy for elastic joints holds the armature of the rigid axes only. The forward
+// dynamics run on the chain dynamics of each (chain_dynamics.hpp), rebuilt whenever a model changes.
 struct Dynamics::Impl {
     pinocchio::Model model, motor_model, elastic_model;
-    pinocchio::Data data, motor_data, elastic_data;
+    pinocchio::Data data, elastic_data;  // (the motor model's forward dynamics need none)
+    ChainDynamics chain, motor_chain, elastic_chain;
     std::array<pinocchio::Inertia, kJoints> links;  // in the joint frames
     pinocchio::SE3 flange;                          // joint-6 frame -> DH frame 6
 
     Impl(const pinocchio::Model& link_side, const pinocchio::Model& motor_side, const pinocchio::Model& elastic)
-        : model(link_side), motor_model(motor_side), elastic_model(elastic), data(model), motor_data(motor_model),
-          elastic_data(elastic_model) {}
+        : model(link_side), motor_model(motor_side), elastic_model(elastic), data(model), elastic_data(elastic_model),
+          chain(chain_dynamics_of(model)), motor_chain(chain_dynamics_of(motor_model)),
+          elastic_chain(chain_dynamics_of(elastic_model)) {}
 };
 
 // Joint i of the model turns about z of the frame L_i = DH frame (i-1) * Rz(theta_i); DH frame i
@@ -135,6 +156,9 @@ void Dynamics::set_payload(const RigidBodyInertia& payload) {
     if (payload.mass > 0.0) m.model.inertias[kJoints] += m.flange.act(to_pinocchio(payload));
     m.motor_model.inertias[kJoints] = m.model.inertias[kJoints];
     m.elastic_model.inertias[kJoints] = m.model.inertias[kJoints];
+    m.chain = chain_dynamics_of(m.model);
+    m.motor_chain = chain_dynamics_of(m.motor_model);
+    m.elastic_chain = chain_dynamics_of(m.elastic_model);
 }
 
 Vector6d Dynamics::balancer_torque(const Vector6d& q) const {
@@ -155,7 +179,7 @@ Vector6d Dynamics::inverse_dynamics(const Vector6d& q, const Vector6d& v, const 
 }
 
 Vector6d Dynamics::forward_dynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau) {
-    return pinocchio::aba(impl_->model, impl_->data, q, v, tau + balancer_torque(q));
+    return impl_->chain.forward_dynamics(q, v, tau + balancer_torque(q));
 }
 
 Matrix6d Dynamics::mass_matrix(const Vector6d& q) { return full_mass_matrix(impl_->model, impl_->data, q); }
@@ -189,17 +213,17 @@ Vector6d Dynamics::motor_torque(const Vector6d& q, const Vector6d& v, const Vect
 }
 
 Vector6d Dynamics::forward_dynamics_motor(const Vector6d& q, const Vector6d& v, const Vector6d& tau_motor) {
-    // (M + diag(G^2 J_rotor)) a + h(q, v) = G (tau_motor - friction): ABA with armature.
+    // (M + diag(G^2 J_rotor)) a + h(q, v) = G (tau_motor - friction): the chain's ABA with armature.
     Vector6d tau = balancer_torque(q);
     for (int i = 0; i < kJoints; ++i) {
         const Drive& d = drives_[i];
         tau[i] += d.gear_ratio * (tau_motor[i] - d.friction.torque(d.gear_ratio * v[i]));
     }
-    return pinocchio::aba(impl_->motor_model, impl_->motor_data, q, v, tau);
+    return impl_->motor_chain.forward_dynamics(q, v, tau);
 }
 
 Vector6d Dynamics::forward_dynamics_elastic(const Vector6d& q, const Vector6d& v, const Vector6d& tau) {
-    return pinocchio::aba(impl_->elastic_model, impl_->elastic_data, q, v, tau + balancer_torque(q));
+    return impl_->elastic_chain.forward_dynamics(q, v, tau + balancer_torque(q));
 }
 
 Matrix6d Dynamics::mass_matrix_elastic(const Vector6d& q) {
