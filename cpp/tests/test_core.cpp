@@ -26,6 +26,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include "servoarm/chain_dynamics.hpp"
 #include "servoarm/dynamics.hpp"
 #include "servoarm/ik.hpp"
 #include "servoarm/kinematics.hpp"
@@ -669,6 +670,11 @@ void check_dynamics_identities(Dynamics& dyn, const std::string& name, bool bala
         const Vector6d a_motor = dyn.forward_dynamics_motor(q, v, tm);
         CHECK((a_motor - a0).cwiseAbs().maxCoeff() < 1e-8 * (1.0 + a0.cwiseAbs().maxCoeff()),
               where << ": motor-side round trip " << str(a_motor) << " vs " << str(a0));
+        // The elastic model (the rotors of the rigid axes only): M_elastic a + h(q, v) = tau + balancer.
+        const Vector6d a_elastic = dyn.forward_dynamics_elastic(q, v, tau);
+        const Vector6d residual = dyn.mass_matrix_elastic(q) * a_elastic + h - tau;
+        CHECK(finite(a_elastic) && residual.cwiseAbs().maxCoeff() < 1e-9 * (1.0 + tau.cwiseAbs().maxCoeff()),
+              where << ": elastic forward dynamics " << str(a_elastic) << ", residual " << str(residual));
     }
     std::printf("  %s: worst relative RNEA(ABA) error %.2e, ABA(RNEA) error %.2e\n", name.c_str(), worst_id, worst_fd);
 }
@@ -678,6 +684,11 @@ void test_dynamics_identities() {
     check_dynamics_identities(dyn, "nj130", false);
     Dynamics balanced = make_nj130_dynamics(test_balancer());
     check_dynamics_identities(balanced, "nj130 with balancer", true);
+    auto drives = nj130_drives();  // elastic axes 2 and 5: their rotors leave the elastic model
+    drives[1].elasticity.stiffness = 5e6;
+    drives[4].elasticity.stiffness = 2e4;
+    Dynamics elastic(nj130_chain(), nj130_links(), kGravity, drives, test_balancer());
+    check_dynamics_identities(elastic, "nj130 with elastic axes 2 and 5", true);
     CHECK(balanced.balancer_torque(Vector6d::Zero())[1] != 0.0, "the balancer acts at P0");
 
     // A payload changes the holding torques; mass 0 removes it again, exactly.
@@ -702,6 +713,30 @@ void test_dynamics_errors() {
     drives = nj130_drives();
     drives[2].rotor_inertia = -1e-3;
     CHECK_THROWS(Dynamics(nj130_chain(), nj130_links(), kGravity, drives, SpringBalancer{}), "drive 3");
+}
+
+void test_chain_dynamics_errors() {
+    std::array<JointPlacement, kJoints> joints;
+    std::array<SpatialInertia, kJoints> bodies;
+    const Vector6d armature = Vector6d::Constant(0.1);
+    CHECK(finite(ChainDynamics(joints, bodies, armature, kGravity).forward_dynamics(
+              Vector6d::Zero(), Vector6d::Zero(), Vector6d::Ones())),
+          "massless bodies with armature");
+    joints[2].rotation(0, 1) = 0.1;
+    CHECK_THROWS(ChainDynamics(joints, bodies, armature, kGravity), "joint 3: the placement needs");
+    joints[2].rotation = -Eigen::Matrix3d::Identity();  // a reflection
+    CHECK_THROWS(ChainDynamics(joints, bodies, armature, kGravity), "joint 3: the placement needs");
+    joints[2] = JointPlacement{};
+    bodies[4].mass = -1.0;
+    CHECK_THROWS(ChainDynamics(joints, bodies, armature, kGravity), "joint 5: the body needs a finite mass >= 0");
+    bodies[4].mass = 1.0;
+    bodies[4].rotational(1, 1) = NAN;
+    CHECK_THROWS(ChainDynamics(joints, bodies, armature, kGravity), "joint 5: the body needs");
+    bodies[4] = SpatialInertia{};
+    Vector6d bad = armature;
+    bad[0] = -0.1;
+    CHECK_THROWS(ChainDynamics(joints, bodies, bad, kGravity), "joint 1: the armature must be finite and >= 0");
+    CHECK_THROWS(ChainDynamics(joints, bodies, armature, Eigen::Vector3d(0, 0, INFINITY)), "gravity must be finite");
 }
 
 // -- simulator ------------------------------------------------------------------------------
@@ -1068,6 +1103,7 @@ int main() {
         {"holding torque", test_holding_torque},
         {"dynamics identities", test_dynamics_identities},
         {"dynamics errors", test_dynamics_errors},
+        {"chain dynamics errors", test_chain_dynamics_errors},
         {"simulator holds a pose", test_simulator_holds_a_pose},
         {"simulator moves", test_simulator_moves},
         {"simulator flags", test_simulator_flags},
