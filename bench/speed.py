@@ -112,12 +112,14 @@ def section(calls: dict, kin: dict, load: tuple[float, float]) -> list[str]:
     return lines
 
 
-def write_section(lines: list[str]) -> None:
+def write_section(lines: list[str], begin: str = MARK_BEGIN, end: str = MARK_END) -> None:
+    """Put `lines` (which start with `begin` and end with `end`) into bench/RESULTS.md in place
+    of the block between those markers, or at its end."""
     path = ROOT / "bench" / "RESULTS.md"
     text = path.read_text()
     block = "\n".join(lines)
-    if MARK_BEGIN in text:
-        text = text[:text.index(MARK_BEGIN)] + block + text[text.index(MARK_END) + len(MARK_END):]
+    if begin in text:
+        text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]
     else:
         text = text.rstrip("\n") + "\n\n" + block + "\n"
     tmp = path.with_name(path.name + ".tmp")

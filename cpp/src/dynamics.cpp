@@ -64,9 +64,16 @@ ChainDynamics chain_dynamics_of(const pinocchio::Model& model) {
 }
 
 double GearFriction::torque(double w) const {
-    const double breakaway = coulomb + stribeck * std::exp(-(w / stribeck_speed) * (w / stribeck_speed));
-    return offset + viscous * w + breakaway * std::tanh(w / smoothing_speed) +
-           second_coulomb * std::tanh(w / second_smoothing_speed);
+    // The simulator calls this for every axis at every step: a term without its coefficient is
+    // left out (its exp or tanh costs more than the rest of the law; the sum is the same).
+    double t = offset + viscous * w;
+    if (coulomb != 0.0 || stribeck != 0.0) {
+        const double breakaway =
+            stribeck != 0.0 ? coulomb + stribeck * std::exp(-(w / stribeck_speed) * (w / stribeck_speed)) : coulomb;
+        t += breakaway * std::tanh(w / smoothing_speed);
+    }
+    if (second_coulomb != 0.0) t += second_coulomb * std::tanh(w / second_smoothing_speed);
+    return t;
 }
 
 double GearFriction::max_slope() const {

@@ -35,11 +35,13 @@ std::string number(double x) {
     return s.str();
 }
 
-/// Exact current over a step h under a held input: value at time s within the step.
+/// Exact current over a step h under a held input: value at time s within the step; decay is
+/// exp(-h / tau), the same for every step of a run (computed once, see ClosedLoop::decay).
 struct CurrentRelaxation {
-    double start, end, tau;
+    double start, end, tau, decay;
     double at(double s) const { return end + (start - end) * std::exp(-s / tau); }
-    double mean(double h) const { return end + (start - end) * tau / h * (1.0 - std::exp(-h / tau)); }
+    double at_end() const { return end + (start - end) * decay; }
+    double mean(double h) const { return end + (start - end) * tau / h * (1.0 - decay); }
 };
 
 /// The joint targets (n, 6) at T_Ax and, optionally (null), their speeds and accelerations.
@@ -74,7 +76,7 @@ public:
     ClosedLoop(Dynamics& dyn, std::array<AxisCascade, kJoints>& axes, const SimulationOptions& opt,
                const JointLimits& limits, const JointTargets& targets, const ProcessInputs& inputs, int substeps)
         : dyn_(dyn), drives_(dyn.drives()), axes_(axes), opt_(opt), limits_(limits), targets_(targets),
-          inputs_(inputs), substeps_(substeps),
+          inputs_(inputs), substeps_(substeps), h_(opt.T_Ai / substeps),
           feedforward_(opt.torque_feedforward > 0.0 && targets.v != nullptr && targets.a != nullptr),
           elastic_(dyn.any_elastic()), coupled_(elastic_ || inputs.wrench != nullptr) {
         plant_.q = plant_.theta = Eigen::Map<const Vector6d>(targets.q);
@@ -168,14 +170,14 @@ public:
     /// The plant over one T_Ai from `now` (in samples of T_Ax) in substeps: the currents exactly
     /// under the held inputs, the mechanics by semi-implicit Euler or RK4.
     void integrate(double now) {
-        const double h = opt_.T_Ai / substeps_;
+        const double h = h_;
         for (int sub = 0; sub < substeps_; ++sub) {
             std::array<CurrentRelaxation, kJoints> relax;
             for (int j = 0; j < kJoints; ++j) {
                 double end;
                 const double motor_speed = drives_[j].gear_ratio * plant_.omega[j];  // for the back-EMF
                 const double tau = axes_[j].current.relaxation(current_input(j), motor_speed, end);
-                relax[j] = CurrentRelaxation{current_[j], end, tau};
+                relax[j] = CurrentRelaxation{current_[j], end, tau, decay(j, tau)};
             }
             auto torque_at = [&](double s) {
                 Vector6d t;
@@ -208,7 +210,7 @@ public:
                 v_ += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
                 acc_ = a1;
             }
-            for (int j = 0; j < kJoints; ++j) current_[j] = relax[j].at(h);
+            for (int j = 0; j < kJoints; ++j) current_[j] = relax[j].at_end();
             couple_rigid_axes(drives_, plant_);
         }
     }
@@ -292,6 +294,16 @@ private:
                (dyn_.motor_torque(q_ff, v_ff, a_ff) - dyn_.motor_torque(q_ff, Vector6d::Zero(), Vector6d::Zero()));
     }
 
+    /// exp(-h / tau) of axis j's current relaxation over a substep h, computed again only when
+    /// tau changes (the drive fixes it: an exp per axis and step saved).
+    double decay(int j, double tau) {
+        if (tau != decay_tau_[j]) {
+            decay_tau_[j] = tau;
+            decay_[j] = std::exp(-h_ / tau);
+        }
+        return decay_[j];
+    }
+
     /// What the current loop of axis j holds over the step: the current setpoint (equivalent
     /// loop) or the voltage (explicit).
     double current_input(int j) const {
@@ -307,6 +319,7 @@ private:
     const JointTargets targets_;
     const ProcessInputs inputs_;
     const int substeps_;
+    const double h_;  // the substep [s]
     const bool feedforward_, elastic_, coupled_;
 
     // The plant: link and motor sides (q_ and v_ name the link's), the last step's link
@@ -322,6 +335,7 @@ private:
     DeadTime<Vector6d> speed_setpoint_, torque_feedforward_, voltage_;
     Vector6d speed_from_ = Vector6d::Zero();
     DeadTime<TorqueCommand> torque_;
+    std::array<double, kJoints> decay_tau_{}, decay_{};
 };
 
 }  // namespace

@@ -66,7 +66,7 @@ struct SpeedController {
     /// The torque command [Nm] for setpoint w_ref and measured speed w [rad/s], with a torque
     /// feedforward [Nm] added before the limit.
     double update(double w_ref, double w, double feedforward = 0.0) {
-        filtered = T_Gn > 0.0 ? filtered + (1.0 - std::exp(-T / T_Gn)) * (w_ref - filtered) : w_ref;
+        filtered = T_Gn > 0.0 ? filtered + filter_gain() * (w_ref - filtered) : w_ref;
         const double e = filtered - w;
         // Velocity form: the P part acts on the change of the error, the I part on the error.
         const double pi = T_n > 0.0 ? output + K_P * ((e - error) + (T / T_n) * e) : K_P * e;
@@ -77,6 +77,19 @@ struct SpeedController {
         output = m - feedforward;
         return m;
     }
+
+private:
+    /// The setpoint filter's gain per sample, 1 - exp(-T / T_Gn), computed again only when T or
+    /// T_Gn changes (update() runs at every sample of every axis; the exp costs most of it).
+    double filter_gain() {
+        if (T != gain_T_ || T_Gn != gain_T_Gn_) {
+            gain_T_ = T;
+            gain_T_Gn_ = T_Gn;
+            gain_ = 1.0 - std::exp(-T / T_Gn);
+        }
+        return gain_;
+    }
+    double gain_T_ = 0.0, gain_T_Gn_ = 0.0, gain_ = 0.0;
 };
 
 /// The current loop. kEquivalent: the closed loop as a first-order lag T_Ei from the torque
