@@ -46,48 +46,54 @@ ChainDynamics::ChainDynamics(const std::array<JointPlacement, kJoints>& joints,
     if (!gravity.allFinite()) throw std::invalid_argument("chain dynamics: gravity must be finite");
 }
 
-// Featherstone's ABA (Rigid Body Dynamics Algorithms, 2008, table 7.1) in each joint's own frame,
-// with the motion subspace S = (e_z, 0): S^T X is the z row of X's angular part, X S the column.
+// Featherstone's ABA (Rigid Body Dynamics Algorithms, 2008, table 7.1) with each joint's
+// quantities about its own frame's origin but in the world's orientation: joint i's motion
+// subspace is then S = (z_i, 0), z_i its axis in the world, and a body's articulated inertia
+// reaches its parent by a translation alone (the rotations happen once per body, in the
+// outward pass, on its rigid-body inertia).
 Vector6d ChainDynamics::forward_dynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau) const {
-    // Per joint i: E turns its frame into its parent's; c is its bias acceleration v_i x S v[i];
-    // I and (p_ang, p_lin) its articulated inertia and bias force; U = I S, D = S^T I S +
-    // armature, u = tau - S^T p.
-    std::array<Matrix3d, kJoints> E;
-    std::array<Vector3d, kJoints> c_ang, c_lin, p_ang, p_lin, U_ang, U_lin;
+    // Per joint i: z its axis and d its origin from its parent's (world orientation); c its bias
+    // acceleration V_i x S v[i]; I and (p_ang, p_lin) its articulated inertia and bias force;
+    // U = I S, D = S^T I S + armature, u = tau - S^T p.
+    std::array<Vector3d, kJoints> z, d, c_ang, c_lin, p_ang, p_lin, U_ang, U_lin;
     std::array<Articulated, kJoints> I;
     Vector6d inverse_D, u;
 
-    // Outward: the velocities (angular w, linear of the frame's origin), the bias accelerations,
-    // each body's own inertia and bias force v x* (I v).
+    // Outward: orientations, velocities (angular w, linear of the joint's origin), bias
+    // accelerations, each body's own inertia and bias force v x* (I v).
+    Matrix3d turn = Matrix3d::Identity();  // the parent's frame in the world
     Vector3d w = Vector3d::Zero(), lin = Vector3d::Zero();
     for (int i = 0; i < kJoints; ++i) {
-        const Matrix3d& r0 = joints_[i].rotation;
+        d[i] = turn * joints_[i].translation;
+        const Matrix3d fixed = turn * joints_[i].rotation;
         const double cq = std::cos(q[i]), sq = std::sin(q[i]);
-        Matrix3d& e = E[i];  // rotation * Rz(q)
-        e.col(0) = cq * r0.col(0) + sq * r0.col(1);
-        e.col(1) = cq * r0.col(1) - sq * r0.col(0);
-        e.col(2) = r0.col(2);
-        lin = e.transpose() * (lin + w.cross(joints_[i].translation));
-        w = e.transpose() * w;
-        w.z() += v[i];
-        c_ang[i] = v[i] * Vector3d(w.y(), -w.x(), 0.0);  // w x (e_z v[i])
-        c_lin[i] = v[i] * Vector3d(lin.y(), -lin.x(), 0.0);
+        turn.col(0) = cq * fixed.col(0) + sq * fixed.col(1);  // fixed * Rz(q)
+        turn.col(1) = cq * fixed.col(1) - sq * fixed.col(0);
+        turn.col(2) = fixed.col(2);
+        z[i] = fixed.col(2);
+        lin += w.cross(d[i]);
+        const Vector3d joint = v[i] * z[i];
+        w += joint;
+        c_ang[i] = w.cross(joint);
+        c_lin[i] = lin.cross(joint);
         const SpatialInertia& b = bodies_[i];
-        const Vector3d momentum = b.mass * lin + w.cross(b.first_moment);
-        const Vector3d angular_momentum = b.rotational * w + b.first_moment.cross(lin);
+        const Vector3d h = turn * b.first_moment;
+        const Matrix3d A = turn * b.rotational * turn.transpose();
+        const Vector3d momentum = b.mass * lin + w.cross(h);
+        const Vector3d angular_momentum = A * w + h.cross(lin);
         p_ang[i] = w.cross(angular_momentum) + lin.cross(momentum);
         p_lin[i] = w.cross(momentum);
-        I[i] = Articulated{b.rotational, cross_matrix(b.first_moment), b.mass * Matrix3d::Identity()};
+        I[i] = Articulated{A, cross_matrix(h), b.mass * Matrix3d::Identity()};
     }
 
     // Inward: each joint's articulated inertia and bias force, less what its own joint takes up,
-    // carried into the parent's frame.
+    // carried to its parent's origin.
     for (int i = kJoints - 1; i >= 0; --i) {
         Articulated& a = I[i];
-        U_ang[i] = a.A.col(2);
-        U_lin[i] = a.B.row(2).transpose();
-        inverse_D[i] = 1.0 / (a.A(2, 2) + armature_[i]);
-        u[i] = tau[i] - p_ang[i].z();
+        U_ang[i] = a.A * z[i];
+        U_lin[i] = a.B.transpose() * z[i];
+        inverse_D[i] = 1.0 / (z[i].dot(U_ang[i]) + armature_[i]);
+        u[i] = tau[i] - z[i].dot(p_ang[i]);
         if (i == 0) break;
         const Vector3d ua = inverse_D[i] * U_ang[i], ul = inverse_D[i] * U_lin[i];
         a.A.noalias() -= ua * U_ang[i].transpose();
@@ -95,31 +101,31 @@ Vector6d ChainDynamics::forward_dynamics(const Vector6d& q, const Vector6d& v, c
         a.C.noalias() -= ul * U_lin[i].transpose();
         const Vector3d f_ang = p_ang[i] + a.A * c_ang[i] + a.B * c_lin[i] + u[i] * ua;
         const Vector3d f_lin = p_lin[i] + a.B.transpose() * c_ang[i] + a.C * c_lin[i] + u[i] * ul;
-        // Into the parent's frame: turned by E, then moved from the origin at r to the parent's:
-        // n' = n + r x f and a = a' - r x alpha give A - B R + R B^T - R C R, B + R C, C.
-        const Matrix3d& e = E[i];
-        const Vector3d& r = joints_[i].translation;
-        const Matrix3d R = cross_matrix(r);
-        const Matrix3d A = e * a.A * e.transpose(), B = e * a.B * e.transpose(), C = e * a.C * e.transpose();
-        const Matrix3d BR = B * R;
+        // From the origin at d to the parent's: n' = n + d x f and a = a' - d x alpha give
+        // A - B R + R B^T - R C R, B + R C, C with R = [d]x.
+        // B R has the rows b_k x d, R C the columns d x c_k, (R C) R the rows (R C)_k x d.
+        Matrix3d BR, RC, RCR;
+        for (int k = 0; k < 3; ++k) {
+            BR.row(k) = a.B.row(k).transpose().cross(d[i]).transpose();
+            RC.col(k) = d[i].cross(a.C.col(k));
+        }
+        for (int k = 0; k < 3; ++k) RCR.row(k) = RC.row(k).transpose().cross(d[i]).transpose();
         Articulated& parent = I[i - 1];
-        parent.A += A - BR - BR.transpose() - R * C * R;
-        parent.B += B + R * C;
-        parent.C += C;
-        const Vector3d f = e * f_lin;
-        p_ang[i - 1] += e * f_ang + r.cross(f);
-        p_lin[i - 1] += f;
+        parent.A += a.A - BR - BR.transpose() - RCR;
+        parent.B += a.B + RC;
+        parent.C += a.C;
+        p_ang[i - 1] += f_ang + d[i].cross(f_lin);
+        p_lin[i - 1] += f_lin;
     }
 
     // Outward: the accelerations, from the world's (gravity as a lift of the base).
     Vector6d acc;
     Vector3d alpha = Vector3d::Zero(), a = -gravity_;
     for (int i = 0; i < kJoints; ++i) {
-        const Matrix3d& e = E[i];
-        a = e.transpose() * (a + alpha.cross(joints_[i].translation)) + c_lin[i];
-        alpha = e.transpose() * alpha + c_ang[i];
+        a += alpha.cross(d[i]) + c_lin[i];
+        alpha += c_ang[i];
         acc[i] = inverse_D[i] * (u[i] - U_ang[i].dot(alpha) - U_lin[i].dot(a));
-        alpha.z() += acc[i];
+        alpha += acc[i] * z[i];
     }
     return acc;
 }

@@ -1,12 +1,13 @@
 // Forward dynamics of the chains servoarm builds: six revolute joints in series, each turning
 // about the z axis of its own frame, with a rigid body on each joint, the reflected rotor
 // inertias as armature, and gravity. Featherstone's articulated-body algorithm (ABA) written
-// for this case in 3x3 blocks: the motion subspace of every joint is the local z rotation, so
-// its projections are a column and an element of the articulated inertia, and no 6x6 matrix is
-// formed. It gives what pinocchio::aba gives on the same model (Pinocchio stays the oracle,
-// cpp/tests/test_chain_dynamics.cpp), in about half its time, and needs no Pinocchio header:
-// the simulator's hot loop calls it (Dynamics::forward_dynamics*, dynamics.cpp builds it from
-// its Pinocchio model).
+// for this case in 3x3 blocks and 3-vectors: each joint's quantities are taken about its own
+// origin in the world's orientation, so that its motion subspace is one rotation (axis, 0), its
+// projections are a column of the articulated inertia, and the inertia reaches the parent by a
+// translation alone (cross products); no 6x6 matrix is formed. It gives what pinocchio::aba gives
+// on the same model (Pinocchio stays the oracle, cpp/tests/test_chain_dynamics.cpp), in about a
+// third of its time, and needs no Pinocchio header: the simulator's hot loop calls it
+// (Dynamics::forward_dynamics*; dynamics.cpp builds it from its Pinocchio model).
 //
 // Units: kg, m, s, rad, N, Nm. Spatial vectors in 3-vector pairs: (angular, linear).
 #pragma once
