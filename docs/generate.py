@@ -14,7 +14,6 @@ import pkgutil
 import typing
 from pathlib import Path
 
-import servoarm
 
 # The order of the block diagram: each subpackage imports only from those before it.
 SUBPACKAGES = {
@@ -33,6 +32,7 @@ SCHEMAS = [
     ("Task files", "servoarm.motion.task", "TaskSpec", "servoarm-task/1"),
     ("Job files", "servoarm.twin.job", "JobSpec", "servoarm-job/1"),
     ("Sweep files", "servoarm.studies.sweep", "SweepSpec", "servoarm-sweep/1"),
+    ("Column maps", "servoarm.io.columnmap", "ColumnMapSpec", "servoarm-columns/1"),
 ]
 
 

@@ -20,6 +20,7 @@
 #include "servoarm/ik_ur.hpp"
 #include "servoarm/simulator.hpp"
 #include "servoarm/kinematics.hpp"
+#include "single_calls.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -96,6 +97,8 @@ Vector6d checked_vector(const Vector6d& q, const char* what) {
     if (!q.allFinite()) throw std::invalid_argument(std::string(what) + " has a non-finite entry");
     return q;
 }
+
+using Values = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
 const double* optional_targets(const std::optional<JointArray>& a, std::size_t n, const char* what) {
     if (!a) return nullptr;
@@ -213,6 +216,15 @@ NB_MODULE(_core, m) {
     m.def("analytic_ik_incompatibility", &analytic_ik_incompatibility, "chain"_a,
           "Empty string if the analytic IK handles the chain, else the reason.");
 
+    m.def("dead_zone_inverse", [](double backlash, const Values& y) {
+              JointElasticity e;
+              e.backlash = backlash;
+              auto out = new_array<double, 1>({y.shape(0)});
+              for (std::size_t k = 0; k < y.shape(0); ++k) out.data()[k] = e.dead_zone_inverse(y(k));
+              return out;
+          }, "backlash"_a, "y"_a,
+          "The spring deflections x [rad] with phi(x) = y (N,) of a joint with this total play [rad].");
+
     m.attr("WRIST_SINGULAR") = int(kWristSingular);
     m.attr("SHOULDER_SINGULAR") = int(kShoulderSingular);
     m.attr("ELBOW_SINGULAR") = int(kElbowSingular);
@@ -250,6 +262,8 @@ NB_MODULE(_core, m) {
                    "seeds Newton refinement on `chain` to `tolerance` (m and rad) on every branch.");
     bind_solver_methods(refined_ik);
 
+    bind_single_calls(m);
+
     // The model's parts, bound field by field (SI units; the same names as in dynamics.hpp).
     nb::class_<BodyInertia>(m, "BodyInertia", "Mass properties of a rigid body, in the body's frame.")
         .def(nb::init<>())
@@ -271,6 +285,15 @@ NB_MODULE(_core, m) {
         .def_rw("second_smoothing_speed", &GearFriction::second_smoothing_speed, "[rad/s]")
         .def("max_slope", &GearFriction::max_slope, "The law's largest slope [Nm s/rad].")
         .def("torque", &GearFriction::torque, "w"_a, "Friction torque [Nm] at motor speed w [rad/s].");
+    nb::class_<JointElasticity>(m, "JointElasticity",
+                                "The gear as a spring and damper with backlash between motor and link (elasticity.hpp).")
+        .def(nb::init<>())
+        .def_rw("stiffness", &JointElasticity::stiffness, "c [Nm/rad]; 0: a rigid joint")
+        .def_rw("damping", &JointElasticity::damping, "d [Nm s/rad]")
+        .def_rw("backlash", &JointElasticity::backlash, "the total play [rad]")
+        .def_rw("link_feedback", &JointElasticity::link_feedback, "the position loop reads the link encoder")
+        .def_rw("link_friction", &JointElasticity::link_friction,
+                "the gear friction acts on the link side, at the link speed (else on the rotor)");
     nb::class_<Drive>(m, "Drive", "One axis drive: motor and gear (motor-side limits).")
         .def(nb::init<>())
         .def_rw("gear_ratio", &Drive::gear_ratio, "q_motor / q_joint")
@@ -279,7 +302,8 @@ NB_MODULE(_core, m) {
         .def_rw("max_current", &Drive::max_current, "[A]")
         .def_rw("max_torque", &Drive::max_torque, "motor side [Nm]")
         .def_rw("max_speed", &Drive::max_speed, "motor side [rad/s]")
-        .def_rw("friction", &Drive::friction);
+        .def_rw("friction", &Drive::friction)
+        .def_rw("elasticity", &Drive::elasticity);
     nb::enum_<SpringBalancer::Law>(m, "BalancerLaw")
         .value("linear", SpringBalancer::kLinear)
         .value("gas", SpringBalancer::kGas);
@@ -426,7 +450,22 @@ NB_MODULE(_core, m) {
         .def_rw("torque_feedforward", &SimulationOptions::torque_feedforward)
         .def_rw("speed_feedforward_lead", &SimulationOptions::speed_feedforward_lead, "[s]")
         .def_rw("torque_feedforward_lead", &SimulationOptions::torque_feedforward_lead, "[s]")
-        .def_rw("fine_interpolation", &SimulationOptions::fine_interpolation);
+        .def_rw("fine_interpolation", &SimulationOptions::fine_interpolation)
+        .def_rw("max_substeps", &SimulationOptions::max_substeps)
+        .def_prop_rw("initial_deflection",
+                     [](const SimulationOptions& o) -> std::optional<Vector6d> {
+                         if (!o.preset_deflection) return std::nullopt;
+                         return Eigen::Map<const Vector6d>(o.initial_deflection.data());
+                     },
+                     [](SimulationOptions& o, const std::optional<Vector6d>& x) {
+                         o.preset_deflection = x.has_value();
+                         if (x) {
+                             const Vector6d d = checked_vector(*x, "initial_deflection");
+                             std::copy(d.data(), d.data() + kJoints, o.initial_deflection.begin());
+                         }
+                     },
+                     nb::arg("initial_deflection").none(),
+                     "theta - q [rad] of the elastic joints at the start (None: the springs carry the holding torques)");
 
     m.attr("TORQUE_LIMIT") = int(kTorqueLimit);
     m.attr("VOLTAGE_LIMIT") = int(kVoltageLimit);
@@ -438,6 +477,7 @@ NB_MODULE(_core, m) {
                                                "The log of a run: t (n,) [s] and per-axis channels (n, 6); see "
                                                "servoarm.drives.simulate.SimulationResult for each channel's meaning.");
     log_class.def_ro("samples", &SimulationLog::samples)
+        .def_ro("substeps", &SimulationLog::substeps, "the integration steps per T_Ai that were taken")
         .def_ro("error", &SimulationLog::error, "empty, or why the run stopped early")
         .def_ro("interrupted", &SimulationLog::interrupted)
         .def_prop_ro("t", [](SimulationLog& log) {
@@ -462,6 +502,18 @@ NB_MODULE(_core, m) {
     channel("motor_speed", &SimulationLog::motor_speed);
     channel("torque_command", &SimulationLog::torque_command);
     channel("saturation", &SimulationLog::saturation);
+    // The channels of elastic joints (None without them).
+    auto elastic_channel = [&log_class](const char* name, std::vector<double> SimulationLog::*member) {
+        using Channel = nb::ndarray<nb::numpy, double, nb::ndim<2>>;
+        log_class.def_prop_ro(name, [member](SimulationLog& log) -> std::optional<Channel> {
+            if ((log.*member).empty()) return std::nullopt;
+            const std::size_t shape[2] = {log.samples, std::size_t(kJoints)};
+            return Channel((log.*member).data(), 2, shape, nb::handle());
+        }, nb::rv_policy::reference_internal);
+    };
+    elastic_channel("motor_angle", &SimulationLog::motor_angle);
+    elastic_channel("motor_velocity", &SimulationLog::motor_velocity);
+    elastic_channel("spring_torque", &SimulationLog::spring_torque);
 
     nb::class_<Simulator>(m, "Simulator", "The closed loop: six drive cascades against the multi-body model.")
         .def(nb::init<Dynamics&, const std::array<AxisCascade, kJoints>&, const SampleTimes&, const SimulationOptions&,
@@ -469,11 +521,14 @@ NB_MODULE(_core, m) {
              "dynamics"_a, "axes"_a, "times"_a, "options"_a, "limits"_a, nb::keep_alive<1, 2>(),
              "dynamics: the run's workspace (with its payload); axes: six AxisCascade.")
         .def("run", [](Simulator& sim, const JointArray& q_targets, const std::optional<JointArray>& v_targets,
-                       const std::optional<JointArray>& a_targets, nb::object progress) {
+                       const std::optional<JointArray>& a_targets, nb::object progress,
+                       const std::optional<JointArray>& wrench, const std::optional<JointArray>& motor_torque_feedforward) {
                  check_joints(q_targets, "q_targets");
                  const std::size_t n = q_targets.shape(0);
                  const double* v = optional_targets(v_targets, n, "v_targets");
                  const double* a = optional_targets(a_targets, n, "a_targets");
+                 const ProcessInputs inputs{optional_targets(wrench, n, "wrench"),
+                                            optional_targets(motor_torque_feedforward, n, "motor_torque_feedforward")};
                  // Every few samples: take the GIL, let Ctrl-C through, and tell `progress` (if given) the
                  // simulated time; a Python exception there stops the run and is raised here.
                  const ProgressFunction keep_going = [&progress](double t) {
@@ -491,14 +546,16 @@ NB_MODULE(_core, m) {
                  SimulationLog log;
                  {
                      nb::gil_scoped_release release;
-                     log = sim.run(q_targets.data(), v, a, n, keep_going);
+                     log = sim.run(q_targets.data(), v, a, n, keep_going, inputs);
                  }
                  if (PyErr_Occurred()) throw nb::python_error();
                  return log;
              }, "q_targets"_a, "v_targets"_a.none() = nb::none(), "a_targets"_a.none() = nb::none(),
-             "progress"_a = nb::none(),
+             "progress"_a = nb::none(), "wrench"_a.none() = nb::none(), "motor_torque_feedforward"_a.none() = nb::none(),
              "Run on joint targets (N, 6) at T_Ax [rad] (speeds and accelerations for the feedforward, optional);\n"
-             "progress(t) is called every few samples. Returns the SimulationLog.");
+             "progress(t) is called every few samples. The process inputs (N, 6) on the targets' grid (optional):\n"
+             "the wrench on the TCP [N, Nm] (world frame, moment about the TCP) and a motor torque feedforward\n"
+             "[Nm]. Returns the SimulationLog.");
 
     m.def("solve_numeric", [](const DHChain& chain, const Vector6d& lower, const Vector6d& upper,
                               const Eigen::Matrix4d& pose, const Vector6d& q0, int max_iterations,

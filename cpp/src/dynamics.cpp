@@ -46,6 +46,24 @@ bool finite(const SpringBalancer& b) {
     return b.point_on_link1.allFinite() && b.point_on_link2.allFinite();
 }
 
+/// CRBA fills the upper triangle only: the whole symmetric matrix.
+Matrix6d full_mass_matrix(const pinocchio::Model& model, pinocchio::Data& data, const Vector6d& q) {
+    pinocchio::crba(model, data, q);
+    Matrix6d mass = data.M;
+    mass.triangularView<Eigen::StrictlyLower>() = mass.transpose().triangularView<Eigen::StrictlyLower>();
+    return mass;
+}
+
+void check_elasticity(const JointElasticity& e, double rotor_inertia, int i) {
+    const std::string axis = "drive " + std::to_string(i + 1) + ": ";
+    if (!(e.stiffness >= 0.0 && e.damping >= 0.0 && e.backlash >= 0.0) || !std::isfinite(e.stiffness + e.damping + e.backlash))
+        throw std::invalid_argument(axis + "stiffness, damping and backlash must be finite and >= 0 (stiffness 0: rigid)");
+    if (e.elastic() && !(rotor_inertia > 0.0))
+        throw std::invalid_argument(axis + "an elastic joint needs a rotor inertia > 0");
+    if (e.link_feedback && !e.elastic())
+        throw std::invalid_argument(axis + "link feedback needs an elastic joint (stiffness > 0)");
+}
+
 }  // namespace
 
 double GearFriction::torque(double w) const {
@@ -68,10 +86,11 @@ double SpringBalancer::energy(double length) const {
     return gas_charge * std::log(gas_volume / (gas_volume - piston_area * (length - reference_length)));
 }
 
-// Two Pinocchio models: the link side without rotors, and the motor side whose armature holds
-// the reflected rotor inertias G^2 J_rotor (Pinocchio's RNEA, CRBA and ABA all add it).
+// Three Pinocchio models: the link side without rotors, the motor side whose armature holds the
+// reflected rotor inertias G^2 J_rotor (Pinocchio's RNEA, CRBA and ABA all add it), and for
+// elastic joints one with the armature of the rigid axes only.
 struct DynamicsModel::Impl {
-    pinocchio::Model model, motor_model;
+    pinocchio::Model model, motor_model, elastic_model;
     std::array<pinocchio::Inertia, kJoints> links;  // in the joint frames
     pinocchio::SE3 flange;                          // joint-6 frame -> DH frame 6
 };
@@ -120,11 +139,21 @@ DynamicsModel::DynamicsModel(const DHChain& chain, const std::array<BodyInertia,
             throw std::invalid_argument("drive " + std::to_string(i + 1) + ": gear ratio must be non-zero and rotor "
                                         "inertia non-negative");
         impl_->motor_model.armature[i] = d.gear_ratio * d.gear_ratio * d.rotor_inertia;
+        check_elasticity(d.elasticity, d.rotor_inertia, i);
     }
+    impl_->elastic_model = impl_->motor_model;
+    for (int i = 0; i < kJoints; ++i)
+        if (drives[i].elasticity.elastic()) impl_->elastic_model.armature[i] = 0.0;
     impl_->flange = placement;
 }
 
 DynamicsModel::~DynamicsModel() = default;
+
+bool DynamicsModel::any_elastic() const {
+    for (const Drive& d : drives_)
+        if (d.elasticity.elastic()) return true;
+    return false;
+}
 
 Vector6d DynamicsModel::balancer_torque(const Vector6d& q) const {
     Vector6d tau = Vector6d::Zero();
@@ -145,22 +174,25 @@ double DynamicsModel::spring_energy(const Vector6d& q) const {
     return balancer_.energy((b - balancer_.point_on_link1).norm());
 }
 
-// The workspace's own copies of the two models, with the payload added to link 6, and their data.
+// The workspace's own copies of the three models, with the payload added to link 6, and their data.
 struct Dynamics::Impl {
-    pinocchio::Model model, motor_model;
-    pinocchio::Data data, motor_data;
+    pinocchio::Model model, motor_model, elastic_model;
+    pinocchio::Data data, motor_data, elastic_data;
 
-    Impl(const pinocchio::Model& link_side, const pinocchio::Model& motor_side)
-        : model(link_side), motor_model(motor_side), data(model), motor_data(motor_model) {}
+    explicit Impl(const DynamicsModel::Impl& m)
+        : model(m.model), motor_model(m.motor_model), elastic_model(m.elastic_model), data(model),
+          motor_data(motor_model), elastic_data(elastic_model) {}
 };
 
 Dynamics::Dynamics(const DynamicsModel& model, const BodyInertia& payload)
-    : model_(model), payload_(payload), impl_(std::make_unique<Impl>(model.impl_->model, model.impl_->motor_model)) {
+    : model_(model), payload_(payload), impl_(std::make_unique<Impl>(*model.impl_)) {
     check_finite(finite(payload), "payload");
     const DynamicsModel::Impl& m = *model.impl_;
-    impl_->model.inertias[kJoints] = m.links[kJoints - 1];
-    if (payload.mass > 0.0) impl_->model.inertias[kJoints] += m.flange.act(to_pinocchio(payload));
-    impl_->motor_model.inertias[kJoints] = impl_->model.inertias[kJoints];
+    pinocchio::Inertia link6 = m.links[kJoints - 1];
+    if (payload.mass > 0.0) link6 += m.flange.act(to_pinocchio(payload));
+    impl_->model.inertias[kJoints] = link6;
+    impl_->motor_model.inertias[kJoints] = link6;
+    impl_->elastic_model.inertias[kJoints] = link6;
 }
 
 Dynamics::~Dynamics() = default;
@@ -173,13 +205,7 @@ Vector6d Dynamics::forward_dynamics(const Vector6d& q, const Vector6d& v, const 
     return pinocchio::aba(impl_->model, impl_->data, q, v, tau + balancer_torque(q));
 }
 
-Matrix6d Dynamics::mass_matrix(const Vector6d& q) {
-    Impl& m = *impl_;
-    pinocchio::crba(m.model, m.data, q);
-    Matrix6d mass = m.data.M;
-    mass.triangularView<Eigen::StrictlyLower>() = mass.transpose().triangularView<Eigen::StrictlyLower>();
-    return mass;
-}
+Matrix6d Dynamics::mass_matrix(const Vector6d& q) { return full_mass_matrix(impl_->model, impl_->data, q); }
 
 Vector6d Dynamics::holding_torque(const Vector6d& q) {
     return pinocchio::computeGeneralizedGravity(impl_->model, impl_->data, q) - balancer_torque(q);
@@ -213,6 +239,14 @@ Vector6d Dynamics::forward_dynamics_motor(const Vector6d& q, const Vector6d& v, 
         tau[i] += d.gear_ratio * (tau_motor[i] - d.friction.torque(d.gear_ratio * v[i]));
     }
     return pinocchio::aba(impl_->motor_model, impl_->motor_data, q, v, tau);
+}
+
+Vector6d Dynamics::forward_dynamics_elastic(const Vector6d& q, const Vector6d& v, const Vector6d& tau) {
+    return pinocchio::aba(impl_->elastic_model, impl_->elastic_data, q, v, tau + balancer_torque(q));
+}
+
+Matrix6d Dynamics::mass_matrix_elastic(const Vector6d& q) {
+    return full_mass_matrix(impl_->elastic_model, impl_->elastic_data, q);
 }
 
 }  // namespace servoarm

@@ -28,6 +28,13 @@ std::string whole_number(double x) {
     return s.str();
 }
 
+/// A number as text with 6 significant digits (1.2e-12, not 0.000000).
+std::string number(double x) {
+    std::ostringstream s;
+    s << x;
+    return s.str();
+}
+
 /// Exact current over a step h under a held input: value at time s within the step.
 struct CurrentRelaxation {
     double start, end, tau;
@@ -62,15 +69,25 @@ struct TorqueCommand {
 /// integration of the plant over T_Ai.
 class ClosedLoop {
 public:
+    /// `substeps` per T_Ai; with elastic joints or a wrench (`inputs`) the plant is integrated
+    /// as link and motor sides (elastic_plant.hpp), else as before with one ABA of all rotors.
     ClosedLoop(Dynamics& dyn, std::array<AxisCascade, kJoints>& axes, const SampleTimes& times,
-               const SimulationOptions& opt, const JointLimits& limits, const JointTargets& targets)
+               const SimulationOptions& opt, const JointLimits& limits, const JointTargets& targets,
+               const ProcessInputs& inputs, int substeps)
         : dyn_(dyn), drives_(dyn.drives()), axes_(axes), times_(times), opt_(opt), limits_(limits), targets_(targets),
-          feedforward_(opt.torque_feedforward > 0.0 && targets.v != nullptr && targets.a != nullptr) {
-        q_ = Eigen::Map<const Vector6d>(targets.q);
+          inputs_(inputs), substeps_(substeps),
+          feedforward_(opt.torque_feedforward > 0.0 && targets.v != nullptr && targets.a != nullptr),
+          elastic_(dyn.any_elastic()), coupled_(elastic_ || inputs.wrench != nullptr) {
+        plant_.q = plant_.theta = Eigen::Map<const Vector6d>(targets.q);
+        if (coupled_) start_at_rest();
         // Start at rest, the controllers holding the robot (or from zero torque): the motors hold
         // no more than their limits (the robot then sags).
         TorqueCommand hold;
         if (opt_.start_from_holding) hold.torque = dyn_.motor_torque(q_, v_, v_);
+        if (opt_.start_from_holding && inputs_.wrench) {  // the motors hold the wrench too
+            const Vector6d carried = dyn_.model().chain().jacobian(q_).transpose() * *wrench_at(0.0);
+            for (int j = 0; j < kJoints; ++j) hold.torque[j] -= carried[j] / drives_[j].gear_ratio;
+        }
         for (int j = 0; j < kJoints; ++j) {
             const double limit = axes_[j].speed.torque_limit;
             hold.limited[j] = limit > 0.0 && std::fabs(hold.torque[j]) > limit;
@@ -87,15 +104,15 @@ public:
             ax.current.error = 0.0;
             ax.current.voltage = ax.current.R * current_[j];
             voltage[j] = ax.current.voltage;
-            theta_prev_[j] = drives_[j].gear_ratio * q_[j];
+            theta_prev_[j] = drives_[j].gear_ratio * plant_.theta[j];
         }
         voltage_.reset(voltage);
     }
 
-    /// The motor speeds from the encoder angle difference over T_An (0 at the first sample).
+    /// The motor speeds from the motor encoder's angle difference over T_An (0 at the first sample).
     void measure_speed(bool first) {
         for (int j = 0; j < kJoints; ++j) {
-            const double theta = drives_[j].gear_ratio * q_[j];
+            const double theta = drives_[j].gear_ratio * plant_.theta[j];
             motor_speed_[j] = first ? 0.0 : (theta - theta_prev_[j]) / times_.speed;
             theta_prev_[j] = theta;
         }
@@ -110,7 +127,8 @@ public:
         for (int j = 0; j < kJoints; ++j) {
             const double g = drives_[j].gear_ratio;
             const double v_ref = targets_.v ? g * targets_.at(targets_.v, double(index) + speed_lead, j) : 0.0;
-            setpoint[j] = axes_[j].position.update(g * JointTargets::sample(targets_.q, index, j), g * q_[j], v_ref);
+            const double measured = drives_[j].elasticity.link_feedback ? q_[j] : plant_.theta[j];  // its encoder
+            setpoint[j] = axes_[j].position.update(g * JointTargets::sample(targets_.q, index, j), g * measured, v_ref);
         }
         speed_setpoint_.advance(setpoint);
         torque_feedforward_.advance(feedforward_ ? model_torque_feedforward(index) : Vector6d::Zero());
@@ -123,12 +141,15 @@ public:
         return opt_.fine_interpolation ? speed_from_ + fraction * (active - speed_from_) : active;
     }
 
-    /// Every T_An: the torque commands of one T_An ago take effect; the speed controllers compute
-    /// the new ones from `speed_ref` and the measured motor speeds.
-    void speed_step(const Vector6d& speed_ref) {
+    /// Every T_An, at `now` (in samples of T_Ax): the torque commands of one T_An ago take effect;
+    /// the speed controllers compute the new ones from `speed_ref` and the measured motor speeds.
+    void speed_step(const Vector6d& speed_ref, double now) {
         TorqueCommand next;
         for (int j = 0; j < kJoints; ++j) {
-            next.torque[j] = axes_[j].speed.update(speed_ref[j], motor_speed_[j], torque_feedforward_.active[j]);
+            const double* extra = inputs_.motor_torque_feedforward;
+            const double ff = extra ? torque_feedforward_.active[j] + targets_.at(extra, now, j)
+                                    : torque_feedforward_.active[j];
+            next.torque[j] = axes_[j].speed.update(speed_ref[j], motor_speed_[j], ff);
             next.limited[j] = axes_[j].speed.saturated;
         }
         torque_.advance(next);
@@ -145,15 +166,16 @@ public:
         voltage_.advance(voltage);
     }
 
-    /// The plant over one T_Ai in `substeps` steps: the currents exactly under the held inputs,
-    /// the mechanics by semi-implicit Euler or RK4.
-    void integrate() {
-        const double h = times_.current / opt_.substeps;
-        for (int sub = 0; sub < opt_.substeps; ++sub) {
+    /// The plant over one T_Ai from `now` (in samples of T_Ax) in substeps: the currents exactly
+    /// under the held inputs, the mechanics by semi-implicit Euler or RK4.
+    void integrate(double now) {
+        const double h = times_.current / substeps_;
+        for (int sub = 0; sub < substeps_; ++sub) {
             std::array<CurrentRelaxation, kJoints> relax;
             for (int j = 0; j < kJoints; ++j) {
                 double end;
-                const double tau = axes_[j].current.relaxation(current_input(j), drives_[j].gear_ratio * v_[j], end);
+                const double motor_speed = drives_[j].gear_ratio * plant_.omega[j];  // for the back-EMF
+                const double tau = axes_[j].current.relaxation(current_input(j), motor_speed, end);
                 relax[j] = CurrentRelaxation{current_[j], end, tau};
             }
             auto torque_at = [&](double s) {
@@ -161,12 +183,19 @@ public:
                 for (int j = 0; j < kJoints; ++j) t[j] = axes_[j].current.K_m * relax[j].at(s);
                 return t;
             };
+            const Vector6d* w = coupled_ ? wrench_at(now + (double(sub) / substeps_) * times_.current / times_.position) : nullptr;
             if (opt_.integrator == SimulationOptions::kEuler) {
                 Vector6d torque;
                 for (int j = 0; j < kJoints; ++j) torque[j] = axes_[j].current.K_m * relax[j].mean(h);
-                acc_ = dyn_.forward_dynamics_motor(q_, v_, torque);
-                v_ += h * acc_;
-                q_ += h * v_;
+                if (coupled_) {
+                    acc_ = plant_euler_step(dyn_, plant_, h, torque, w);
+                } else {
+                    acc_ = dyn_.forward_dynamics_motor(q_, v_, torque);
+                    v_ += h * acc_;
+                    q_ += h * v_;
+                }
+            } else if (coupled_) {
+                acc_ = plant_rk4_step(dyn_, plant_, h, torque_at(0.0), torque_at(0.5 * h), torque_at(h), w);
             } else {
                 const Vector6d t0 = torque_at(0.0), t_half = torque_at(0.5 * h), t1 = torque_at(h);
                 const Vector6d a1 = dyn_.forward_dynamics_motor(q_, v_, t0);
@@ -181,6 +210,7 @@ public:
                 acc_ = a1;
             }
             for (int j = 0; j < kJoints; ++j) current_[j] = relax[j].at(h);
+            couple_rigid_axes(drives_, plant_);
         }
     }
 
@@ -188,6 +218,7 @@ public:
     /// setpoint in effect.
     void log_row(SimulationLog& log, std::size_t row, double t, double now, const Vector6d& speed_ref) const {
         log.t[row] = t;
+        const Vector6d spring = elastic_ ? spring_torques(drives_, plant_) : Vector6d::Zero();
         for (int j = 0; j < kJoints; ++j) {
             const std::size_t c = row * kJoints + j;
             const double q_ref = targets_.at(targets_.q, now, j);  // the target at this instant
@@ -201,6 +232,11 @@ public:
             log.speed_ref[c] = speed_ref[j];
             log.motor_speed[c] = motor_speed_[j];
             log.torque_command[c] = torque_.active.torque[j];
+            if (elastic_) {
+                log.motor_angle[c] = plant_.theta[j];
+                log.motor_velocity[c] = plant_.omega[j];
+                log.spring_torque[c] = spring[j];
+            }
             const bool outside = q_[j] < limits_.lower[j] || q_[j] > limits_.upper[j];
             log.saturation[c] = (torque_.active.limited[j] ? kTorqueLimit : 0) |
                                 (axes_[j].current.saturated ? kVoltageLimit : 0) |
@@ -211,7 +247,8 @@ public:
     /// Empty while the state is physical, else why not (at time t [s]).
     std::string divergence(double t) const {
         for (int j = 0; j < kJoints; ++j) {
-            if (!std::isfinite(q_[j]) || !std::isfinite(v_[j]) || std::abs(v_[j]) > 1e4) {
+            if (!std::isfinite(q_[j]) || !std::isfinite(v_[j]) || std::abs(v_[j]) > 1e4 || !std::isfinite(plant_.theta[j]) ||
+                !(std::abs(plant_.omega[j]) <= 1e4)) {
                 std::ostringstream msg;
                 msg << "the simulation diverged at t = " << t << " s on axis " << j + 1 << " (q = " << q_[j]
                     << " rad, v = " << v_[j] << " rad/s)";
@@ -222,6 +259,26 @@ public:
     }
 
 private:
+    /// The wrench at the TCP [N, Nm] at time `at` (in samples of T_Ax), or null without one.
+    const Vector6d* wrench_at(double at) {
+        if (!inputs_.wrench) return nullptr;
+        for (int j = 0; j < kJoints; ++j) wrench_[j] = targets_.at(inputs_.wrench, at, j);
+        return &wrench_;
+    }
+
+    /// At rest at the first target: the springs carry the holding torques (less what the wrench
+    /// takes) at the deflected link angles (two passes), or the preset deflection, or nothing.
+    void start_at_rest() {
+        const Vector6d first = plant_.q, preset = Eigen::Map<const Vector6d>(opt_.initial_deflection.data());
+        const Vector6d* w = wrench_at(0.0);
+        plant_ = rest_state(drives_, first, Vector6d::Zero(), opt_.preset_deflection ? &preset : nullptr);
+        for (int pass = 0; pass < 2 && opt_.start_from_holding && !opt_.preset_deflection; ++pass) {
+            Vector6d held = dyn_.holding_torque(plant_.q);
+            if (w) held -= dyn_.model().chain().jacobian(plant_.q).transpose() * *w;
+            plant_ = rest_state(drives_, first, held, nullptr);
+        }
+    }
+
     /// The dynamic part of the model's motor torque for the targets ahead of `index` by the
     /// torque feedforward's lead: the speed controller's integral holds the robot against gravity.
     Vector6d model_torque_feedforward(std::size_t index) {
@@ -250,10 +307,16 @@ private:
     const SimulationOptions& opt_;
     const JointLimits& limits_;
     const JointTargets targets_;
-    const bool feedforward_;
+    const ProcessInputs inputs_;
+    const int substeps_;
+    const bool feedforward_, elastic_, coupled_;
 
-    // The plant: joint angles, speeds and the last step's accelerations; motor currents.
-    Vector6d q_, v_ = Vector6d::Zero(), acc_ = Vector6d::Zero(), current_;
+    // The plant: link and motor sides (q_ and v_ name the link's), the last step's link
+    // accelerations; motor currents; the wrench of the step.
+    PlantState plant_;
+    Vector6d& q_ = plant_.q;
+    Vector6d& v_ = plant_.v;
+    Vector6d acc_ = Vector6d::Zero(), current_, wrench_;
     // The encoder: the last motor angles and the speeds measured from them.
     Vector6d theta_prev_, motor_speed_ = Vector6d::Zero();
     // The controllers' outputs through their dead times; speed_from_ is the setpoint in effect
@@ -271,6 +334,7 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
     current_per_speed_ = whole_ratio(times_.speed, times_.current, "the speed sample time");
     speed_per_position_ = whole_ratio(times_.position, times_.speed, "the position sample time");
     if (opt_.substeps < 1 || opt_.log_every < 1) throw std::invalid_argument("substeps and log_every must be >= 1");
+    if (opt_.max_substeps < opt_.substeps) throw std::invalid_argument("max_substeps must be >= substeps");
     if (!(opt_.settle_time >= 0.0)) throw std::invalid_argument("settle_time must be >= 0");
     if (!(opt_.settle_time / times_.current < 0x1p53))  // run() counts its steps in an integer
         throw std::invalid_argument("settle_time must be finite and shorter than 2^53 steps of T_Ai");
@@ -301,32 +365,74 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
         const GearFriction& f = d.friction;
         const double slope = f.max_slope();
         const double h = times_.current / opt_.substeps;
-        if (d.rotor_inertia > 0.0 && h * slope / d.rotor_inertia > 1.0)
+        // (The semi-implicit Euler takes an elastic axis' friction linearly implicitly, and with
+        // link-side friction its rotor meets none: no bound here.)
+        const bool implicit = d.elasticity.elastic() &&
+                              (opt_.integrator == SimulationOptions::kEuler || d.elasticity.link_friction);
+        if (!implicit && d.rotor_inertia > 0.0 && h * slope / d.rotor_inertia > 1.0)
             throw std::invalid_argument(
-                "axis " + std::to_string(j + 1) + ": the gear friction is too stiff for the step of " + std::to_string(h) +
-                " s (slope " + std::to_string(slope) + " Nm s/rad over rotor inertia " + std::to_string(d.rotor_inertia) +
-                " kg m^2); use substeps >= " + whole_number(std::ceil(times_.current * slope / d.rotor_inertia)) +
-                " or a larger smoothing_speed");
+                "axis " + std::to_string(j + 1) + ": the gear friction is too stiff for the step of " + number(h) +
+                " s (slope " + number(slope) + " Nm s/rad over rotor inertia " + number(d.rotor_inertia) +
+                " kg m^2): check the rotor inertia, or give a larger smoothing_speed, or substeps >= " +
+                whole_number(std::ceil(times_.current * slope / d.rotor_inertia)));
     }
 }
 
+int Simulator::elastic_substeps(const double* q_targets, std::size_t n_targets) const {
+    // The mass matrix changes along the move: the fastest mode at up to 16 targets, evenly spaced.
+    const std::size_t samples = std::min<std::size_t>(n_targets, 16);
+    StiffestJoint worst;
+    std::size_t worst_target = 0;
+    for (std::size_t i = 0; i < samples; ++i) {
+        const std::size_t k = samples == 1 ? 0 : i * (n_targets - 1) / (samples - 1);
+        const StiffestJoint here = stiffest_joint(dyn_, Eigen::Map<const Vector6d>(q_targets + k * kJoints),
+                                                  opt_.integrator == SimulationOptions::kRK4);
+        if (here.rate > worst.rate) {
+            worst = here;
+            worst_target = k;
+        }
+    }
+    const bool rk4 = opt_.integrator == SimulationOptions::kRK4;
+    const double needed = std::ceil(times_.current * worst.rate / step_rate_limit(rk4));
+    if (needed > opt_.max_substeps) {
+        const JointElasticity& e = dyn_.drives()[worst.axis].elasticity;
+        std::ostringstream msg;
+        msg.precision(4);
+        msg << "axis " << worst.axis + 1 << ": the elastic joint (stiffness " << e.stiffness << " Nm/rad, damping "
+            << e.damping << " Nm s/rad, link-side inertia " << worst.link_inertia << " kg m^2, rotor "
+            << worst.motor_inertia << " kg m^2 at the joint) gives the robot a fastest mode of " << worst.rate
+            << " 1/s (" << worst.rate / (2.0 * M_PI) << " Hz) at target " << worst_target << "; "
+            << (rk4 ? "rk4" : "euler") << " needs h * rate <= " << step_rate_limit(rk4) << ", so "
+            << whole_number(needed) << " substeps of T_Ai = " << times_.current << " s, more than max_substeps = "
+            << opt_.max_substeps << ". Lower the stiffness or raise max_substeps";
+        throw std::invalid_argument(msg.str());
+    }
+    return std::max(opt_.substeps, static_cast<int>(needed));
+}
+
 SimulationLog Simulator::run(const double* q_targets, const double* v_targets, const double* a_targets,
-                             std::size_t n_targets, const ProgressFunction& keep_going) {
+                             std::size_t n_targets, const ProgressFunction& keep_going, const ProcessInputs& inputs) {
     if (n_targets == 0) throw std::invalid_argument("at least one joint target is needed");
+    const bool elastic = dyn_.any_elastic();
+    const int substeps = elastic ? elastic_substeps(q_targets, n_targets) : opt_.substeps;
     const std::size_t ticks_per_position = std::size_t(current_per_speed_) * speed_per_position_;
     const std::size_t total_ticks = (n_targets - 1) * ticks_per_position +
                                     std::size_t(std::ceil(opt_.settle_time / times_.current - 1e-9));
     const std::size_t speed_ticks = total_ticks / current_per_speed_;
 
     SimulationLog log;
+    log.substeps = substeps;
     const std::size_t capacity = speed_ticks / opt_.log_every + 1;
     for (auto* channel : {&log.q, &log.v, &log.a, &log.q_ref, &log.following_error, &log.motor_torque, &log.current,
                           &log.speed_ref, &log.motor_speed, &log.torque_command})
         channel->resize(capacity * kJoints);
+    if (elastic)
+        for (auto* channel : {&log.motor_angle, &log.motor_velocity, &log.spring_torque}) channel->resize(capacity * kJoints);
     log.t.resize(capacity);
     log.saturation.resize(capacity * kJoints);
 
-    ClosedLoop loop(dyn_, axes_, times_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets});
+    ClosedLoop loop(dyn_, axes_, times_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets}, inputs,
+                    substeps);
     std::size_t row = 0;
     for (std::size_t k = 0;; ++k) {  // k counts the samples of T_Ai
         if (k % current_per_speed_ == 0) {
@@ -352,11 +458,11 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                 log.samples = row;
                 return log;
             }
-            loop.speed_step(speed_ref);
+            loop.speed_step(speed_ref, double(k) / double(ticks_per_position));
         }
         if (k == total_ticks) break;
         loop.current_step();
-        loop.integrate();
+        loop.integrate(double(k) / double(ticks_per_position));
     }
     log.samples = row;
     return log;

@@ -1,7 +1,8 @@
 // Tests of the C++ core on its own, without Python: DH kinematics and Jacobian, analytic IK on
 // all eight branches (round trips, singular and unreachable poses, tracking), the numerical IK,
 // the dynamics on Pinocchio (ABA against RNEA, mass matrix, energy, holding torques, motor side,
-// payload, balancer) and the closed-loop simulator, with the errors each of them raises.
+// payload, balancer) and the closed-loop simulator with rigid and elastic joints, with the errors
+// each of them raises.
 //
 // Build: cmake -DSERVOARM_BUILD_TESTS=ON (ctest runs it); `make sanitize` builds and runs it
 // under AddressSanitizer and UndefinedBehaviorSanitizer. Exit code 0 if every check passes.
@@ -15,6 +16,7 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -28,6 +30,7 @@
 #include "servoarm/ik.hpp"
 #include "servoarm/kinematics.hpp"
 #include "servoarm/simulator.hpp"
+#include "../src/atan2_pair.hpp"
 
 using namespace servoarm;
 
@@ -350,6 +353,44 @@ void test_ik_round_trips() {
     }
     std::printf("  ik: %d poses, %d reaching branches, worst pose error %.2e, worst joint error %.2e\n", n, branches,
                 worst_pose, worst_joint);
+}
+
+/// Distance of two finite doubles in units in the last place (their representations' distance).
+long long ulps_apart(double a, double b) {
+    if (a == b) return 0;  // also +0 and -0
+    if (std::signbit(a) != std::signbit(b)) return std::numeric_limits<long long>::max();
+    long long ia, ib;
+    std::memcpy(&ia, &a, sizeof ia);
+    std::memcpy(&ib, &b, sizeof ib);
+    return std::llabs(ia - ib);
+}
+
+void test_atan2_pair() {
+    // The IK's atan2 against the C library's, which is correctly rounded but for rare cases:
+    // at most 2 units in the last place apart, every quadrant, magnitude, sign of zero, and
+    // near the ratios where the reduction changes (1 and tan(pi/8)).
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0), exponent(-60.0, 60.0);
+    long long worst = 0;
+    double worst_y = 0.0, worst_x = 0.0;
+    auto check_pair = [&](double y0, double x0, double y1, double x1) {
+        const Pair a = atan2_pair(Pair{y0, y1}, Pair{x0, x1});
+        const double expected[2] = {std::atan2(y0, x0), std::atan2(y1, x1)};
+        for (int i = 0; i < 2; ++i) {
+            const long long d = ulps_apart(a[i], expected[i]);
+            if (d > worst) { worst = d; worst_y = i ? y1 : y0; worst_x = i ? x1 : x0; }
+        }
+    };
+    for (int k = 0; k < 400000; ++k) {
+        const double y = unit(rng), x = unit(rng);
+        const double t = 0.41421356237309503 * (1.0 + 1e-15 * unit(rng));
+        check_pair(y, x, y * std::exp2(exponent(rng)), x * std::exp2(exponent(rng)));
+        check_pair(x * t, x, x * (1.0 + 1e-12 * unit(rng)), -x);
+    }
+    const double zeros[] = {0.0, -0.0, 1.0, -1.0, 1e-300, -1e-300};
+    for (double y : zeros)
+        for (double x : zeros) check_pair(y, x, x, y);
+    CHECK(worst <= 2, "atan2_pair(" << worst_y << ", " << worst_x << ") is " << worst << " ulp off std::atan2");
 }
 
 /// The TCP pose whose wrist centre is at wc, with TCP orientation r.
@@ -935,7 +976,7 @@ void test_simulator_errors() {
         Simulator sim(d, axes, SampleTimes{}, SimulationOptions{}, limits);
     };
     CHECK_THROWS(stiff(1e-3), "axis 6: the gear friction is too stiff for the step of 0.000125 s");
-    CHECK_THROWS(stiff(1e-3), "use substeps >= 42 or a larger smoothing_speed");
+    CHECK_THROWS(stiff(1e-3), "or give a larger smoothing_speed, or substeps >= 42");
     CHECK_THROWS(stiff(1e-12), "axis 6: the gear friction is too stiff");
     CHECK_THROWS(stiff(0.0), "axis 6: the gear friction is too stiff");
 
@@ -947,10 +988,112 @@ struct Test { const char* name; void (*run)(); };
 
 }  // namespace
 
+// -- elastic joints -------------------------------------------------------------------------
+
+void test_dead_zone() {
+    JointElasticity e;
+    e.stiffness = 1e6;
+    e.backlash = 2e-4;
+    const double half = 1e-4;
+    double last = -INFINITY;
+    for (int i = -2000; i <= 2000; ++i) {
+        const double x = i * 1e-6;  // -2 mrad .. 2 mrad, through the play
+        const double y = e.dead_zone(x);
+        CHECK(y == -e.dead_zone(-x), "dead zone not odd at " << x);
+        CHECK(y > last, "dead zone not increasing at " << x << ": " << y << " after " << last);
+        CHECK(std::abs(y - x) <= half, "dead zone " << y << " more than b/2 from x = " << x);
+        const double d = 1e-9, slope = (e.dead_zone_energy(x + d) - e.dead_zone_energy(x - d)) / (2 * d);
+        CHECK(std::abs(slope - y) <= 1e-9 * std::max(1e-6, std::abs(y)) + 1e-15,
+              "the energy's slope " << slope << " is not the dead zone " << y << " at " << x);
+        CHECK(std::abs(e.dead_zone(e.dead_zone_inverse(y)) - y) <= 1e-15, "inverse of " << y);
+        last = y;
+    }
+    // Far beyond the play phi(x) = x - b/2 + (b/2) e^2 / (2 (x^2 - b^2/4)) to leading order.
+    const double width = e.smoothing(), far = 1e-2;
+    CHECK(std::abs(e.dead_zone(far) - (far - half)) < 1.01 * half * width * width / (2 * (far * far - half * half)),
+          "far beyond the play: " << e.dead_zone(far));
+    CHECK(std::abs(e.dead_zone(0.5 * half)) < 0.02 * half, "inside the play: " << e.dead_zone(0.5 * half));
+    CHECK(e.dead_zone_energy(0.0) == 0.0, "energy at rest " << e.dead_zone_energy(0.0));
+    JointElasticity none;
+    none.stiffness = 1e6;
+    for (const double x : {-1e-3, 0.0, 3e-7, 0.2})
+        CHECK(none.dead_zone(x) == x && none.dead_zone_inverse(x) == x && none.dead_zone_energy(x) == 0.5 * x * x,
+              "without play phi(x) = x, at " << x);
+}
+
+std::array<Drive, kJoints> elastic_nj130_drives(double stiffness_scale) {
+    auto drives = nj130_drives();
+    const double c[kJoints] = {5e6, 5e6, 3e6, 2e4, 2e4, 2e4};
+    const double d[kJoints] = {2e4, 1.6e4, 8e3, 80, 70, 28};  // damping ratios of about 0.5
+    for (int j = 0; j < kJoints; ++j) drives[j].elasticity = JointElasticity{stiffness_scale * c[j], d[j], 0.0, false};
+    return drives;
+}
+
+void test_elastic_simulator() {
+    const JointLimits limits = nj130_limits();
+    const std::size_t n = 201;  // 0.8 s
+    const std::vector<double> targets = ramp(kHoldPose, kHoldPose, n);
+    // Holding a pose: the motors at their targets, the links off by the static deflection.
+    {
+        const DynamicsModel model(nj130_chain(), nj130_links(), kGravity, elastic_nj130_drives(1.0), SpringBalancer{});
+        Dynamics dyn(model);
+        Simulator sim(dyn, nj130_cascades(), SampleTimes{}, SimulationOptions{}, limits);
+        const SimulationLog log = sim.run(targets.data(), nullptr, nullptr, n);
+        CHECK(log.error.empty() && log.samples == 6401, "elastic hold: " << log.error << ", " << log.samples << " rows");
+        const std::size_t last = (log.samples - 1) * kJoints;
+        const Vector6d theta = Eigen::Map<const Vector6d>(log.motor_angle.data() + last);
+        const Vector6d q = Eigen::Map<const Vector6d>(log.q.data() + last);
+        const Vector6d held = dyn.holding_torque(q);
+        for (int j = 0; j < kJoints; ++j) {
+            const double c = dyn.drives()[j].elasticity.stiffness;
+            CHECK(std::abs(theta[j] - kHoldPose[j]) < 1e-9, "axis " << j + 1 << ": motor off its target by "
+                                                                    << theta[j] - kHoldPose[j]);
+            CHECK(std::abs((theta[j] - q[j]) - held[j] / c) < 1e-6 * std::abs(held[j] / c) + 1e-12,
+                  "axis " << j + 1 << ": deflection " << theta[j] - q[j] << ", holding torque / c " << held[j] / c);
+            CHECK(std::abs(log.spring_torque[last + j] - held[j]) < 1e-6 * std::abs(held[j]) + 1e-6,
+                  "axis " << j + 1 << ": spring torque " << log.spring_torque[last + j] << ", holding " << held[j]);
+        }
+    }
+    // Too stiff for max_substeps: one message naming the axis.
+    {
+        auto drives = nj130_drives();
+        drives[5].elasticity.stiffness = 1e9;
+        const DynamicsModel model(nj130_chain(), nj130_links(), kGravity, drives, SpringBalancer{});
+        Dynamics dyn(model);
+        Simulator sim(dyn, nj130_cascades(), SampleTimes{}, SimulationOptions{}, limits);
+        CHECK_THROWS(sim.run(targets.data(), nullptr, nullptr, n), "axis 6: the elastic joint (stiffness 1e+09 Nm/rad");
+    }
+    // No link inertia beyond an elastic axis 6 (a point mass on its axis): refused.
+    {
+        auto links = nj130_links();
+        links[5].inertia.setZero();
+        links[5].com.setZero();
+        auto drives = nj130_drives();
+        drives[5].elasticity.stiffness = 1e4;
+        const DynamicsModel model(nj130_chain(), links, kGravity, drives, SpringBalancer{});
+        Dynamics dyn(model);
+        Simulator sim(dyn, nj130_cascades(), SampleTimes{}, SimulationOptions{}, limits);
+        CHECK_THROWS(sim.run(targets.data(), nullptr, nullptr, n), "axis 6: the elastic joint has no link-side inertia");
+    }
+    // The drives' elasticity is checked where the dynamics are built.
+    auto drives = nj130_drives();
+    drives[2].elasticity.link_feedback = true;
+    CHECK_THROWS(DynamicsModel(nj130_chain(), nj130_links(), kGravity, drives, SpringBalancer{}),
+                 "drive 3: link feedback needs an elastic joint");
+    drives = elastic_nj130_drives(1.0);
+    drives[1].rotor_inertia = 0.0;
+    CHECK_THROWS(DynamicsModel(nj130_chain(), nj130_links(), kGravity, drives, SpringBalancer{}),
+                 "drive 2: an elastic joint needs a rotor inertia > 0");
+    drives = elastic_nj130_drives(1.0);
+    drives[0].elasticity.backlash = -1e-5;
+    CHECK_THROWS(DynamicsModel(nj130_chain(), nj130_links(), kGravity, drives, SpringBalancer{}), "drive 1: stiffness, damping");
+}
+
 int main() {
     const Test tests[] = {
         {"forward kinematics", test_forward_kinematics},
         {"jacobian", test_jacobian},
+        {"atan2 of the ik", test_atan2_pair},
         {"ik round trips", test_ik_round_trips},
         {"ik singular and unreachable poses", test_ik_singular_poses},
         {"ik track", test_ik_track},
@@ -964,6 +1107,8 @@ int main() {
         {"simulator progress", test_simulator_progress},
         {"simulator divergence", test_simulator_divergence},
         {"simulator errors", test_simulator_errors},
+        {"dead zone", test_dead_zone},
+        {"elastic simulator", test_elastic_simulator},
     };
     for (const Test& t : tests) {
         g_test = t.name;

@@ -10,6 +10,7 @@
 #include <array>
 #include <memory>
 
+#include "servoarm/elasticity.hpp"
 #include "servoarm/kinematics.hpp"
 
 namespace servoarm {
@@ -53,6 +54,7 @@ struct Drive {
     double max_torque = 0.0;        ///< motor side [Nm]
     double max_speed = 0.0;         ///< motor side [rad/s]
     GearFriction friction;
+    JointElasticity elasticity;     ///< the gear's compliance; rigid by default
 };
 
 /// A spring between a point fixed to link 1 and a point fixed to link 2, balancing axis 2.
@@ -102,6 +104,8 @@ public:
     Vector6d balancer_torque(const Vector6d& q) const;
     /// Energy stored in the balancer (spring or gas) [J].
     double spring_energy(const Vector6d& q) const;
+    /// Whether any drive has an elastic joint (elasticity.hpp).
+    bool any_elastic() const;
 
 private:
     friend class Dynamics;
@@ -148,6 +152,16 @@ public:
     Vector6d motor_torque(const Vector6d& q, const Vector6d& v, const Vector6d& a);
     /// Joint accelerations under motor torques, with rotor inertia and gear friction.
     Vector6d forward_dynamics_motor(const Vector6d& q, const Vector6d& v, const Vector6d& tau_motor);
+
+    // -- elastic joints (elasticity.hpp): the link side with the rotors of the rigid axes only --
+    /// Joint accelerations [rad/s^2] under joint torques tau [Nm] (and the balancer), with the
+    /// reflected rotor inertias G^2 J_rotor of the rigid axes only: on an elastic axis the rotor
+    /// is a mass of its own, behind the spring. With no elastic axis the same model as
+    /// forward_dynamics_motor's.
+    Vector6d forward_dynamics_elastic(const Vector6d& q, const Vector6d& v, const Vector6d& tau);
+    /// The mass matrix [kg m^2] of that model (link side, rotors of the rigid axes).
+    Matrix6d mass_matrix_elastic(const Vector6d& q);
+    bool any_elastic() const { return model_.any_elastic(); }
 
 private:
     struct Impl;  // the payload's Pinocchio models and their data (dynamics.cpp)

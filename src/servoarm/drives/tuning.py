@@ -28,6 +28,7 @@ PAPER_POSITION_DAMPING = 7.07
 SPEED_LOOP_DAMPING = 0.707  # the paper's "high damping (0.707)" for T_En
 
 
+
 @dataclass(frozen=True)
 class AxisTuning:
     """The controller parameters of one axis, named after the paper's signs (SI units).

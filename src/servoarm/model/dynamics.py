@@ -96,25 +96,46 @@ class ElasticityData:
     """Per-axis joint elasticity, joint side, (6,) arrays: elastic (bool); stiffness c [Nm/rad],
     inf on rigid joints (so that 1 / c is their deflection per torque, 0); damping [Nm s/rad] and
     backlash [rad, the total play], 0 on rigid joints; feedback, the encoder that closes each
-    position loop, "motor" (theta, the motor angle over the gear ratio) or "link" (q)."""
+    position loop, "motor" (theta, the motor angle over the gear ratio) or "link" (q);
+    friction_side, where each gear friction acts, "motor" (on the rotor, before the spring) or
+    "link" (at the link speed, so that the spring carries it)."""
 
     elastic: np.ndarray
     stiffness: np.ndarray
     damping: np.ndarray
     backlash: np.ndarray
     feedback: tuple[str, ...]
+    friction_side: tuple[str, ...]
 
     @classmethod
     def from_spec(cls, drives) -> ElasticityData:
         e = [d.elasticity for d in drives]
         return cls(np.array([x is not None for x in e]), np.array([np.inf if x is None else x.stiffness for x in e]),
                    np.array([0.0 if x is None else x.damping for x in e]),
-                   np.array([0.0 if x is None else x.backlash for x in e]), tuple(d.feedback for d in drives))
+                   np.array([0.0 if x is None else x.backlash for x in e]), tuple(d.feedback for d in drives),
+                   tuple(d.friction_side for d in drives))
+
+    def core_values(self, j: int) -> dict:
+        """The fields of joint j's C++ JointElasticity (stiffness 0: rigid; the encoder and the
+        friction's side as flags)."""
+        return {"stiffness": float(self.stiffness[j]) if self.elastic[j] else 0.0, "damping": float(self.damping[j]),
+                "backlash": float(self.backlash[j]), "link_feedback": self.feedback[j] == "link",
+                "link_friction": self.friction_side[j] == "link"}
 
     @property
     def any_elastic(self) -> bool:
         """True if at least one joint is elastic."""
         return bool(self.elastic.any())
+
+    def deflection(self, torque) -> np.ndarray:
+        """The static spring deflections ``theta - q`` [rad] (N, 6) that carry the joint torques
+        (N, 6) [Nm]: ``phi^-1(tau / c)`` through each joint's backlash, 0 on rigid joints."""
+        torque = np.atleast_2d(np.asarray(torque, float))
+        out = np.zeros_like(torque)
+        for j in np.flatnonzero(self.elastic):
+            out[:, j] = _core.dead_zone_inverse(float(self.backlash[j]),
+                                                np.ascontiguousarray(torque[:, j] / self.stiffness[j]))
+        return out
 
 
 class Dynamics:
@@ -136,8 +157,9 @@ class Dynamics:
         self.drive = DriveData(*(np.array([getattr(x, f.name) for x in d], float) for f in fields(DriveData)))
         self.elasticity = ElasticityData.from_spec(d)
         drives = [core_struct(_core.Drive(), {f.name: getattr(x, f.name) for f in fields(DriveData)}) for x in d]
-        for core, x in zip(drives, d):
+        for j, (core, x) in enumerate(zip(drives, d)):
             core_struct(core.friction, x.friction.model_dump())
+            core_struct(core.elasticity, self.elasticity.core_values(j))
         try:
             self.model = _core.DynamicsModel(chain, [body.to_core() for body in self.links], self.gravity, drives,
                                              core_balancer(spec.balancer))

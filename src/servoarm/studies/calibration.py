@@ -54,7 +54,8 @@ class MeasuredPoses:
 
     def subset(self, rows) -> MeasuredPoses:
         """The rows `rows` (an index or boolean array) of this setup."""
-        pick = (lambda a: None if a is None else a[rows])
+        def pick(a):
+            return (None if a is None else a[rows])
         return MeasuredPoses(self.source, self.q[rows], self.position[rows], pick(self.rotation),
                              pick(self.position_std), pick(self.rotation_std))
 
@@ -161,7 +162,7 @@ class CalibrationModel:
         target = FRAME_NAMES if options.full_pose else FRAME_NAMES[:3]
         self.names += [f"target.{n}" for n in target]
         kinds += [None] * len(target)
-        self.holding = None
+        self.holding, self.payload_position = None, np.zeros(3)
         if options.compliance:
             self.names += [f"compliance{i + 1}" for i in range(6)]
             kinds += ["compliance"] * 6
@@ -193,10 +194,17 @@ class CalibrationModel:
 
     def set_holding_torques(self, target_position) -> None:
         """Holding torques g(q) [Nm] of every row, with the payload at the target position [m]."""
-        if self.options.payload_mass is not None:  # a copy of the robot with it (the one given stays as it is)
-            self.robot = self.robot.with_payload(BodyInertia.point_mass(self.options.payload_mass, target_position))
-        dyn = self.robot.require_dynamics()
-        self.holding = [np.array([dyn.holding_torque(q) for q in s.q]) for s in self.setups]
+        self.payload_position = np.asarray(target_position, float)
+        self.holding = [self.holding_torques(s.q) for s in self.setups]
+
+    def holding_torques(self, q) -> np.ndarray:
+        """Holding torques (n, 6) [Nm] at joint angles q (n, 6) [rad] under gravity and the payload
+        (options.payload_mass at the target, else the robot file's); the robot is left as it is."""
+        robot = self.robot
+        if self.options.payload_mass is not None:  # a copy with it: the robot given stays as it is
+            robot = robot.with_payload(BodyInertia.point_mass(self.options.payload_mass, self.payload_position))
+        dyn = robot.require_dynamics()
+        return np.array([dyn.holding_torque(x) for x in q])
 
     def predict(self, x, k: int, data: Optional[MeasuredPoses] = None, holding=None):
         """Predicted target poses (n, 4, 4) of setup k (or of `data` measured in setup k's frame)."""
@@ -403,19 +411,12 @@ class Calibration:
     calibrated: FitResult
     validation: list = field(default_factory=list)
 
-    def holding_torques(self, data: MeasuredPoses):
-        """Holding torques (n, 6) [Nm] of the rows of `data`, or None without compliance."""
-        if not self.model.options.compliance:
-            return None
-        dyn = self.model.robot.require_dynamics()
-        return np.array([dyn.holding_torque(q) for q in data.q])
-
     def validate(self, data: MeasuredPoses, refit_frame: bool = False) -> dict:
         """Position errors before and after on poses that were not fitted, measured in the frame
         of the first setup or (refit_frame) in a frame of their own fitted to them (6 parameters,
         all else held): the nominal model's and the calibrated model's, in mm."""
         check_poses(data, False)
-        holding = self.holding_torques(data)
+        holding = self.model.holding_torques(data.q) if self.model.options.compliance else None
         out = {"source": data.source, "frame": "refitted" if refit_frame else "of the first data file"}
         for key, fit in (("before", self.nominal), ("after", self.calibrated)):
             x = fit.x

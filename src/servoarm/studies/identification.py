@@ -1,5 +1,12 @@
 """The identification study: measured files in, an identified robot file, summary.json and
-report.html out; and the torques a robot file predicts along a measured motion."""
+report.html out; and the torques a robot file predicts along a measured motion.
+
+The parts: ``servoarm.io.signals`` prepares the measurements (zero-phase low-pass,
+differentiation, decimation, standstill), ``servoarm.model.regressor`` builds the linear model
+(Pinocchio's joint torque regressor with rotor inertia, friction, balancer and payload) and its
+base parameters, ``servoarm.studies.estimation`` solves it (OLS, WLS, physically consistent),
+``servoarm.studies.excitation`` designs excitation trajectories. See docs/identification.md.
+"""
 
 from __future__ import annotations
 
@@ -10,16 +17,23 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ...io.columnmap import read_column_map, read_recording
-from ...io.errors import ServoarmError
-from ...io.files import json_text, output_folder, remove_files, write_table, write_text_atomically
-from ...model.robot import Robot
-from ...io.yamlfiles import load_yaml, read_text_file
-from ...model.robotfile import parse_robot_spec
-from ...twin.replay import fit_errors
-from .estimate import Estimate, estimate, stack
-from .regressor import BODIES, TorqueModel, base_parameters, body_from_parameters
-from .signals import Samples, SignalOptions, prepare
+from ..io.columnmap import read_column_map, read_recording
+from ..io.errors import ServoarmError
+from ..io.files import (
+    json_text,
+    output_folder,
+    remove_files,
+    spare_inputs,
+    write_table,
+    write_text_atomically,
+)
+from ..io.signals import Samples, SignalOptions, prepare
+from ..io.yamlfiles import load_yaml, read_text_file
+from ..model.regressor import BODIES, TorqueModel, base_parameters, body_from_parameters
+from ..model.robot import Robot, bundled_robot_files
+from ..model.robotfile import parse_robot_spec
+from ..twin.replay import fit_errors
+from .estimation import Estimate, estimate, stack
 
 OUTPUTS = ("summary.json", "report.html")
 
@@ -83,13 +97,17 @@ def identify(robot: Robot, data, columns_path, validate=(), method: str = "physi
     -------
     Fit
     """
+    from threadpoolctl import threadpool_limits
     model = TorqueModel(robot, stribeck)
-    base = base_parameters(model)
     fitted = load_samples(data, columns_path, model.gear, options)
     # Validation files are compared sample by sample: no decimation.
     full = SignalOptions(options.cutoff_hz, options.encoder, 1, options.standstill_speed)
     validation = load_samples(validate, columns_path, model.gear, full)
-    est = estimate(stack(model, fitted), model, base, method)
+    # One BLAS thread: the matrices are a few thousand rows by 91 columns, where more threads only
+    # add overhead, and on a busy machine they make it many times slower.
+    with threadpool_limits(limits=1, user_api="blas"):
+        base = base_parameters(model)
+        est = estimate(stack(model, fitted), model, base, method)
     return Fit(model, base, est, fitted, validation)
 
 
@@ -139,10 +157,20 @@ def identified_robot_text(robot: Robot, fit: Fit, sources: str) -> str:
                        if not key.startswith(("dynamics.links", "dynamics.payload", "dynamics.drives.friction",
                                               "dynamics.drives.rotor_inertia", "dynamics.balancer"))}
     data["sources"]["dynamics.identified"] = sources
+    data["name"] = f"{robot.name}-identified"
     out = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=120, allow_unicode=True)
     parse_robot_spec(out, "identified robot")  # it must load as it is written
     return (f"# {data['name']}: dynamics identified by servoarm (links 1-5, payload, rotor inertias,\n"
-            f"# friction, balancer); everything else as in {robot.source}.\n" + out)
+            f"# friction, balancer); everything else as in {_origin(robot)}.\n" + out)
+
+
+def _is_bundled(robot: Robot) -> bool:
+    return Path(robot.source).resolve() in {Path(p).resolve() for p in bundled_robot_files().values()}
+
+
+def _origin(robot: Robot) -> str:
+    """A bundled robot by its name (not the path inside an installation), else its file."""
+    return f"the bundled robot {robot.name}" if _is_bundled(robot) else str(robot.source)
 
 
 def summary(robot: Robot, fit: Fit, data, validate, columns_path, method: str, options: SignalOptions) -> dict:
@@ -176,7 +204,7 @@ def summary(robot: Robot, fit: Fit, data, validate, columns_path, method: str, o
 
 
 def _report(path, robot: Robot, fit: Fit, s: dict) -> None:
-    from ...io.report import html_table, time_figure, write_report
+    from ..io.report import html_table, time_figure, write_report
     rows = [[name, f["file"], *[round(x, 4) for x in f["rmse_Nm"]]] for name, group in (("fit", s["fit"]),
             ("validation", s["validation"])) for f in group]
     sections = [("Torque prediction, RMSE per axis [Nm]", html_table(["data", "file", *[f"axis {i}" for i in range(1, 7)]], rows)),
@@ -202,6 +230,7 @@ def run_identify(robot_name, data, columns_path, out, validate=(), method="physi
     robot = Robot.load(robot_name)
     folder = output_folder(out)
     robot_file = folder / f"{robot.name}-identified.yaml"
+    spare_inputs(folder, (*OUTPUTS, robot_file.name), [robot.source, columns_path, *data, *validate])
     remove_files(folder, (*OUTPUTS, robot_file.name))
     fit = identify(robot, data, columns_path, validate, method, options, stribeck)
     s = summary(robot, fit, data, validate, columns_path, method, options)
@@ -213,7 +242,7 @@ def run_identify(robot_name, data, columns_path, out, validate=(), method="physi
     else:
         when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
         sources = (f"servoarm identify --method {method} ({when}) from {', '.join(Path(p).name for p in data)} "
-                   f"through the column map {Path(columns_path).name}, prior {robot.source}")
+                   f"through the column map {Path(columns_path).name}, prior {_origin(robot)}")
         write_text_atomically(robot_file, identified_robot_text(robot, fit, sources))
         s["identified_robot_file"] = str(robot_file)
     _report(folder / "report.html", robot, fit, s)
@@ -239,8 +268,71 @@ def predict_torque(robot: Robot, data, columns_path, options: SignalOptions = Si
 def run_predict_torque(robot_name, data, columns_path, out, options: SignalOptions = SignalOptions()) -> int:
     """`servoarm predict-torque`: writes the CSV `out`; returns the number of rows."""
     robot = Robot.load(robot_name)
-    columns = predict_torque(robot, data, columns_path, options)
     if not str(out).endswith(".csv"):
         raise ServoarmError(f"--out {out}: the predicted torques are written as CSV (a name ending in .csv)")
+    spare_inputs(Path(out).parent, [Path(out).name], [robot.source, columns_path, data])
+    columns = predict_torque(robot, data, columns_path, options)
     write_table(columns, csv_path=out)
     return len(columns["t_s"])
+
+
+EXCITE_OUTPUTS = ("excitation.csv", "excitation-path.csv", "excitation-job.yaml", "excitation.json")
+
+
+def run_excite(robot_name, out, harmonics: int = 5, period: float = 10.0) -> dict:
+    """`servoarm excite`: an excitation trajectory as joint targets (excitation.csv, every T_Ax),
+    as a timed TCP path with a job that runs it through the twin (excitation-path.csv,
+    excitation-job.yaml) and its coefficients (excitation.json)."""
+    from ..kinematics.poses import angles_from_rotation
+    from .excitation import design_excitation
+    robot = Robot.load(robot_name)
+    folder = output_folder(out)
+    spare_inputs(folder, EXCITE_OUTPUTS, [robot.source])
+    remove_files(folder, EXCITE_OUTPUTS)
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(limits=1, user_api="blas"):  # as in identify: small matrices
+        ex = design_excitation(robot, harmonics, period)
+    dt = robot.require_dynamics().sample_times.position
+    t = np.arange(int(round(period / dt)) + 1) * dt
+    q, qd, qdd = ex.sample(t)
+    columns = {"t_s": t}
+    for name, values, unit in (("q", q, "rad"), ("qd", qd, "rad_s"), ("qdd", qdd, "rad_s2")):
+        columns.update({f"{name}{i + 1}_{unit}": values[:, i] for i in range(6)})
+    write_table(columns, csv_path=folder / "excitation.csv")
+    tcp = robot.fk_batch(q)
+    angles = angles_from_rotation(tcp[:, :3, :3], "paper")
+    path = {"t_s": t, "x_m": tcp[:, 0, 3], "y_m": tcp[:, 1, 3], "z_m": tcp[:, 2, 3],
+            "a_rad": angles[:, 0], "b_rad": angles[:, 1], "c_rad": angles[:, 2]}
+    write_table(path, csv_path=folder / "excitation-path.csv")
+    # Does the twin's IK, following the path from the start joints, give the designed joints back?
+    tracked, note = None, None
+    if robot.analytic:
+        q_ik, _, _, solved = robot.ik_track(tcp, q[0], max_step=0.1)
+        off = np.abs(q_ik[:solved] - q[:solved]).max(axis=1) > 1e-6
+        tracked = bool(solved == len(q) and not off.any())
+        if not tracked:
+            first = int(np.argmax(off)) if off.any() else solved
+            note = (f"along the TCP path the IK leaves the designed joints at t = {t[first]:.3f} s (a singularity or "
+                    "another branch): excitation-job.yaml runs another motion; use the joint targets in excitation.csv")
+    source = robot.name if _is_bundled(robot) else str(Path(robot.source).resolve())
+    # The simulator's explicit friction step needs h * slope / rotor inertia <= 1 (h = T_Ai / substeps).
+    dyn = robot.dynamics
+    slopes = [d.friction.viscous + (d.friction.coulomb + d.friction.stribeck) / d.friction.smoothing_speed
+              + d.friction.second_coulomb / d.friction.second_smoothing_speed for d in dyn.spec.drives]
+    substeps = max([1] + [int(np.ceil(dyn.sample_times.current * slope / d.rotor_inertia))
+                          for slope, d in zip(slopes, dyn.spec.drives) if d.rotor_inertia > 0])
+    job = {"format": "servoarm-job/1", "name": f"excitation of {robot.name}", "robot": source,
+           "task": {"angle_set": "paper", "start": {"joints": [float(x) for x in q[0]], "joints_are": "dh"},
+                    "moves": [{"type": "path", "csv": "excitation-path.csv"}]},
+           "simulation": {"velocity_feedforward": 1, "torque_feedforward": 1, "substeps": substeps}}
+    write_text_atomically(folder / "excitation-job.yaml",
+                          f"# Runs the excitation of {robot.name} through the twin: servoarm run excitation-job.yaml\n"
+                          + yaml.safe_dump(job, sort_keys=False, default_flow_style=None))
+    info = {"robot": robot.name, "period_s": period, "harmonics": harmonics,
+            "condition_number": ex.condition_number, "start_condition_number": ex.start_condition_number,
+            "iterations": ex.iterations, "job_follows_the_joints": tracked, "note": note,
+            "q0_rad": ex.q0.tolist(), "a_rad_s": ex.a.tolist(), "b_rad_s": ex.b.tolist(),
+            "law": "q_i(t) = q0_i + sum_k a_ik/(k w) sin(k w t) - b_ik/(k w) cos(k w t), w = 2 pi / period",
+            "peak_speed_rad_s": np.abs(qd).max(axis=0).tolist(), "peak_acceleration_rad_s2": np.abs(qdd).max(axis=0).tolist()}
+    write_text_atomically(folder / "excitation.json", json_text(info))
+    return info

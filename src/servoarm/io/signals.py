@@ -7,10 +7,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
+from scipy.signal import butter, savgol_filter, sosfiltfilt
 
-from ...io.columnmap import Recording
-from ...io.errors import ServoarmError
+from .columnmap import Recording
+from .errors import ServoarmError
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,39 @@ def differentiate(x: np.ndarray, dt: float) -> np.ndarray:
     return np.gradient(x, dt, axis=0)
 
 
+def savgol_derivatives(t, q, windows) -> tuple[np.ndarray, np.ndarray]:
+    """Speeds and accelerations of sampled angles by zero-phase Savitzky-Golay differentiation
+    (cubic) with a window per axis, as the KR300 data's published torque baseline is computed
+    (data/kuka-kr300/README.md: 41 samples on axes 1-3, 11 on axes 4-6).
+
+    Parameters
+    ----------
+    t : (n,) array
+        Sample times [s], equally spaced.
+    q : (n, 6) array
+        Joint angles [rad].
+    windows : sequence of 6 int
+        Window length per axis [samples], odd and at least 5; longer smooths more.
+
+    Returns
+    -------
+    qd, qdd : (n, 6) arrays
+        Speeds [rad/s] and accelerations [rad/s^2].
+    """
+    t, q = np.asarray(t, float), np.asarray(q, float)
+    steps = np.diff(t)
+    if len(t) < 2 or steps.min() <= 0 or np.ptp(steps) > 1e-6 * steps.mean():
+        raise ServoarmError("times: the samples must be equally spaced and increasing")
+    dt = float(steps.mean())
+    qd, qdd = np.empty_like(q), np.empty_like(q)
+    for j, w in enumerate(windows):
+        if w < 5 or w % 2 == 0 or w > len(t):
+            raise ServoarmError(f"window of axis {j + 1}: {w} samples; it must be odd, >= 5 and at most {len(t)}")
+        qd[:, j] = savgol_filter(q[:, j], w, 3, deriv=1, delta=dt)
+        qdd[:, j] = savgol_filter(q[:, j], w, 3, deriv=2, delta=dt)
+    return qd, qdd
+
+
 def prepare(recording: Recording, gear_ratio, options: SignalOptions = SignalOptions(),
             need_torque: bool = True) -> Samples:
     """The recording's angles filtered and differentiated, its motor torques filtered the same
@@ -107,5 +140,6 @@ def prepare(recording: Recording, gear_ratio, options: SignalOptions = SignalOpt
                             f"them for axes {[i + 1 for i in range(6) if i in recording.torque['motor'] or i in recording.torque['joint']]}")
     k = slice(None, None, max(1, int(options.decimate)))
     moving = np.abs(qd) > options.standstill_speed
-    pick = (lambda a: None if a is None else a[k])
+    def pick(a):
+        return (None if a is None else a[k])
     return Samples(src, recording.time[k], q[k], qd[k], qdd[k], pick(torque), pick(raw), moving[k])

@@ -1,5 +1,5 @@
 """Compensate a job on the twin: iterative learning from the inverse of the cascade's lag, then
-the corrected targets run as a job of their own. Run: python examples/06_compensation.py"""
+the corrected targets run as a job of their own. Run: python examples/09_compensation.py"""
 
 import tempfile
 from pathlib import Path
@@ -13,7 +13,7 @@ result = compensate(job, method="both", iterations=3,
 s = result.summary()
 print(f"{job.name}: {s['before']['max_distance_mm']:.4f} mm before, {s['after']['max_distance_mm']:.5f} mm after "
       f"({s['reduction']['max_distance']:.0f} times less); lead {s['learning_filter']['lead_samples'][0]} samples, "
-      f"Q at {s['learning_filter']['cutoff_hz']:g} Hz")
+      f"Q at {s['learning_filter']['cutoff_hz'][0]:g} Hz")
 
 with tempfile.TemporaryDirectory() as folder:
     write_compensation(result, folder, with_robustness=False)
