@@ -105,7 +105,6 @@ def test_drive_torques_include_the_friction_offset_and_second_tanh(kr300):
 def test_predicted_motor_torque_matches_the_published_baseline(kr300, name):
     t, q, measured = recording(name)
     qd, qdd = savgol_derivatives(np.arange(len(t)) * 0.004, q, [41, 41, 41, 11, 11, 11])   # t_s is single precision
-    dyn = kr300.dynamics
     bundled = motor_torque_along(kr300, q, qd, qdd)
     published = kr300.dynamics.payload
     point_mass = motor_torque_along(kr300.with_payload(BodyInertia.point_mass(published.mass, published.com)),
