@@ -65,7 +65,7 @@ joints:
 #   Axes 2 and 3 land inside the 150-270 of robots of this size; axis 5 is near the 37.152 of
 #   Comau's Smart S2 wrist (comau-nj130-data.md 4), so axes 4 and 6 take that robot's 37.152, 80.
 # - Axis 1: K_m = 1.23 Nm/A (Table 1) and the total motor-side inertia of Table 2,
-#   J = 7.8e-3 kg m^2 (cascade-tuning.md), at P0: J = J_rotor + M11(P0) / G1^2 with the rotor
+#   J = 7.8e-3 kg m^2 (reference/cascade-tuning.md), at P0: J = J_rotor + M11(P0) / G1^2 with the rotor
 #   estimate 2.0e-3 and M11(P0) = 288.418 kg m^2 gives G1 = sqrt(288.418 / 5.8e-3) = 222.9961.
 # - Motor speed limits: the joint speed limits above times the gear ratio. Friction: small
 #   estimates (the paper's model has none; its holding torques are frictionless, as these are
