@@ -25,27 +25,42 @@ CURRENT_MODELS = ("equivalent", "explicit")
 
 @dataclass(frozen=True)
 class SimulationOptions:
-    """How to run the closed loop.
-
-    integrator: "euler" (semi-implicit, one dynamics evaluation per step) or "rk4" (four);
-    substeps: integration steps per current-controller sample T_Ai; log_every: log every n-th
-    speed-controller sample; settle_time [s]: simulated time after the last target;
-    start_from_holding: controllers start holding the robot against gravity (else from zero
-    torque, so that the robot first sags); current_model: "equivalent" (the paper's first-order
-    lag T_Ei) or "explicit" (R-L motor with a PI current controller, needs the drives' circuit
-    data); velocity_feedforward and torque_feedforward: 0..1 (the torque from the model's
-    inverse dynamics of the targets without gravity; needs target speeds and accelerations);
-    speed_feedforward_lead, torque_feedforward_lead [s]: the feedforwards take the targets this
-    much ahead, to make up for the delay of what they feed (None: see feedforward_leads);
-    fine_interpolation: the speed setpoint is interpolated linearly over each T_Ax.
-
-    With elastic joints (the robot file's ``elasticity`` blocks) ``substeps`` is the least: the
-    simulator takes as many as the stiffest joint needs (h times the fastest rate of the
-    linearised robot at most 0.15 for euler, 0.3 for rk4; see docs/elastic-joints.md) and refuses
-    a robot that would need more than max_substeps. initial_deflection (6,) [rad]: theta - q of
-    the elastic joints at the start, at rest (None: the springs carry the holding torques, or
-    nothing without start_from_holding). The C++ core's SimulationOptions has the same fields
+    """How to run the closed loop. The C++ core's SimulationOptions has the same fields
     (`to_core`).
+
+    Parameters
+    ----------
+    integrator : {"euler", "rk4"}
+        "euler": semi-implicit, one dynamics evaluation per step; "rk4": classic Runge-Kutta,
+        four.
+    substeps : int
+        Integration steps per current-controller sample T_Ai. With elastic joints (the robot
+        file's ``elasticity`` blocks) the least: the simulator takes as many as the stiffest
+        joint needs (h times the fastest rate of the linearised robot at most 0.15 for euler,
+        0.3 for rk4; see docs/elastic-joints.md).
+    log_every : int
+        Log every n-th speed-controller sample.
+    settle_time : float
+        Simulated time after the last target [s].
+    start_from_holding : bool
+        The controllers start holding the robot against gravity (else from zero torque, so
+        that the robot first sags).
+    current_model : {"equivalent", "explicit"}
+        "equivalent": the paper's first-order lag T_Ei; "explicit": an R-L motor with a PI
+        current controller (needs the drives' ``circuit`` data).
+    velocity_feedforward, torque_feedforward : float
+        0..1. The torque is the model's inverse dynamics of the targets without gravity; both
+        need the target speeds, the torque also their accelerations.
+    speed_feedforward_lead, torque_feedforward_lead : float or None
+        The feedforwards take the targets this much ahead [s], to make up for the delay of what
+        they feed (None: `feedforward_leads`).
+    fine_interpolation : bool
+        The speed setpoint is interpolated linearly over each T_Ax.
+    max_substeps : int
+        The most substeps an elastic robot may need; a stiffer one is refused.
+    initial_deflection : tuple of 6 float or None
+        theta - q of the elastic joints at the start, at rest [rad] (None: the springs carry the
+        holding torques, or nothing without start_from_holding).
     """
 
     integrator: Literal["euler", "rk4"] = "euler"
@@ -63,6 +78,7 @@ class SimulationOptions:
     initial_deflection: Optional[tuple[float, ...]] = None
 
     def check(self) -> None:
+        """Raise a ServoarmError naming the first field outside its range."""
         if self.integrator not in INTEGRATORS:
             raise ServoarmError(f"integrator {self.integrator!r} is unknown; allowed: {', '.join(INTEGRATORS)}")
         if self.current_model not in CURRENT_MODELS:
@@ -87,7 +103,17 @@ class SimulationOptions:
                 raise ServoarmError(f"{name} = {value!r} s: must be >= 0")
 
     def to_core(self, speed_lead: float, torque_lead: float) -> _core.SimulationOptions:
-        """The C++ struct of the same fields, with the feedforward leads [s] that None stands for."""
+        """The C++ struct of the same fields.
+
+        Parameters
+        ----------
+        speed_lead, torque_lead : float
+            The feedforward leads [s] that None stands for (`feedforward_leads`).
+
+        Returns
+        -------
+        servoarm._core.SimulationOptions
+        """
         return core_struct(_core.SimulationOptions(), {
             **vars(self), "integrator": getattr(_core.Integrator, self.integrator),
             "initial_deflection": None if self.initial_deflection is None else np.array(self.initial_deflection, float),
@@ -191,17 +217,46 @@ def _series_on_targets(x, name: str, n: int) -> np.ndarray:
 def simulate(robot, controllers: Optional[list[AxisTuning]], targets, options: SimulationOptions = SimulationOptions(),
              v_targets=None, a_targets=None, progress=None, wrench=None,
              motor_torque_feedforward=None) -> SimulationResult:
-    """Run the closed loop on joint targets (N, 6) [rad] sampled at the robot's T_Ax, starting at
-    rest at the first target. controllers: the per-axis tuning (None: the ``consistent`` preset at
-    the zero pose). v_targets, a_targets (N, 6) [rad/s, rad/s^2]: the targets' speeds and
-    accelerations, which the speed and torque feedforward need. progress: called with the
-    simulated time [s] every 0.1 s or so (an exception it raises, or Ctrl-C, stops the run).
+    """Run the closed loop on joint targets sampled at the robot's T_Ax, starting at rest at the
+    first target.
 
-    wrench (N, 6) [N, N, N, Nm, Nm, Nm]: the wrench that a process exerts on the TCP, world frame,
-    its moment about the TCP, one row per target (linear between rows, held after the last); it
-    acts on the joints as J(q)^T w at the actual link angles, for rigid and elastic joints alike.
-    motor_torque_feedforward (N, 6) [Nm, motor side]: a torque series on the same grid, added to
-    each speed controller's output before the torque limit (a controller's own feedforward table)."""
+    Parameters
+    ----------
+    robot : servoarm.model.robot.Robot
+        The robot, with its dynamics (and payload).
+    controllers : list of six AxisTuning, or None
+        The per-axis tuning (None: the ``consistent`` preset at the zero pose).
+    targets : array_like (N, 6)
+        Joint targets [rad], one row per T_Ax.
+    options : SimulationOptions
+        How to run the loop.
+    v_targets, a_targets : array_like (N, 6), optional
+        The targets' speeds and accelerations [rad/s, rad/s^2], which the speed and torque
+        feedforward need.
+    progress : callable, optional
+        Called with the simulated time [s] every 0.1 s or so; an exception it raises, or
+        Ctrl-C, stops the run.
+    wrench : array_like (N, 6), optional
+        The wrench that a process exerts on the TCP [N, N, N, Nm, Nm, Nm], world frame, its
+        moment about the TCP, one row per target (linear between rows, held after the last); it
+        acts on the joints as J(q)^T w at the actual link angles, for rigid and elastic joints
+        alike.
+    motor_torque_feedforward : array_like (N, 6), optional
+        A motor-side torque series [Nm] on the same grid, added to each speed controller's
+        output before the torque limit (a controller's own feedforward table).
+
+    Returns
+    -------
+    SimulationResult
+        The log, every speed-controller sample (or every log_every-th).
+
+    Raises
+    ------
+    SimulationDiverged
+        The state left physical bounds; its ``result`` holds the log up to then.
+    servoarm.io.errors.ServoarmError
+        An input outside what is allowed, named with its value.
+    """
     dyn = robot.require_dynamics()
     if not isinstance(options, SimulationOptions):
         raise ServoarmError(f"options: {type(options).__name__} given, a SimulationOptions is needed")
