@@ -51,7 +51,7 @@ def measure(robot, rounds: int) -> dict:
     substeps = {}
     for name, plant in plants.items():
         substeps[name], _ = closed_loop.accurate_substeps(plant, cascade, robot, reference)
-    dyn = robot.dynamics._core
+    dyn = robot.dynamics.workspace()
     q, v, tau = job.q[len(job.q) // 2], job.v[len(job.v) // 2], np.ones(6)
     out = {"steps": steps, "simulated_s": job.simulated_s(), "substeps": substeps,
            "names": {name: f"{plant.name} {closed_loop.plant_version(name)}" for name, plant in plants.items()},

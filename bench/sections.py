@@ -11,7 +11,7 @@ import numpy as np
 from closed_loop import PEER_SUBSTEPS, REFERENCE_SUBSTEPS, TCP_TOLERANCE_M
 from ik_compare import NEAR_NOISE_RAD, POSE_TOLERANCE
 
-AIM_PINOCCHIO, AIM_MUJOCO, AIM_ABA, AIM_IK = 20.0, 5.0, 1.5, 100.0
+AIM_PINOCCHIO, AIM_MUJOCO, AIM_STEP_US, AIM_IK = 20.0, 5.0, 1.0, 100.0
 
 
 def stats(values) -> dict:
@@ -44,7 +44,7 @@ def closed_loop_section(loop: dict) -> list[str]:
         f"({loop['targets']:,} targets, {loop['steps']:,} control steps).",
         "",
         "The peers run the same cascade in a Python loop at the same rates (bench/peers.py: numpy over the six "
-        "axes, parameters from `servoarm.drives.simulate.cascade_table`), each on its own dynamics: Pinocchio and MuJoCo "
+        "axes, parameters from `servoarm.drives.simulate.axis_cascades`), each on its own dynamics: Pinocchio and MuJoCo "
         "on the URDF that `servoarm.model.urdf` writes, Robotics Toolbox on a DHRobot of the same DH table and inertias; "
         "rotor inertias as armature (MuJoCo `dof_armature`, RTB `Jm`, `G`), servoarm's gear friction law as an "
         "applied torque. servoarm logs every channel every T_An (its default); the peers log only q every T_Ax.",
@@ -78,15 +78,17 @@ def closed_loop_section(loop: dict) -> list[str]:
 
     lines += [
         "",
-        "Each ABA figure is timed right after a servoarm run, 20,000 calls in a loop.",
+        "Each forward dynamics figure is timed right after a servoarm run, 20,000 calls in a loop; servoarm's is "
+        "its own ABA of the six-joint chain (cpp/include/servoarm/chain_dynamics.hpp, tested against "
+        "pinocchio::aba to 1e-12).",
         "",
         "| one control step, measured in this run [us] | value | control step / it (medians) | (fastest) |",
         "|---|---|---|---|",
         f"| one control step of servoarm, all six axes (wall per run / control steps) | "
         f"{span(step_us, digits=2)} | 1 | 1 |",
-        f"| one plain `pinocchio::aba` of the link-side model (C++, `_core.time_forward_dynamics`) | "
+        f"| the link-side forward dynamics, the chain's ABA (C++, `_core.time_forward_dynamics`) | "
         f"{span(loop['aba_us'], digits=2)} | {per('aba_us')} |",
-        f"| the motor-side forward dynamics: ABA with armature and the gear friction (C++) | "
+        f"| the motor-side forward dynamics: the chain's ABA with armature and the gear friction (C++) | "
         f"{span(loop['fd_motor_us'], digits=2)} | {per('fd_motor_us')} |",
         f"| one `pinocchio.aba` call from Python (the least a Python loop pays per step) | "
         f"{span(loop['python_aba_us'], digits=2)} | {per('python_aba_us')} |",
@@ -98,8 +100,8 @@ def closed_loop_section(loop: dict) -> list[str]:
         name = loop["peers"].get(key, {}).get("name", key)
         lines.append(f"- closed loop faster than {name}: "
                      + (verdict(ratios[key], aim) if key in ratios else "not measured (not installed)"))
-    lines.append(f"- one control step in Pinocchio ABA calls: {verdict(step / aba, AIM_ABA, at_least=False)}; "
-                 f"fastest runs: {min(step_us) / min(loop['aba_us']):.2f}")
+    lines.append(f"- one control step [us] (issue 14): {verdict(step, AIM_STEP_US, at_least=False)}; "
+                 f"fastest run: {min(step_us):.2f}")
     if "rtb" in ratios:
         lines.append(f"- Robotics Toolbox for Python (no aim): servoarm faster by {ratios['rtb']:.1f}")
     if "pinocchio" in ratios:
@@ -108,10 +110,8 @@ def closed_loop_section(loop: dict) -> list[str]:
         lines += ["", f"Why: the Pinocchio peer's Python loop costs {per_step:.1f} us per control step, of which "
                       f"{python_aba:.1f} us are the `pinocchio.aba` call itself (Pinocchio's bindings add little to "
                       f"the C++ call) and the rest is the cascade and the Euler step in numpy. A servoarm step costs "
-                      f"{step:.2f} us ({step / aba:.2f} plain ABA calls in C++), so the ratio is the Python "
-                      f"overhead per step over one ABA: {AIM_PINOCCHIO:g} times would need a Python loop of "
-                      f"{AIM_PINOCCHIO * step:.0f} us per step, or a servoarm step of {per_step / AIM_PINOCCHIO:.2f} "
-                      f"us, less than one ABA ({aba:.2f} us)."]
+                      f"{step:.2f} us ({step / aba:.2f} of its link-side forward dynamics, {aba:.2f} us); "
+                      f"{AIM_PINOCCHIO:g} times would need a servoarm step of {per_step / AIM_PINOCCHIO:.2f} us."]
     lines += ["", "Robotics Toolbox for Python 1.5.0 installs from wheels on Python 3.11 and runs here (DHRobot.accel: "
                   "Walker-Orin method 1 on its C `rne`, seven RNEA calls per step). It is not in the `test` extra: it "
                   "pulls in about 20 packages, among them rtb-data (147 MB of meshes), GitPython and ROS tooling "

@@ -1,8 +1,6 @@
 // The only translation unit of the library that includes Pinocchio.
 #include "servoarm/dynamics.hpp"
 
-#include "pinocchio_chain.hpp"
-
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/energy.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
@@ -13,6 +11,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "pinocchio_chain.hpp"
+
 namespace servoarm {
 namespace {
 
@@ -22,8 +22,29 @@ pinocchio::SE3 fixed_part(const DHChain& chain, int i) {
     return pinocchio::SE3(t.linear(), t.translation());
 }
 
-pinocchio::Inertia to_pinocchio(const RigidBodyInertia& b) {
+pinocchio::Inertia to_pinocchio(const BodyInertia& b) {
     return pinocchio::Inertia(b.mass, b.com, pinocchio::Symmetric3(b.inertia));
+}
+
+void check_finite(bool finite, const std::string& what) {
+    if (!finite) throw std::invalid_argument(what + " has a non-finite value");
+}
+
+bool finite(const BodyInertia& b) { return std::isfinite(b.mass) && b.com.allFinite() && b.inertia.allFinite(); }
+
+bool finite(const Drive& d) {
+    const GearFriction& f = d.friction;
+    for (double x : {d.gear_ratio, d.rotor_inertia, d.torque_constant, d.max_current, d.max_torque, d.max_speed,
+                     f.viscous, f.coulomb, f.stribeck, f.stribeck_speed, f.smoothing_speed, f.offset, f.second_coulomb,
+                     f.second_smoothing_speed})
+        if (!std::isfinite(x)) return false;
+    return true;
+}
+
+bool finite(const SpringBalancer& b) {
+    for (double x : {b.stiffness, b.free_length, b.piston_area, b.gas_volume, b.reference_length, b.gas_charge})
+        if (!std::isfinite(x)) return false;
+    return b.point_on_link1.allFinite() && b.point_on_link2.allFinite();
 }
 
 /// CRBA fills the upper triangle only: the whole symmetric matrix.
@@ -90,31 +111,30 @@ double SpringBalancer::energy(double length) const {
     return gas_charge * std::log(gas_volume / (gas_volume - piston_area * (length - reference_length)));
 }
 
-// Two copies of the model: the link side without rotors, and the motor side whose armature
-// holds the reflected rotor inertias G^2 J_rotor (Pinocchio's RNEA, CRBA and ABA all add it).
-// A third copy for elastic joints holds the armature of the rigid axes only. The forward
-// dynamics run on the chain dynamics of each (chain_dynamics.hpp), rebuilt whenever a model changes.
-struct Dynamics::Impl {
+// Three Pinocchio models: the link side without rotors, the motor side whose armature holds the
+// reflected rotor inertias G^2 J_rotor (Pinocchio's RNEA, CRBA and ABA all add it), and for
+// elastic joints one with the armature of the rigid axes only.
+struct DynamicsModel::Impl {
     pinocchio::Model model, motor_model, elastic_model;
-    pinocchio::Data data, elastic_data;  // (the motor model's forward dynamics need none)
-    ChainDynamics chain, motor_chain, elastic_chain;
     std::array<pinocchio::Inertia, kJoints> links;  // in the joint frames
     pinocchio::SE3 flange;                          // joint-6 frame -> DH frame 6
-
-    Impl(const pinocchio::Model& link_side, const pinocchio::Model& motor_side, const pinocchio::Model& elastic)
-        : model(link_side), motor_model(motor_side), elastic_model(elastic), data(model), elastic_data(elastic_model),
-          chain(chain_dynamics_of(model)), motor_chain(chain_dynamics_of(motor_model)),
-          elastic_chain(chain_dynamics_of(elastic_model)) {}
 };
 
 // Joint i of the model turns about z of the frame L_i = DH frame (i-1) * Rz(theta_i); DH frame i
 // is then L_i * fixed_part(i). So joint i sits at fixed_part(i-1) in its parent (the base
 // transform for joint 1), and the inertia of DH link i, given in DH frame i, is carried into
 // L_i by fixed_part(i).
-Dynamics::Dynamics(const DHChain& chain, const std::array<RigidBodyInertia, kJoints>& links,
-                   const Eigen::Vector3d& gravity, const std::array<Drive, kJoints>& drives,
-                   const SpringBalancer& balancer)
-    : chain_(chain), drives_(drives), balancer_(balancer) {
+DynamicsModel::DynamicsModel(const DHChain& chain, const std::array<BodyInertia, kJoints>& links,
+                             const Eigen::Vector3d& gravity, const std::array<Drive, kJoints>& drives,
+                             const SpringBalancer& balancer)
+    : impl_(std::make_unique<Impl>()), chain_(chain), links_(links), gravity_(gravity), drives_(drives),
+      balancer_(balancer) {
+    for (int i = 0; i < kJoints; ++i) {
+        check_finite(finite(links[i]), "link " + std::to_string(i + 1));
+        check_finite(finite(drives[i]), "drive " + std::to_string(i + 1));
+    }
+    check_finite(gravity.allFinite(), "gravity");
+    check_finite(finite(balancer), "balancer");
     if (balancer.enabled && balancer.law == SpringBalancer::kGas) {
         // Axis 2 turns the link-2 point about z of DH frame 1: the longest cylinder has both
         // points on the same side of the axis. Its gas must not be compressed to nothing there.
@@ -126,49 +146,41 @@ Dynamics::Dynamics(const DHChain& chain, const std::array<RigidBodyInertia, kJoi
                                         "gas volume must stay positive up to the longest cylinder length " +
                                         std::to_string(longest) + " m");
     }
-    pinocchio::Model model;
+    pinocchio::Model& model = impl_->model;
     pinocchio::JointIndex parent = 0;
     pinocchio::SE3 placement(chain.base().linear(), chain.base().translation());
-    std::array<pinocchio::Inertia, kJoints> in_joint_frames;
     for (int i = 0; i < kJoints; ++i) {
         parent = model.addJoint(parent, pinocchio::JointModelRZ(), placement, "joint_" + std::to_string(i + 1));
         placement = fixed_part(chain, i);
-        in_joint_frames[i] = placement.act(to_pinocchio(links[i]));
-        model.appendBodyToJoint(parent, in_joint_frames[i], pinocchio::SE3::Identity());
+        impl_->links[i] = placement.act(to_pinocchio(links[i]));
+        model.appendBodyToJoint(parent, impl_->links[i], pinocchio::SE3::Identity());
     }
     model.gravity = pinocchio::Motion(gravity, Eigen::Vector3d::Zero());
     model.armature.setZero();
-    pinocchio::Model motor_model = model;
+    impl_->motor_model = model;
     for (int i = 0; i < kJoints; ++i) {
         const Drive& d = drives[i];
         if (!(d.gear_ratio != 0.0) || !(d.rotor_inertia >= 0.0))
             throw std::invalid_argument("drive " + std::to_string(i + 1) + ": gear ratio must be non-zero and rotor "
                                         "inertia non-negative");
-        motor_model.armature[i] = d.gear_ratio * d.gear_ratio * d.rotor_inertia;
+        impl_->motor_model.armature[i] = d.gear_ratio * d.gear_ratio * d.rotor_inertia;
         check_elasticity(d.elasticity, d.rotor_inertia, i);
     }
-    pinocchio::Model elastic_model = motor_model;
+    impl_->elastic_model = impl_->motor_model;
     for (int i = 0; i < kJoints; ++i)
-        if (drives[i].elasticity.elastic()) elastic_model.armature[i] = 0.0;
-    impl_ = std::make_unique<Impl>(model, motor_model, elastic_model);
-    impl_->links = in_joint_frames;
+        if (drives[i].elasticity.elastic()) impl_->elastic_model.armature[i] = 0.0;
     impl_->flange = placement;
 }
 
-Dynamics::~Dynamics() = default;
+DynamicsModel::~DynamicsModel() = default;
 
-void Dynamics::set_payload(const RigidBodyInertia& payload) {
-    Impl& m = *impl_;
-    m.model.inertias[kJoints] = m.links[kJoints - 1];
-    if (payload.mass > 0.0) m.model.inertias[kJoints] += m.flange.act(to_pinocchio(payload));
-    m.motor_model.inertias[kJoints] = m.model.inertias[kJoints];
-    m.elastic_model.inertias[kJoints] = m.model.inertias[kJoints];
-    m.chain = chain_dynamics_of(m.model);
-    m.motor_chain = chain_dynamics_of(m.motor_model);
-    m.elastic_chain = chain_dynamics_of(m.elastic_model);
+bool DynamicsModel::any_elastic() const {
+    for (const Drive& d : drives_)
+        if (d.elasticity.elastic()) return true;
+    return false;
 }
 
-Vector6d Dynamics::balancer_torque(const Vector6d& q) const {
+Vector6d DynamicsModel::balancer_torque(const Vector6d& q) const {
     Vector6d tau = Vector6d::Zero();
     if (!balancer_.enabled) return tau;
     // Positions in DH frame 1, whose origin lies on axis 2 and whose z is axis 2.
@@ -180,6 +192,47 @@ Vector6d Dynamics::balancer_torque(const Vector6d& q) const {
     tau[1] = b.cross(force_on_b).z();
     return tau;
 }
+
+double DynamicsModel::spring_energy(const Vector6d& q) const {
+    if (!balancer_.enabled) return 0.0;
+    const Eigen::Vector3d b = chain_.link(1, q[1]) * balancer_.point_on_link2;
+    return balancer_.energy((b - balancer_.point_on_link1).norm());
+}
+
+// The workspace's own copies of the three models, with the payload added to link 6, their data,
+// and the chain dynamics of each (chain_dynamics.hpp), which the forward dynamics run on. The
+// chains sit beside the models they are built from because the payload is the workspace's; their
+// ABA needs no buffers (it works on the stack).
+struct Dynamics::Impl {
+    pinocchio::Model model, elastic_model;  // (the motor model serves its chain only)
+    pinocchio::Data data, elastic_data;
+    ChainDynamics chain, motor_chain, elastic_chain;
+
+    Impl(const DynamicsModel::Impl& m, const pinocchio::Inertia& link6)
+        : model(with_link6(m.model, link6)), elastic_model(with_link6(m.elastic_model, link6)), data(model),
+          elastic_data(elastic_model), chain(chain_dynamics_of(model)),
+          motor_chain(chain_dynamics_of(with_link6(m.motor_model, link6))),
+          elastic_chain(chain_dynamics_of(elastic_model)) {}
+
+    static pinocchio::Model with_link6(pinocchio::Model model, const pinocchio::Inertia& link6) {
+        model.inertias[kJoints] = link6;
+        return model;
+    }
+
+    /// Link 6 with the payload (given in the flange frame) merged into it.
+    static pinocchio::Inertia link6_with(const DynamicsModel::Impl& m, const BodyInertia& payload) {
+        pinocchio::Inertia link6 = m.links[kJoints - 1];
+        if (payload.mass > 0.0) link6 += m.flange.act(to_pinocchio(payload));
+        return link6;
+    }
+};
+
+Dynamics::Dynamics(const DynamicsModel& model, const BodyInertia& payload) : model_(model), payload_(payload) {
+    check_finite(finite(payload), "payload");
+    impl_ = std::make_unique<Impl>(*model.impl_, Impl::link6_with(*model.impl_, payload));
+}
+
+Dynamics::~Dynamics() = default;
 
 Vector6d Dynamics::inverse_dynamics(const Vector6d& q, const Vector6d& v, const Vector6d& a) {
     return pinocchio::rnea(impl_->model, impl_->data, q, v, a) - balancer_torque(q);
@@ -200,11 +253,7 @@ double Dynamics::kinetic_energy(const Vector6d& q, const Vector6d& v) {
 }
 
 double Dynamics::potential_energy(const Vector6d& q) {
-    double spring = 0.0;
-    if (balancer_.enabled) {
-        const Eigen::Vector3d b = chain_.link(1, q[1]) * balancer_.point_on_link2;
-        spring = balancer_.energy((b - balancer_.point_on_link1).norm());
-    }
+    const double spring = model_.spring_energy(q);
     return pinocchio::computePotentialEnergy(impl_->model, impl_->data, q) + spring;
 }
 
@@ -212,7 +261,7 @@ Vector6d Dynamics::motor_torque(const Vector6d& q, const Vector6d& v, const Vect
     const Vector6d tau_joint = inverse_dynamics(q, v, a);
     Vector6d tau;
     for (int i = 0; i < kJoints; ++i) {
-        const Drive& d = drives_[i];
+        const Drive& d = drives()[i];
         const double w = d.gear_ratio * v[i];
         tau[i] = tau_joint[i] / d.gear_ratio + d.rotor_inertia * d.gear_ratio * a[i] + d.friction.torque(w);
     }
@@ -223,7 +272,7 @@ Vector6d Dynamics::forward_dynamics_motor(const Vector6d& q, const Vector6d& v, 
     // (M + diag(G^2 J_rotor)) a + h(q, v) = G (tau_motor - friction): the chain's ABA with armature.
     Vector6d tau = balancer_torque(q);
     for (int i = 0; i < kJoints; ++i) {
-        const Drive& d = drives_[i];
+        const Drive& d = drives()[i];
         tau[i] += d.gear_ratio * (tau_motor[i] - d.friction.torque(d.gear_ratio * v[i]));
     }
     return impl_->motor_chain.forward_dynamics(q, v, tau);
@@ -235,12 +284,6 @@ Vector6d Dynamics::forward_dynamics_elastic(const Vector6d& q, const Vector6d& v
 
 Matrix6d Dynamics::mass_matrix_elastic(const Vector6d& q) {
     return full_mass_matrix(impl_->elastic_model, impl_->elastic_data, q);
-}
-
-bool Dynamics::any_elastic() const {
-    for (const Drive& d : drives_)
-        if (d.elasticity.elastic()) return true;
-    return false;
 }
 
 }  // namespace servoarm

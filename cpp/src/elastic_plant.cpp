@@ -10,7 +10,7 @@ namespace servoarm {
 
 PlantRates plant_rates(Dynamics& dynamics, const PlantState& s, const Vector6d& tau_motor, const Vector6d* wrench) {
     const auto& drives = dynamics.drives();
-    Vector6d tau = wrench ? Vector6d(dynamics.chain().jacobian(s.q).transpose() * *wrench) : Vector6d::Zero();
+    Vector6d tau = wrench ? Vector6d(dynamics.model().chain().jacobian(s.q).transpose() * *wrench) : Vector6d::Zero();
     PlantRates r;
     for (int j = 0; j < kJoints; ++j) {
         const Drive& d = drives[j];

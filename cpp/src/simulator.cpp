@@ -73,10 +73,11 @@ class ClosedLoop {
 public:
     /// `substeps` per T_Ai; with elastic joints or a wrench (`inputs`) the plant is integrated
     /// as link and motor sides (elastic_plant.hpp), else as before with one ABA of all rotors.
-    ClosedLoop(Dynamics& dyn, std::array<AxisCascade, kJoints>& axes, const SimulationOptions& opt,
-               const JointLimits& limits, const JointTargets& targets, const ProcessInputs& inputs, int substeps)
-        : dyn_(dyn), drives_(dyn.drives()), axes_(axes), opt_(opt), limits_(limits), targets_(targets),
-          inputs_(inputs), substeps_(substeps), h_(opt.T_Ai / substeps),
+    ClosedLoop(Dynamics& dyn, std::array<AxisCascade, kJoints>& axes, const SampleTimes& times,
+               const SimulationOptions& opt, const JointLimits& limits, const JointTargets& targets,
+               const ProcessInputs& inputs, int substeps)
+        : dyn_(dyn), drives_(dyn.drives()), axes_(axes), times_(times), opt_(opt), limits_(limits), targets_(targets),
+          inputs_(inputs), substeps_(substeps), h_(times.current / substeps),
           feedforward_(opt.torque_feedforward > 0.0 && targets.v != nullptr && targets.a != nullptr),
           elastic_(dyn.any_elastic()), coupled_(elastic_ || inputs.wrench != nullptr) {
         plant_.q = plant_.theta = Eigen::Map<const Vector6d>(targets.q);
@@ -86,7 +87,7 @@ public:
         TorqueCommand hold;
         if (opt_.start_from_holding) hold.torque = dyn_.motor_torque(q_, v_, v_);
         if (opt_.start_from_holding && inputs_.wrench) {  // the motors hold the wrench too
-            const Vector6d carried = dyn_.chain().jacobian(q_).transpose() * *wrench_at(0.0);
+            const Vector6d carried = dyn_.model().chain().jacobian(q_).transpose() * *wrench_at(0.0);
             for (int j = 0; j < kJoints; ++j) hold.torque[j] -= carried[j] / drives_[j].gear_ratio;
         }
         for (int j = 0; j < kJoints; ++j) {
@@ -114,7 +115,7 @@ public:
     void measure_speed(bool first) {
         for (int j = 0; j < kJoints; ++j) {
             const double theta = drives_[j].gear_ratio * plant_.theta[j];
-            motor_speed_[j] = first ? 0.0 : (theta - theta_prev_[j]) / opt_.T_An;
+            motor_speed_[j] = first ? 0.0 : (theta - theta_prev_[j]) / times_.speed;
             theta_prev_[j] = theta;
         }
     }
@@ -123,7 +124,7 @@ public:
     /// feedforward of one T_Ax ago take effect; the new ones are computed.
     void position_step(std::size_t index) {
         speed_from_ = speed_setpoint_.active;
-        const double speed_lead = opt_.speed_feedforward_lead / opt_.T_Ax;  // in samples of T_Ax
+        const double speed_lead = opt_.speed_feedforward_lead / times_.position;  // in samples of T_Ax
         Vector6d setpoint;
         for (int j = 0; j < kJoints; ++j) {
             const double g = drives_[j].gear_ratio;
@@ -184,7 +185,7 @@ public:
                 for (int j = 0; j < kJoints; ++j) t[j] = axes_[j].current.K_m * relax[j].at(s);
                 return t;
             };
-            const Vector6d* w = coupled_ ? wrench_at(now + (double(sub) / substeps_) * opt_.T_Ai / opt_.T_Ax) : nullptr;
+            const Vector6d* w = coupled_ ? wrench_at(now + (double(sub) / substeps_) * times_.current / times_.position) : nullptr;
             if (opt_.integrator == SimulationOptions::kEuler) {
                 Vector6d torque;
                 for (int j = 0; j < kJoints; ++j) torque[j] = axes_[j].current.K_m * relax[j].mean(h);
@@ -275,7 +276,7 @@ private:
         plant_ = rest_state(drives_, first, Vector6d::Zero(), opt_.preset_deflection ? &preset : nullptr);
         for (int pass = 0; pass < 2 && opt_.start_from_holding && !opt_.preset_deflection; ++pass) {
             Vector6d held = dyn_.holding_torque(plant_.q);
-            if (w) held -= dyn_.chain().jacobian(plant_.q).transpose() * *w;
+            if (w) held -= dyn_.model().chain().jacobian(plant_.q).transpose() * *w;
             plant_ = rest_state(drives_, first, held, nullptr);
         }
     }
@@ -284,7 +285,7 @@ private:
     /// torque feedforward's lead: the speed controller's integral holds the robot against gravity.
     Vector6d model_torque_feedforward(std::size_t index) {
         Vector6d q_ff, v_ff, a_ff;
-        const double ahead = double(index) + opt_.torque_feedforward_lead / opt_.T_Ax;
+        const double ahead = double(index) + opt_.torque_feedforward_lead / times_.position;
         for (int j = 0; j < kJoints; ++j) {
             q_ff[j] = targets_.at(targets_.q, ahead, j);
             v_ff[j] = targets_.at(targets_.v, ahead, j);
@@ -314,6 +315,7 @@ private:
     Dynamics& dyn_;
     const std::array<Drive, kJoints>& drives_;
     std::array<AxisCascade, kJoints>& axes_;
+    const SampleTimes& times_;
     const SimulationOptions& opt_;
     const JointLimits& limits_;
     const JointTargets targets_;
@@ -340,32 +342,43 @@ private:
 
 }  // namespace
 
-Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>& axes, const SimulationOptions& options,
-                     const JointLimits& limits)
-    : dyn_(dynamics), axes_(axes), opt_(options), limits_(limits) {
-    current_per_speed_ = whole_ratio(opt_.T_An, opt_.T_Ai, "the speed sample time");
-    speed_per_position_ = whole_ratio(opt_.T_Ax, opt_.T_An, "the position sample time");
+Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>& axes, const SampleTimes& times,
+                     const SimulationOptions& options, const JointLimits& limits)
+    : dyn_(dynamics), axes_(axes), times_(times), opt_(options), limits_(limits) {
+    current_per_speed_ = whole_ratio(times_.speed, times_.current, "the speed sample time");
+    speed_per_position_ = whole_ratio(times_.position, times_.speed, "the position sample time");
     if (opt_.substeps < 1 || opt_.log_every < 1) throw std::invalid_argument("substeps and log_every must be >= 1");
     if (opt_.max_substeps < opt_.substeps) throw std::invalid_argument("max_substeps must be >= substeps");
     if (!(opt_.settle_time >= 0.0)) throw std::invalid_argument("settle_time must be >= 0");
-    if (!(opt_.settle_time / opt_.T_Ai < 0x1p53))  // run() counts its steps in an integer
+    if (!(opt_.settle_time / times_.current < 0x1p53))  // run() counts its steps in an integer
         throw std::invalid_argument("settle_time must be finite and shorter than 2^53 steps of T_Ai");
     if (!(opt_.speed_feedforward_lead >= 0.0 && opt_.torque_feedforward_lead >= 0.0))
         throw std::invalid_argument("the feedforward leads must be >= 0");
+    if (!(opt_.velocity_feedforward >= 0.0 && opt_.velocity_feedforward <= 1.0 && opt_.torque_feedforward >= 0.0 &&
+          opt_.torque_feedforward <= 1.0))
+        throw std::invalid_argument("velocity_feedforward and torque_feedforward must lie in [0, 1]");
+    if (opt_.integrator != SimulationOptions::kEuler && opt_.integrator != SimulationOptions::kRK4)
+        throw std::invalid_argument("integrator must be kEuler or kRK4");
+    if (opt_.current_model != CurrentLoop::kEquivalent && opt_.current_model != CurrentLoop::kExplicit)
+        throw std::invalid_argument("current_model must be kEquivalent or kExplicit");
+    for (AxisCascade& ax : axes_) {
+        ax.position.velocity_feedforward = opt_.velocity_feedforward;
+        ax.speed.T = times_.speed;
+        ax.current.T = times_.current;
+        ax.current.model = opt_.current_model;
+    }
     for (int j = 0; j < kJoints; ++j) {
         const CurrentLoop& c = axes_[j].current;
         if (c.model == CurrentLoop::kEquivalent ? !(c.T_Ei > 0.0) : !(c.R > 0.0 && c.L > 0.0))
             throw std::invalid_argument("axis " + std::to_string(j + 1) + ": the current loop needs T_Ei > 0, or R > 0 "
                                         "and L > 0 for the explicit model");
         if (!(c.K_m > 0.0)) throw std::invalid_argument("axis " + std::to_string(j + 1) + ": K_m must be > 0");
-        axes_[j].speed.T = opt_.T_An;
-        axes_[j].current.T = opt_.T_Ai;
         // Explicit Euler on the friction law is stable for h * slope / inertia < 2; the rotor
         // inertia bounds the axis' inertia at the motor shaft from below.
         const Drive& d = dynamics.drives()[j];
         const GearFriction& f = d.friction;
         const double slope = f.max_slope();
-        const double h = opt_.T_Ai / opt_.substeps;
+        const double h = times_.current / opt_.substeps;
         // (The semi-implicit Euler takes an elastic axis' friction linearly implicitly, and with
         // link-side friction its rotor meets none: no bound here.)
         const bool implicit = d.elasticity.elastic() &&
@@ -375,7 +388,7 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
                 "axis " + std::to_string(j + 1) + ": the gear friction is too stiff for the step of " + number(h) +
                 " s (slope " + number(slope) + " Nm s/rad over rotor inertia " + number(d.rotor_inertia) +
                 " kg m^2): check the rotor inertia, or give a larger smoothing_speed, or substeps >= " +
-                whole_number(std::ceil(opt_.T_Ai * slope / d.rotor_inertia)));
+                whole_number(std::ceil(times_.current * slope / d.rotor_inertia)));
     }
 }
 
@@ -394,7 +407,7 @@ int Simulator::elastic_substeps(const double* q_targets, std::size_t n_targets) 
         }
     }
     const bool rk4 = opt_.integrator == SimulationOptions::kRK4;
-    const double needed = std::ceil(opt_.T_Ai * worst.rate / step_rate_limit(rk4));
+    const double needed = std::ceil(times_.current * worst.rate / step_rate_limit(rk4));
     if (needed > opt_.max_substeps) {
         const JointElasticity& e = dyn_.drives()[worst.axis].elasticity;
         std::ostringstream msg;
@@ -404,7 +417,7 @@ int Simulator::elastic_substeps(const double* q_targets, std::size_t n_targets) 
             << worst.motor_inertia << " kg m^2 at the joint) gives the robot a fastest mode of " << worst.rate
             << " 1/s (" << worst.rate / (2.0 * M_PI) << " Hz) at target " << worst_target << "; "
             << (rk4 ? "rk4" : "euler") << " needs h * rate <= " << step_rate_limit(rk4) << ", so "
-            << whole_number(needed) << " substeps of T_Ai = " << opt_.T_Ai << " s, more than max_substeps = "
+            << whole_number(needed) << " substeps of T_Ai = " << times_.current << " s, more than max_substeps = "
             << opt_.max_substeps << ". Lower the stiffness or raise max_substeps";
         throw std::invalid_argument(msg.str());
     }
@@ -418,7 +431,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
     const int substeps = elastic ? elastic_substeps(q_targets, n_targets) : opt_.substeps;
     const std::size_t ticks_per_position = std::size_t(current_per_speed_) * speed_per_position_;
     const std::size_t total_ticks = (n_targets - 1) * ticks_per_position +
-                                    std::size_t(std::ceil(opt_.settle_time / opt_.T_Ai - 1e-9));
+                                    std::size_t(std::ceil(opt_.settle_time / times_.current - 1e-9));
     const std::size_t speed_ticks = total_ticks / current_per_speed_;
 
     SimulationLog log;
@@ -432,12 +445,12 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
     log.t.resize(capacity);
     log.saturation.resize(capacity * kJoints);
 
-    ClosedLoop loop(dyn_, axes_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets}, inputs,
+    ClosedLoop loop(dyn_, axes_, times_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets}, inputs,
                     substeps);
     std::size_t row = 0;
     for (std::size_t k = 0;; ++k) {  // k counts the samples of T_Ai
         if (k % current_per_speed_ == 0) {
-            const double t = double(k) * opt_.T_Ai;
+            const double t = double(k) * times_.current;
             loop.measure_speed(k == 0);
             const std::size_t phase = k % ticks_per_position;
             if (phase == 0) {

@@ -310,5 +310,5 @@ def without_elasticity(robot, keep=()):
             drive["feedback"] = "motor"
     twin = Robot(RobotSpec.model_validate(data), f"{robot.source} (rigid joints)")
     if robot.dynamics.payload is not None:      # a payload mounted since loading stays on
-        twin.dynamics.set_payload(robot.dynamics.payload)
+        twin = twin.with_payload(robot.dynamics.payload)
     return twin
