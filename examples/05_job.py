@@ -7,17 +7,18 @@ from pathlib import Path
 import numpy as np
 
 from servoarm.twin.compare import Measurement, compare, read_result
-from servoarm.twin.job import read_job, run_job, write_results
+from servoarm.twin.job import read_job, run_job
+from servoarm.twin.results import write_results
 
 job = read_job(Path(__file__).parent / "jobs" / "lin-circ.yaml")
 result = run_job(job)
-tcp = result.summary["tcp"]
-print(f"{job.name}: {result.summary['duration_s']:.2f} s; largest TCP deviation at equal times "
-      f"{tcp['max_distance_mm']:.4f} mm, orientation {tcp['max_orientation_deviation_deg']:.5f} deg")
-for move in result.summary["moves"]:
-    print(f"  move {move['move']}: start delay {move['start']['delay_s']}, end overshoot "
-          f"{move['end']['overshoot_mm']:.4f} mm, settled after {move['end']['settling_time_s']} s")
-print("limits reached:", result.summary["warnings"] or "none")
+s = result.summary  # a servoarm.twin.results.RunSummary; s.to_dict() is summary.json
+print(f"{job.name}: {s.duration_s:.2f} s; largest TCP deviation at equal times "
+      f"{s.tcp.max_distance_mm:.4f} mm, orientation {s.tcp.max_orientation_deviation_deg:.5f} deg")
+for move in s.moves:
+    print(f"  move {move.move}: start delay {move.start.delay_s}, end overshoot "
+          f"{move.end.overshoot_mm:.4f} mm, settled after {move.end.settling_time_s} s")
+print("limits reached:", s.warnings or "none")
 
 with tempfile.TemporaryDirectory() as folder:
     write_results(result, folder)

@@ -141,14 +141,14 @@ def test_damaged_jobs_give_only_clear_errors_or_finite_results(tmp_path, path, v
         return
     tr = result.tracks
     assert np.all(np.isfinite(tr.actual)) and np.all(np.isfinite(tr.target))
-    assert all(np.isfinite(v) for v in result.summary["tcp"]["max_deviation_mm"].values())
+    assert all(np.isfinite(v) for v in result.summary.tcp.max_deviation_mm)
 
 
 def test_the_undamaged_job_runs(tmp_path):
     from servoarm.twin.job import read_job, run_job
     (tmp_path / "job.yaml").write_text(yaml.safe_dump(JOB))
     result = run_job(read_job(tmp_path / "job.yaml"))
-    assert result.error is None and result.summary["tcp"]["max_distance_mm"] < 0.05
+    assert result.error is None and result.summary.tcp.max_distance_mm < 0.05
 
 
 matrix_entry = st.one_of(st.floats(-10, 10), st.sampled_from([np.nan, np.inf, -np.inf, 1e300, 0.0]))

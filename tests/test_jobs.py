@@ -56,9 +56,42 @@ def test_run_writes_every_file_and_nothing_half_written(job_result):
     parquet = columns(job_result / "timeseries.parquet")
     csv = {k: np.asarray(v) for k, v in pacsv.read_csv(job_result / "timeseries.csv").to_pydict().items()}
     assert csv.keys() == parquet.keys()
+    # Parquet holds every logged sample (T_An = 125 us here), the CSV one per position-loop
+    # cycle T_Ax = 4 ms: every 32nd, at the position controller's samples.
+    assert np.allclose(np.diff(parquet["t_s"]), 1.25e-4, rtol=0, atol=1e-12)
+    assert len(csv["t_s"]) == (len(parquet["t_s"]) - 1) // 32 + 1
+    assert np.allclose(csv["t_s"], np.arange(len(csv["t_s"])) * 4e-3, rtol=0, atol=1e-12)
     for name in ("t_s", "q1_rad", "x_actual_m", "motor_torque2_Nm"):
-        assert np.array_equal(csv[name], parquet[name]), name  # CSV keeps every digit
+        assert np.array_equal(csv[name], parquet[name][::32]), name  # CSV keeps every digit
     assert (job_result / "tcp.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_csv_at_the_log_rate_when_asked(tmp_path):
+    (tmp_path / "job.yaml").write_text(JOB.replace("output: {animation_frames: 40}",
+                                                   "output: {formats: [parquet, csv], csv_rate: log, plots: false, "
+                                                   "report: false}"))
+    assert servoarm_cli("run", tmp_path / "job.yaml", "--out", tmp_path / "out", "--quiet").returncode == 0
+    parquet = columns(tmp_path / "out" / "timeseries.parquet")
+    csv = {k: np.asarray(v) for k, v in pacsv.read_csv(tmp_path / "out" / "timeseries.csv").to_pydict().items()}
+    assert csv.keys() == parquet.keys()
+    for name in csv:
+        assert np.array_equal(csv[name], parquet[name]), name
+
+
+def test_the_result_folder_reads_back_as_written(job_result):
+    from servoarm.twin.results import RunSummary, read_results
+    run = read_results(job_result)
+    text = (job_result / "summary.json").read_text()
+    assert run.summary.to_dict() == json.loads(text)  # every key and value, in the file's order
+    assert list(run.summary.to_dict()) == list(json.loads(text))
+    assert run.summary.tcp.max_distance_mm == json.loads(text)["tcp"]["max_distance_mm"]
+    assert [m.move for m in run.summary.moves] == [1, 2] and run.summary.process_wrench is None
+    assert isinstance(RunSummary.from_dict(json.loads(text)).moves[0].end.joint_overshoot_rad, list)
+    parquet = columns(job_result / "timeseries.parquet")
+    assert np.array_equal(run.axes("motor_torque", "Nm")[:, 1], parquet["motor_torque2_Nm"])
+    position, angles = run.tcp("actual")
+    assert np.array_equal(position[:, 2], parquet["z_actual_m"]) and np.array_equal(angles[:, 1],
+                                                                                   parquet["b_actual_paper_rad"])
 
 
 def test_parquet_float_columns_without_dictionary_encoding(job_result):
@@ -330,18 +363,18 @@ def test_a_move_that_does_not_move_and_a_run_that_stops_early(nj130):
                                             {"type": "ptp", "joints": [0.1, 0, 0.35, 0, -0.35, 0]}]},
                          "simulation": {"settle_time": 0.1, "log_every": 3}})  # moves shorter than a log step
     r = run_job(job)
-    still, moved, again = r.summary["moves"]
-    assert still["start_s"] == still["end_s"] == 0.0 and still["end"]["overshoot_mm"] == 0.0
-    assert again["start_s"] == again["end_s"] and again["joint_speed_overshoot"] == [None] * 6
-    assert moved["start_s"] == pytest.approx(0.1) and moved["end_s"] > moved["start_s"]
-    assert again["end"]["settling_time_s"] is not None  # the robot comes to rest after the last move
+    still, moved, again = r.summary.moves
+    assert still.start_s == still.end_s == 0.0 and still.end.overshoot_mm == 0.0
+    assert again.start_s == again.end_s and again.joint_speed_overshoot == [None] * 6
+    assert moved.start_s == pytest.approx(0.1) and moved.end_s > moved.start_s
+    assert again.end.settling_time_s is not None  # the robot comes to rest after the last move
     # The log of a run that stopped during the first move: the second is left out, nothing fails.
     import dataclasses
     n = int(np.searchsorted(r.sim.t, 0.05))
     cut = dataclasses.replace(r.sim, **{f.name: getattr(r.sim, f.name)[:n] for f in dataclasses.fields(r.sim)
                                         if isinstance(getattr(r.sim, f.name), np.ndarray)})
     from servoarm.twin.analysis import tracks
-    assert [m["move"] for m in move_transients(r.plan, cut, tracks(nj130, r.plan, cut), 5e-5)] == [1]
+    assert [m.move for m in move_transients(r.plan, cut, tracks(nj130, r.plan, cut), 5e-5)] == [1]
 
 
 def test_a_diverged_run_keeps_its_log_and_exits_2(tmp_path, monkeypatch, capsys):

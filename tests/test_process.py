@@ -129,10 +129,10 @@ def test_a_jobs_process_wrench_deflects_the_elastic_twin_as_the_statics_say():
                  "wrench": {"frame": "world", "constant": [0, 0, -200, 0, 0, 0]}},
         "controller": {"preset": "consistent"}, "simulation": {"substeps": 3, "settle_time": 1.0}})
     run = run_job(Job(spec, robot=robot))
-    load = run.summary["process_wrench"]
-    assert load["peak_force_N"] == pytest.approx(200)
+    load = run.summary.process_wrench
+    assert load.peak_force_N == pytest.approx(200)
     expected = deflection(robot, np.radians([20.5, -80, 100, 30, 40, -10]), [0, 0, -200, 0, 0, 0]).tcp_deflection[:3]
-    final = load["deviation_by_load_mm"]["final_xyz"]                # at rest, 1 s after the move
+    final = load.deviation_by_load_mm.final_xyz                # at rest, 1 s after the move
     assert np.linalg.norm(expected) * 1e3 > 0.1                    # a visible sag
     # within 10 %: the statics leave out gravity's own stiffness, about 5 % of K on the soft wrist
     assert final == pytest.approx(expected * 1e3, rel=0.1, abs=0.005)

@@ -8,7 +8,7 @@ only those before it (tests/test_layout.py checks this)::
     model       robot files, the robot (FK, IK), its dynamics and drives, URDF
     motion      moves, profiles, paths, the planner, task files
     drives      cascade tuning, the closed-loop simulation, single-axis analysis
-    twin        jobs, the analysis of a run, comparison with measurements, the paper
+    twin        jobs, the analysis of a run, its result folder, comparison with measurements, the paper
     studies     sweeps, identification, calibration, compensation
     cli         the command line
 
@@ -32,7 +32,7 @@ _EXPORTS = {
     "Planner": "servoarm.motion.setpoints",
     "read_job": "servoarm.twin.job",
     "run_job": "servoarm.twin.job",
-    "write_results": "servoarm.twin.job",
+    "write_results": "servoarm.twin.results",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -275,7 +275,7 @@ def cmd_paper(args) -> int:
     from ..twin.paper import P0, P0_CONFIG, TABLE2_AXIS1, report_sections, reproduce
     r, run = reproduce()
     if args.out is not None:
-        from ..twin.job import write_results
+        from ..twin.results import write_results
         out = output_folder(args.out)
         written = write_results(run, out, "servoarm: the paper reproduced", report_sections(r), "run-summary.json")
         write_text_atomically(out / "summary.json", json_text(r))  # after the run's files: it marks them whole
@@ -334,11 +334,12 @@ def cmd_paper(args) -> int:
 
 def cmd_run(args) -> int:
     from ..io.files import spare_inputs
-    from ..twin.job import RESULT_FILES, read_job, run_job, write_results
     from ..io.progress import ProgressBar
+    from ..twin.job import read_job, run_job
+    from ..twin.results import RESULT_FILES, write_results
     job = read_job(args.job)
     out = output_folder(args.out)
-    spare_inputs(out, RESULT_FILES + ("summary.json",), job.input_files())  # before a long simulation
+    spare_inputs(out, RESULT_FILES, job.input_files())  # before a long simulation
     bar = None
 
     def progress(stage, done, total):
@@ -357,13 +358,13 @@ def cmd_run(args) -> int:
         raise ServoarmError(f"{result.error}; the log up to then is in {out}/")
     s = result.summary
     if not args.quiet:
-        for warning in s["warnings"]:
+        for warning in s.warnings:
             print(f"servoarm run: warning: {warning}", file=sys.stderr)
-        d, tcp = s["tcp"]["max_deviation_mm"], s["tcp"]
-        print(f"{job.name}: {s['duration_s']:.3f} s simulated, {s['log_samples']} log samples")
-        print(f"  largest TCP deviation at equal times: x {d['x']:.4f} mm, y {d['y']:.4f} mm, z {d['z']:.4f} mm, "
-              f"orientation {tcp['max_orientation_deviation_deg']:.5f} deg")
-        print(f"  limits reached: {len(s['limits_reached']) or 'none'}")
+        d = s.tcp.max_deviation_mm
+        print(f"{job.name}: {s.duration_s:.3f} s simulated, {s.log_samples} log samples")
+        print(f"  largest TCP deviation at equal times: x {d.x:.4f} mm, y {d.y:.4f} mm, z {d.z:.4f} mm, "
+              f"orientation {s.tcp.max_orientation_deviation_deg:.5f} deg")
+        print(f"  limits reached: {len(s.limits_reached) or 'none'}")
         print(f"wrote {out}/: {', '.join(written)}")
     return 0
 

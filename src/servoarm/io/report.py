@@ -136,32 +136,40 @@ def run_figures(result) -> dict[str, dict]:
     return figs
 
 
-def summary_section(summary: dict) -> str:
-    """The run's key values as tables, its warnings and events as lists (all escaped)."""
-    tcp = summary["tcp"]
+def summary_section(summary) -> str:
+    """The run's key values as tables, its warnings and events as lists (all escaped).
+
+    Parameters
+    ----------
+    summary : servoarm.twin.results.RunSummary
+        The run's summary.
+
+    Returns
+    -------
+    str
+        HTML.
+    """
+    tcp = summary.tcp
     parts = [html_table(["TCP deviation at equal times", "x", "y", "z"],
-                        [["maximum [mm]", *tcp["max_deviation_mm"].values()],
-                         ["RMS [mm]", *tcp["rms_deviation_mm"].values()]]),
+                        [["maximum [mm]", *tcp.max_deviation_mm], ["RMS [mm]", *tcp.rms_deviation_mm]]),
              html_table(["orientation", "maximum [deg]", "RMS [deg]"],
-                        [["angle target to actual", tcp["max_orientation_deviation_deg"],
-                          tcp["rms_orientation_deviation_deg"]]])]
-    rows = [[m["move"], m["start_s"], m["end_s"], m["start"]["delay_s"], m["start"]["peak_deviation_mm"],
-             m["start"]["settling_time_s"], m["end"]["overshoot_mm"], m["end"]["settling_time_s"]]
-            for m in summary["moves"]]
+                        [["angle target to actual", tcp.max_orientation_deviation_deg,
+                          tcp.rms_orientation_deviation_deg]])]
+    rows = [[m.move, m.start_s, m.end_s, m.start.delay_s, m.start.peak_deviation_mm, m.start.settling_time_s,
+             m.end.overshoot_mm, m.end.settling_time_s] for m in summary.moves]
     parts.append(html_table(["move", "start [s]", "end [s]", "start: delay [s]", "peak deviation [mm]",
                              "speeds settled [s]", "end: overshoot [mm]", "settled [s]"], rows))
-    p = summary["peaks"]
-    rows = [[j + 1, p["joint_speed_rad_s"]["target"][j], p["joint_speed_rad_s"]["actual"][j],
-             p["joint_acceleration_rad_s2"]["actual"][j], p["joint_jerk_rad_s3"]["actual"][j],
-             p["motor_torque_Nm"][j], p["current_A"][j]] for j in range(6)]
+    p = summary.peaks
+    rows = [[j + 1, p.joint_speed_rad_s.target[j], p.joint_speed_rad_s.actual[j], p.joint_acceleration_rad_s2.actual[j],
+             p.joint_jerk_rad_s3.actual[j], p.motor_torque_Nm[j], p.current_A[j]] for j in range(6)]
     parts.append(html_table(["axis", "peak speed target [rad/s]", "actual [rad/s]", "peak acceleration [rad/s^2]",
                              "peak jerk [rad/s^3]", "peak motor torque [Nm]", "peak current [A]"], rows))
-    for heading, items in (("Limits reached", summary["warnings"]), ("Planner events", summary["plan_events"]),
-                           ("Error", [summary["error"]] if summary.get("error") else [])):
+    for heading, items in (("Limits reached", summary.warnings), ("Planner events", summary.plan_events),
+                           ("Error", [summary.error] if summary.error else [])):
         if items:
             parts.append(f"<h3>{html.escape(heading)}</h3><ul>" +
                          "".join(f"<li>{html.escape(str(x))}</li>" for x in items) + "</ul>")
-    if not summary["warnings"]:
+    if not summary.warnings:
         parts.append("<p>No limit was reached.</p>")
     return "\n".join(parts)
 

@@ -37,6 +37,7 @@ from ..motion.process import WRENCH_COLUMNS, process_wrench
 from ..motion.setpoints import JointPath, Planner, joint_derivatives
 from ..twin import analysis
 from ..twin.job import Job, RunResult, run_plan
+from ..twin.results import TcpDeviation
 
 METHODS = ("learning", "inverse", "both")
 CUTOFFS_HZ = (30.0, 20.0, 15.0, 10.0, 7.0, 5.0, 3.0, 2.0, 1.0)  # the learning filter's Q: the highest that converges
@@ -313,7 +314,7 @@ def run_targets(job: Job, targets: np.ndarray, reference: np.ndarray, wrench: Op
     return run
 
 
-def deviation(run: RunResult) -> dict:
+def deviation(run: RunResult) -> TcpDeviation:
     """The TCP deviation at equal times (servoarm.twin.analysis.deviation_summary)."""
     return analysis.deviation_summary(run.tracks)
 
@@ -402,10 +403,10 @@ class Compensation:
         before, after = deviation(self.before), deviation(self.after)
         return {"job": self.job.name, "robot": self.job.robot.name, "method": self.method,
                 "sample_time_s": self.T, "samples": int(len(self.targets)),
-                "before": before, "after": after,
-                "reduction": {"max_distance": _ratio(before["max_distance_mm"], after["max_distance_mm"]),
-                              "rms": {a: _ratio(before["rms_deviation_mm"][a], after["rms_deviation_mm"][a])
-                                      for a in "xyz"}},
+                "before": before.to_dict(), "after": after.to_dict(),
+                "reduction": {"max_distance": _ratio(before.max_distance_mm, after.max_distance_mm),
+                              "rms": {a: _ratio(b, c) for a, b, c in zip("xyz", before.rms_deviation_mm,
+                                                                        after.rms_deviation_mm)}},
                 "iterations": self.iterations, "best_iteration": self.best_iteration,
                 "learning_filter": self.learning_filter.to_dict() if self.learning_filter else None,
                 "learning_filter_bounds": self.filter_bounds, "limits_capped": self.limits_capped,
@@ -426,8 +427,9 @@ def _ratio(before: float, after: float):
 
 def _entry(number: int, run: RunResult, error: np.ndarray, capped: list) -> dict:
     d = deviation(run)
-    return {"iteration": number, "max_deviation_mm": d["max_deviation_mm"], "rms_deviation_mm": d["rms_deviation_mm"],
-            "max_distance_mm": d["max_distance_mm"], "max_orientation_deviation_deg": d["max_orientation_deviation_deg"],
+    return {"iteration": number, "max_deviation_mm": d.max_deviation_mm.to_dict(),
+            "rms_deviation_mm": d.rms_deviation_mm.to_dict(), "max_distance_mm": d.max_distance_mm,
+            "max_orientation_deviation_deg": d.max_orientation_deviation_deg,
             "max_joint_error_rad": np.abs(error).max(axis=0).tolist(), "capped_samples": sum(c["samples"] for c in capped)}
 
 
@@ -528,9 +530,9 @@ def robustness(result: Compensation, payload_scales=(0.9, 1.1), stiffness_scales
         rows = {}
         for case, targets in (("without", result.reference), ("with", result.targets)):
             rows[case] = deviation(run_targets(job, targets, result.reference, result.wrench))
-        out.append({"perturbation": name, **extra, "without_compensation": rows["without"],
-                    "with_compensation": rows["with"],
-                    "reduction": _ratio(rows["without"]["max_distance_mm"], rows["with"]["max_distance_mm"])})
+        out.append({"perturbation": name, **extra, "without_compensation": rows["without"].to_dict(),
+                    "with_compensation": rows["with"].to_dict(),
+                    "reduction": _ratio(rows["without"].max_distance_mm, rows["with"].max_distance_mm)})
     return out
 
 

@@ -463,19 +463,31 @@ def read_sweep(path, progress=None) -> Sweep:
 _ONE_AT_A_TIME = threading.Lock()  # servoarm's Dynamics is not thread-safe: one run per process at a time
 
 
-def summary_values(summary: dict) -> dict:
-    """The flat values of a run's summary (servoarm.analysis.summarize): VALUES, in their units."""
-    tcp, moves = summary["tcp"], summary["moves"]
-    return {"duration_s": summary["duration_s"],
-            **{f"{kind}_deviation_{a}_mm": tcp[f"{kind}_deviation_mm"][a] for kind in ("max", "rms") for a in "xyz"},
-            **{k: tcp[k] for k in ("max_distance_mm", "max_orientation_deviation_deg",
-                                   "rms_orientation_deviation_deg")},
-            "peak_start_deviation_mm": max(m["start"]["peak_deviation_mm"] for m in moves),
-            "max_overshoot_mm": max(m["end"]["overshoot_mm"] for m in moves),
+def summary_values(summary) -> dict:
+    """The flat values of a run's summary: VALUES, in their units.
+
+    Parameters
+    ----------
+    summary : servoarm.twin.results.RunSummary
+        The run's summary.
+
+    Returns
+    -------
+    dict
+        One value (float, int or None) per name of VALUE_NAMES, in that order.
+    """
+    tcp, moves = summary.tcp, summary.moves
+    return {"duration_s": summary.duration_s,
+            **{f"max_deviation_{a}_mm": v for a, v in zip("xyz", tcp.max_deviation_mm)},
+            **{f"rms_deviation_{a}_mm": v for a, v in zip("xyz", tcp.rms_deviation_mm)},
+            "max_distance_mm": tcp.max_distance_mm, "max_orientation_deviation_deg": tcp.max_orientation_deviation_deg,
+            "rms_orientation_deviation_deg": tcp.rms_orientation_deviation_deg,
+            "peak_start_deviation_mm": max(m.start.peak_deviation_mm for m in moves),
+            "max_overshoot_mm": max(m.end.overshoot_mm for m in moves),
             # The last move's: moves that run into the next without a dwell have none of their own.
-            "final_settling_time_s": moves[-1]["end"]["settling_time_s"] if moves else None,
-            **{f"peak_motor_torque{j + 1}_Nm": v for j, v in enumerate(summary["peaks"]["motor_torque_Nm"])},
-            "limits_reached": len(summary["limits_reached"])}
+            "final_settling_time_s": moves[-1].end.settling_time_s if moves else None,
+            **{f"peak_motor_torque{j + 1}_Nm": v for j, v in enumerate(summary.peaks.motor_torque_Nm)},
+            "limits_reached": len(summary.limits_reached)}
 
 
 def run_one(job: dict, folder: str, source: str) -> dict:

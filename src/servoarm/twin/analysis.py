@@ -12,7 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _core
-from ..kinematics.poses import angles_from_rotation, rotation_angle
+from ..kinematics.poses import rotation_angle
+from .results import (XYZ, LimitReached, MoveEnd, MoveStart, MoveTransients, Peaks, RunSummary, TargetActual,
+                      TcpDeviation)
 
 SPEED_BAND = 0.02  # settled at the start of a move: speed errors within 2 % of the peak target speed
 SATURATIONS = {"torque limit": _core.TORQUE_LIMIT, "voltage limit": _core.VOLTAGE_LIMIT,
@@ -58,43 +60,23 @@ def tracks(robot, plan, sim) -> Tracks:
                   *(_interpolate(sim.t, plan.t, x) for x in (plan.qd, plan.qdd, plan.qddd)), jerk)
 
 
-def timeseries_columns(robot, sim, tr: Tracks, angle_set: str) -> dict[str, np.ndarray]:
-    """The run as named columns with units: DH joints (target, actual, their derivatives,
-    following error), drive quantities (motor side), saturation bits, target and actual TCP."""
-    cols = {"t_s": tr.t}
-    per_axis = (("q_target", sim.q_ref, "rad"), ("qd_target", tr.qd_target, "rad_s"),
-                ("qdd_target", tr.qdd_target, "rad_s2"), ("qddd_target", tr.qddd_target, "rad_s3"),
-                ("q", sim.q, "rad"), ("qd", sim.v, "rad_s"), ("qdd", sim.a, "rad_s2"), ("qddd", tr.jerk, "rad_s3"),
-                ("following_error", sim.following_error, "rad"), ("motor_speed_ref", sim.speed_ref, "rad_s"),
-                ("motor_speed", sim.motor_speed, "rad_s"), ("torque_command", sim.torque_command, "Nm"),
-                ("motor_torque", sim.motor_torque, "Nm"), ("current", sim.current, "A"))
-    for prefix, values, unit in per_axis:
-        for j in range(6):
-            cols[f"{prefix}{j + 1}_{unit}"] = values[:, j]
-    for j in range(6):
-        cols[f"saturation{j + 1}"] = sim.saturation[:, j]
-    for which, T in (("target", tr.target), ("actual", tr.actual)):
-        for i, name in enumerate("xyz"):
-            cols[f"{name}_{which}_m"] = T[:, i, 3]
-        angles = angles_from_rotation(T[:, :3, :3], angle_set)
-        for i, name in enumerate("abc"):
-            cols[f"{name}_{which}_{angle_set}_rad"] = angles[:, i]
-    for i, name in enumerate("xyz"):
-        cols[f"d{name}_m"] = tr.deviation[:, i]
-    cols["orientation_deviation_rad"] = tr.orientation_deviation
-    return cols
-
-
-def deviation_summary(tr: Tracks) -> dict:
+def deviation_summary(tr: Tracks) -> TcpDeviation:
     """Maximum and RMS deviation of the actual from the target TCP at equal times, per base axis
-    [mm] and in orientation [deg]."""
+    [mm] and in orientation [deg].
+
+    Parameters
+    ----------
+    tr : Tracks
+        Target and actual TCP of a run.
+
+    Returns
+    -------
+    TcpDeviation
+    """
     d, turn = tr.deviation * 1e3, np.degrees(tr.orientation_deviation)
-    axes = "xyz"
-    return {"max_deviation_mm": {a: float(np.abs(d[:, i]).max()) for i, a in enumerate(axes)},
-            "rms_deviation_mm": {a: float(np.sqrt(np.mean(d[:, i] ** 2))) for i, a in enumerate(axes)},
-            "max_distance_mm": float(np.linalg.norm(d, axis=1).max()),
-            "max_orientation_deviation_deg": float(turn.max()),
-            "rms_orientation_deviation_deg": float(np.sqrt(np.mean(turn ** 2)))}
+    return TcpDeviation(XYZ(*(float(np.abs(d[:, i]).max()) for i in range(3))),
+                        XYZ(*(float(np.sqrt(np.mean(d[:, i] ** 2))) for i in range(3))),
+                        float(np.linalg.norm(d, axis=1).max()), float(turn.max()), float(np.sqrt(np.mean(turn ** 2))))
 
 
 def _span(t: np.ndarray, start: float, end: float, at_least_one: bool = True) -> slice:
@@ -117,7 +99,7 @@ def _settling_time(t: np.ndarray, distance: np.ndarray, band: float, t_from: flo
     return float(t[outside[-1] + 1] - t_from)
 
 
-def _move_start(plan, sim, tr: Tracks, k: np.ndarray, t_end: float, band: float) -> dict:
+def _move_start(plan, sim, tr: Tracks, k: np.ndarray, t_end: float, band: float) -> MoveStart:
     """The start of the move whose plan samples are `k`: the actual TCP's delay (when it has
     moved `band` [m] from where it was, after the target has), its largest deviation while the
     target speeds up (until its path speed first peaks), and the time until the joint speeds
@@ -131,13 +113,13 @@ def _move_start(plan, sim, tr: Tracks, k: np.ndarray, t_end: float, band: float)
     first_half = _span(tr.t, t0, (t0 + t_end) / 2)
     speed_error = np.abs(sim.v[first_half] - tr.qd_target[first_half]).max(axis=1)
     peak_target = np.abs(tr.qd_target[_span(tr.t, t0, t_end)]).max()
-    return {"delay_s": float(onset[1][0] - onset[0][0]) if len(onset[0]) and len(onset[1]) else None,
-            "peak_deviation_mm": float(np.linalg.norm(tr.deviation[speeding_up], axis=1).max() * 1e3),
-            "settling_time_s": (_settling_time(tr.t[first_half], speed_error, SPEED_BAND * peak_target, t0)
-                                if peak_target > 1e-6 else 0.0)}
+    return MoveStart(float(onset[1][0] - onset[0][0]) if len(onset[0]) and len(onset[1]) else None,
+                     float(np.linalg.norm(tr.deviation[speeding_up], axis=1).max() * 1e3),
+                     (_settling_time(tr.t[first_half], speed_error, SPEED_BAND * peak_target, t0)
+                      if peak_target > 1e-6 else 0.0))
 
 
-def _move_end(plan, sim, tr: Tracks, k: np.ndarray, k_end: int, t_next: float, band: float) -> dict:
+def _move_end(plan, sim, tr: Tracks, k: np.ndarray, k_end: int, t_next: float, band: float) -> MoveEnd:
     """The end of the move whose plan samples are `k` and whose target stops at sample k_end:
     from then until the next move, how far the TCP overshoots the end point along the last
     direction of motion, how long until it stays within `band` [m], each joint's overshoot
@@ -145,16 +127,16 @@ def _move_end(plan, sim, tr: Tracks, k: np.ndarray, k_end: int, t_next: float, b
     t_end = float(plan.t[k_end])
     after = _span(tr.t, t_end, t_next - 2e-9, at_least_one=False)
     if after.stop <= after.start:
-        return {"overshoot_mm": 0.0, "settling_time_s": None, "joint_overshoot_rad": [0.0] * 6}
+        return MoveEnd(0.0, None, [0.0] * 6)
     p_end = plan.pose[k_end, :3, 3]
     err = tr.actual[after, :3, 3] - p_end
     direction = p_end - plan.pose[max(k_end - 1, 0), :3, 3]
     norm = np.linalg.norm(direction)
     along = err @ (direction / norm) if norm > 1e-12 else np.linalg.norm(err, axis=1)
     beyond = np.sign(plan.q[k_end] - plan.q[k[0]]) * (sim.q[after] - plan.q[k_end])
-    return {"overshoot_mm": float(max(0.0, along.max()) * 1e3),
-            "settling_time_s": _settling_time(tr.t[after], np.linalg.norm(err, axis=1), band, t_end),
-            "joint_overshoot_rad": [float(max(0.0, b)) for b in beyond.max(axis=0)]}
+    return MoveEnd(float(max(0.0, along.max()) * 1e3),
+                   _settling_time(tr.t[after], np.linalg.norm(err, axis=1), band, t_end),
+                   [float(max(0.0, b)) for b in beyond.max(axis=0)])
 
 
 def _speed_overshoot(sim, tr: Tracks, t0: float, t_end: float) -> list:
@@ -165,7 +147,7 @@ def _speed_overshoot(sim, tr: Tracks, t0: float, t_end: float) -> list:
     return [float(max(0.0, a / p - 1.0)) if p > 1e-6 else None for a, p in zip(peak_actual, peak_target)]
 
 
-def move_transients(plan, sim, tr: Tracks, band: float) -> list[dict]:
+def move_transients(plan, sim, tr: Tracks, band: float) -> list[MoveTransients]:
     """Per move: when it starts and when its target stops [s], the joints' speed overshoot, and
     the transients at its start and end (_move_start, _move_end). Moves after the end of the log (of a run that stopped
     early) are left out."""
@@ -180,32 +162,28 @@ def move_transients(plan, sim, tr: Tracks, band: float) -> list[dict]:
         k_end = min(int(moving[-1]) + 1 if len(moving) else int(k[0]), len(plan.t) - 1)
         t_end = float(plan.t[k_end]) + 0.0
         t_next = float(plan.t[np.nonzero(plan.move == moves[number + 1])[0][0]]) if number + 1 < len(moves) else np.inf
-        out.append({"move": int(m) + 1, "start_s": t0, "end_s": t_end,
-                    "joint_speed_overshoot": _speed_overshoot(sim, tr, t0, t_end),
-                    "start": _move_start(plan, sim, tr, k, t_end, band),
-                    "end": _move_end(plan, sim, tr, k, k_end, t_next, band)})
+        out.append(MoveTransients(int(m) + 1, t0, t_end, _speed_overshoot(sim, tr, t0, t_end),
+                                  _move_start(plan, sim, tr, k, t_end, band),
+                                  _move_end(plan, sim, tr, k, k_end, t_next, band)))
     return out
 
 
-def peaks(sim, tr: Tracks) -> dict:
+def peaks(sim, tr: Tracks) -> Peaks:
     """Largest absolute values per axis, target (the plan) and actual."""
     def peak(x):
         return np.abs(x).max(axis=0).tolist()
-    return {"joint_speed_rad_s": {"target": peak(tr.qd_target), "actual": peak(sim.v)},
-            "joint_acceleration_rad_s2": {"target": peak(tr.qdd_target), "actual": peak(sim.a)},
-            "joint_jerk_rad_s3": {"target": peak(tr.qddd_target), "actual": peak(tr.jerk)},
-            "motor_torque_Nm": peak(sim.motor_torque), "current_A": peak(sim.current)}
+    return Peaks(TargetActual(peak(tr.qd_target), peak(sim.v)), TargetActual(peak(tr.qdd_target), peak(sim.a)),
+                 TargetActual(peak(tr.qddd_target), peak(tr.jerk)), peak(sim.motor_torque), peak(sim.current))
 
 
-def limits_reached(robot, sim) -> list[dict]:
+def limits_reached(robot, sim) -> list[LimitReached]:
     """Every limit that the run reached: the drives' saturations (from the log's bits) and the
     robot's joint speed limits, per axis, with the first time and how many log samples."""
     found = []
 
     def add(what, axis, hit):
         if hit.any():
-            found.append({"limit": what, "axis": axis + 1, "first_time_s": float(sim.t[np.argmax(hit)]),
-                          "samples": int(hit.sum())})
+            found.append(LimitReached(what, axis + 1, float(sim.t[np.argmax(hit)]), int(hit.sum())))
 
     drive = robot.require_dynamics().drive
     # The torque command is limited by the motor's torque or by what its current limit allows.
@@ -219,16 +197,32 @@ def limits_reached(robot, sim) -> list[dict]:
     return found
 
 
-def describe_limit(entry: dict) -> str:
-    return (f"axis {entry['axis']} reached its {entry['limit']} at t = {entry['first_time_s']:.4f} s "
-            f"({entry['samples']} log samples)")
+def summarize(robot, plan, sim, tr: Tracks, band: float, /, **run) -> RunSummary:
+    """The summary of one run.
 
+    Parameters
+    ----------
+    robot : servoarm.model.robot.Robot
+        The robot that ran (its drives' limits and joint speed limits).
+    plan : servoarm.motion.setpoints.Plan
+        The plan it ran.
+    sim : servoarm.drives.simulate.SimulationResult
+        The log.
+    tr : Tracks
+        Target and actual TCP on the log's grid.
+    band : float
+        The settle band [m]: settled = the TCP this near its end point.
+    **run
+        The fields of RunSummary that describe the run rather than its log: job, robot,
+        robot_file, robot_file_sha256, angle_set, controller, simulation, error.
 
-def summarize(robot, plan, sim, tr: Tracks, band: float) -> dict:
-    """The summary of one run (JSON-ready)."""
+    Returns
+    -------
+    RunSummary
+    """
     limits = limits_reached(robot, sim)
-    return {"duration_s": float(tr.t[-1]), "log_samples": int(len(tr.t)),
-            "log_interval_s": float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else None,
-            "tcp": deviation_summary(tr), "moves": move_transients(plan, sim, tr, band),
-            "settle_band_m": band, "peaks": peaks(sim, tr), "limits_reached": limits,
-            "warnings": [describe_limit(e) for e in limits], "plan_events": list(plan.events)}
+    return RunSummary(**run, duration_s=float(tr.t[-1]), log_samples=int(len(tr.t)),
+                      log_interval_s=float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else None,
+                      tcp=deviation_summary(tr), moves=move_transients(plan, sim, tr, band), settle_band_m=band,
+                      peaks=peaks(sim, tr), limits_reached=limits, warnings=[e.describe() for e in limits],
+                      plan_events=list(plan.events))

@@ -16,7 +16,6 @@ torques ``motor_torque1_Nm .. motor_torque6_Nm``. Any subset with ``t_s`` and at
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -140,31 +139,28 @@ class Simulated:
 
 
 def read_result(folder) -> Simulated:
-    """The actual TCP, joints and torques of a `servoarm run` result folder (timeseries.parquet,
-    or timeseries.csv, and summary.json)."""
-    import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
-    folder = Path(folder)
+    """The actual TCP, joints and torques of a `servoarm run` result folder
+    (servoarm.twin.results.read_results).
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        The result folder.
+
+    Returns
+    -------
+    Simulated
+    """
+    from .results import read_results
+    run = read_results(folder)
+    s = run.summary
     try:
-        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
-        angle_set, robot_file, sha = summary["angle_set"], summary["robot_file"], summary["robot_file_sha256"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise ServoarmError(f"{folder}: not a servoarm result folder (summary.json: {exc})") from None
-    try:
-        if (folder / "timeseries.parquet").exists():
-            table = pq.read_table(folder / "timeseries.parquet")
-        else:
-            table = pacsv.read_csv(folder / "timeseries.csv")
-        col = {name: table.column(name).to_numpy() for name in table.column_names}
-        position = np.stack([col[f"{n}_actual_m"] for n in "xyz"], axis=1)
-        angles = np.stack([col[f"{n}_actual_{angle_set}_rad"] for n in "abc"], axis=1)
-        joints = np.stack([col[f"q{j}_rad"] for j in range(1, 7)], axis=1)
-        torque = np.stack([col[f"motor_torque{j}_Nm"] for j in range(1, 7)], axis=1)
-        t = col["t_s"]
-    except (OSError, KeyError, ValueError) as exc:
-        raise ServoarmError(f"{folder}: the time series of the run cannot be read ({exc})") from None
-    return Simulated(t, position, rotation_from_angles(angles, angle_set), joints, torque, angle_set, robot_file, sha,
-                     summary.get("error"))
+        position, angles = run.tcp("actual")
+        joints, torque = run.axes("q", "rad"), run.axes("motor_torque", "Nm")
+    except KeyError as exc:
+        raise ServoarmError(f"{folder}: the time series of the run cannot be read (no column {exc})") from None
+    return Simulated(run.t, position, rotation_from_angles(angles, s.angle_set), joints, torque, s.angle_set,
+                     s.robot_file, s.robot_file_sha256, s.error)
 
 
 def onset(t: np.ndarray, values: np.ndarray, threshold: float) -> Optional[float]:

@@ -16,22 +16,25 @@ import dataclasses
 import hashlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Literal, Optional
+from typing import TYPE_CHECKING, Annotated, Literal, Optional
 
 import numpy as np
 from pydantic import Field, FiniteFloat, model_validator
 
 from . import analysis
 from ..io.errors import ServoarmError
-from ..io.files import json_text, output_folder, remove_files, spare_inputs, write_table, write_text_atomically
 from ..model.robot import Robot
 from ..io.yamlfiles import read_spec, validate_mapping
 from ..io.schema import NonNegative, Positive, Strict, Text
 from ..model.robotfile import BodySpec
-from ..drives.simulate import SimulationDiverged, SimulationOptions, simulate
+from ..drives.simulate import SimulationDiverged, SimulationOptions, SimulationResult, simulate
 from ..motion.process import process_wrench
-from ..motion.task import Task, TaskBody, Values6, plan_columns, read_task
+from ..motion.task import Task, TaskBody, Values6, read_task
+from .results import ControllerSummary, LoadDeviation, ProcessWrenchEffect, RunSummary
 from ..drives.tuning import AxisTuning, tune_robot
+
+if TYPE_CHECKING:
+    from ..motion.setpoints import Plan
 
 FORMAT = "servoarm-job/1"
 _DEFAULT = SimulationOptions()
@@ -78,6 +81,9 @@ class AnalysisSpec(Strict):
 class OutputSpec(Strict):
     formats: Annotated[list[Literal["parquet", "csv"]], Field(min_length=1)] = Field(
         default_factory=lambda: ["parquet", "csv"])
+    # timeseries.csv every position-loop cycle T_Ax (default) or every logged sample; the
+    # Parquet file always holds every logged sample.
+    csv_rate: Literal["position", "log"] = "position"
     plots: bool = True
     report: bool = True
     animation_frames: Annotated[int, Field(ge=2, le=2000)] = 120
@@ -183,20 +189,16 @@ def read_job(path) -> Job:
     return Job(spec, str(path), path.parent)
 
 
-RESULT_FILES = ("summary.json", "timeseries.parquet", "timeseries.csv", "setpoints.parquet", "setpoints.csv",
-                "tcp.png", "joints.png", "report.html")
-
-
 @dataclass
 class RunResult:
     """One run: the job, its plan, the simulation log, target and actual TCP, and the summary.
     `error` is set (and the log ends early) if the simulation diverged."""
 
     job: Job
-    plan: object
-    sim: object
+    plan: Plan
+    sim: SimulationResult
     tracks: analysis.Tracks
-    summary: dict
+    summary: RunSummary
     error: Optional[str] = None
 
 
@@ -211,7 +213,8 @@ def _finite_rows(sim):
 
 def _robot_file(robot: Robot) -> dict:
     """Where the robot came from, and its file's hash (None for a robot built in Python), so
-    that `servoarm compare` can map controller joints with the very same file."""
+    that `servoarm compare` can map controller joints with the very same file (RunSummary's
+    robot_file and robot_file_sha256)."""
     path = Path(robot.source)
     if not path.is_file():
         return {"robot_file": None, "robot_file_sha256": None}
@@ -245,53 +248,25 @@ def run_plan(job: Job, plan, progress=None, wrench=None) -> RunResult:
     if progress:
         progress("analysing", total, total)
     tr = analysis.tracks(job.robot, plan, sim)
-    summary = {"job": job.name, "robot": job.robot.name, **_robot_file(job.robot), "angle_set": job.angle_set,
-               "controller": {"preset": job.spec.controller.preset, "axes": [t.to_dict() for t in job.controllers]},
-               "simulation": job.spec.simulation.model_dump(), "error": error,
-               **analysis.summarize(job.robot, plan, sim, tr, job.spec.analysis.settle_band)}
+    controller = ControllerSummary(job.spec.controller.preset, [t.to_dict() for t in job.controllers])
+    summary = analysis.summarize(job.robot, plan, sim, tr, job.spec.analysis.settle_band, job=job.name,
+                                 robot=job.robot.name, **_robot_file(job.robot), angle_set=job.angle_set,
+                                 controller=controller, simulation=job.spec.simulation.model_dump(), error=error)
     if from_task and error is None:
-        summary["process_wrench"] = _load_deviation(job, plan, tr, wrench)
+        summary = dataclasses.replace(summary, process_wrench=_load_deviation(job, plan, tr, wrench))
     return RunResult(job, plan, sim, tr, summary, error)
 
 
-def _load_deviation(job: Job, plan, loaded: analysis.Tracks, wrench: np.ndarray) -> dict:
+def _load_deviation(job: Job, plan, loaded: analysis.Tracks, wrench: np.ndarray) -> ProcessWrenchEffect:
     """What the process wrench does to the TCP: the run again without it, and the difference of
     the two actual TCP paths at equal times (loaded less unloaded)."""
     free = analysis.tracks(job.robot, plan, simulate(job.robot, job.controllers, plan.q, job.options,
                                                      v_targets=plan.qd, a_targets=plan.qdd))
     shift = loaded.actual[:, :3, 3] - free.actual[:, :3, 3]
     distance = np.linalg.norm(shift, axis=1)
-    return {"frame": job.task.spec.wrench.frame, "peak_force_N": float(np.linalg.norm(wrench[:, :3], axis=1).max()),
-            "peak_moment_Nm": float(np.linalg.norm(wrench[:, 3:], axis=1).max()),
-            "method": "the run repeated without the wrench; the difference of the actual TCP at equal times",
-            "deviation_by_load_mm": {"max": float(distance.max() * 1e3), "rms": float(np.sqrt(np.mean(distance ** 2)) * 1e3),
-                                     "max_xyz": (np.abs(shift).max(axis=0) * 1e3).tolist(),
-                                     "final_xyz": (shift[-1] * 1e3).tolist()}}
-
-
-def write_results(result: RunResult, out: Path, title: str = "", extra_sections=(),
-                  summary_name: str = "summary.json") -> list[str]:
-    """Write the run's files into `out` (each atomically); returns their names. extra_sections:
-    (heading, html) pairs placed before the run in the report (already escaped). The files of
-    an earlier run in `out` are removed first and the summary is written last, so a folder with
-    a summary holds one whole run."""
-    out = output_folder(out)
-    job, spec = result.job, result.job.spec.output
-    spare_inputs(out, RESULT_FILES + (summary_name,), job.input_files())
-    remove_files(out, RESULT_FILES + (summary_name,))
-    written = []
-    columns = analysis.timeseries_columns(job.robot, result.sim, result.tracks, job.angle_set)
-    setpoints = plan_columns(result.plan, job.robot, job.angle_set)
-    for stem, cols in (("timeseries", columns), ("setpoints", setpoints)):
-        paths = {fmt: out / f"{stem}.{fmt}" for fmt in spec.formats}
-        write_table(cols, paths.get("csv"), paths.get("parquet"))
-        written += [p.name for p in paths.values()]
-    if spec.plots:
-        from ..io.figures import save_run_figures
-        written += save_run_figures(result, out, title or job.name)
-    if spec.report:
-        from ..io.report import write_run_report
-        write_run_report(result, out / "report.html", title or job.name, extra_sections)
-        written.append("report.html")
-    write_text_atomically(out / summary_name, json_text(result.summary))
-    return written + [summary_name]
+    return ProcessWrenchEffect(
+        job.task.spec.wrench.frame, float(np.linalg.norm(wrench[:, :3], axis=1).max()),
+        float(np.linalg.norm(wrench[:, 3:], axis=1).max()),
+        "the run repeated without the wrench; the difference of the actual TCP at equal times",
+        LoadDeviation(float(distance.max() * 1e3), float(np.sqrt(np.mean(distance ** 2)) * 1e3),
+                      (np.abs(shift).max(axis=0) * 1e3).tolist(), (shift[-1] * 1e3).tolist()))

@@ -71,12 +71,12 @@ def paper_job(robot: Robot, preset: str = "consistent", **simulation):
 def trajectory_summary(run) -> dict:
     """The paper's Figure 6 quantities of a run of paper_job: deviations at equal times [mm,
     deg] and the transients at the start and end of the move."""
-    tcp, move = run.summary["tcp"], run.summary["moves"][0]
+    tcp, move = run.summary.tcp, run.summary.moves[0]
     return {"preset": run.job.spec.controller.preset, "path_speed_m_s": PAPER_MOVE_SPEED,
-            "duration_s": float(run.plan.t[-1]), "max_deviation_mm": tcp["max_deviation_mm"],
-            "rms_deviation_mm": tcp["rms_deviation_mm"],
-            "max_orientation_deviation_deg": tcp["max_orientation_deviation_deg"],
-            "start": move["start"], "end": move["end"], "paper_max_deviation_mm": PAPER_DEVIATION_MM}
+            "duration_s": float(run.plan.t[-1]), "max_deviation_mm": tcp.max_deviation_mm.to_dict(),
+            "rms_deviation_mm": tcp.rms_deviation_mm.to_dict(),
+            "max_orientation_deviation_deg": tcp.max_orientation_deviation_deg,
+            "start": move.start.to_dict(), "end": move.end.to_dict(), "paper_max_deviation_mm": PAPER_DEVIATION_MM}
 
 
 def reproduce(robot: Robot | None = None):
