@@ -18,4 +18,4 @@ print(f"{job.name}: {s['before']['max_distance_mm']:.4f} mm before, {s['after'][
 with tempfile.TemporaryDirectory() as folder:
     write_compensation(result, folder, with_robustness=False)
     again = run_job(read_job(Path(folder) / "compensated-job.yaml"))  # as `servoarm run` runs it
-    print(f"compensated-job.yaml run again: {again.summary['tcp']['max_distance_mm']:.5f} mm from the planned path")
+    print(f"compensated-job.yaml run again: {again.summary.tcp.max_distance_mm:.5f} mm from the planned path")
