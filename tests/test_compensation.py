@@ -92,9 +92,9 @@ def test_circ_learning_from_zero_and_on_a_perturbed_payload(tmp_path):
     entries = result.iterations
     before = comp.deviation(result.before)
     # Iteration 0 runs the plan's own joints as a joint-target move: the original run.
-    assert entries[0]["max_distance_mm"] == pytest.approx(before["max_distance_mm"], rel=1e-9)
-    assert before["max_distance_mm"] > 5
-    assert before["max_distance_mm"] / min(e["max_distance_mm"] for e in entries) > 100
+    assert entries[0]["max_distance_mm"] == pytest.approx(before.max_distance_mm, rel=1e-9)
+    assert before.max_distance_mm > 5
+    assert before.max_distance_mm / min(e["max_distance_mm"] for e in entries) > 100
     comp.write_compensation(result, tmp_path / "out")
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     run = run_compensated(tmp_path / "out", tmp_path / "run")
@@ -245,7 +245,7 @@ def test_elastic_kr300_under_a_process_wrench_checked_by_servoarm_run(kr300_moto
     # Without the wrench in the pre-deflection the wrist's static deflection is left over.
     plain = comp.compensate(kr300_motor, "inverse")
     unloaded = comp.run_targets(comp.variant(job, settle_time=0.0), plain.targets, plain.reference, result.wrench)
-    assert comp.deviation(unloaded)["max_distance_mm"] > 5 * s["after"]["max_distance_mm"]
+    assert comp.deviation(unloaded).max_distance_mm > 5 * s["after"]["max_distance_mm"]
     # Learning alone finds it too: below a tenth within two iterations (13.9 -> 0.34 mm), and a
     # wrench given through Python replaces the task's.
     learned = comp.compensate(kr300_motor, "learning", iterations=2, wrench=result.wrench[:len(job.plan().q)])
