@@ -4,7 +4,7 @@
     python bench/sweep_bench.py --smoke    # seconds, checks that it runs; writes nothing unless --output
 
 efficiency = serial time of N runs / (W * time of the same N runs on a W-worker local Dask
-cluster), W = 2 by default (this machine's cores). The serial time runs servoarm.studies.sweep.run_one
+cluster), W = 2 by default (this machine's cores). The serial time runs servoarm.studies.sweep_runner.run_one
 in one process, one run after the other; the cluster time is run_sweep from its call to its
 return (connecting, scheduling, every run, writing every Parquet file) on a cluster that is up
 and whose workers have imported servoarm. Serial and parallel repeats alternate, so that load
@@ -44,7 +44,7 @@ def make_sweep(folder: Path, runs: int) -> Path:
 
 def serial(sweep) -> tuple[float, float]:
     """Wall and CPU time [s] of the sweep's runs one after the other in this process."""
-    from servoarm.studies.sweep import run_one
+    from servoarm.studies.sweep_runner import run_one
     wall, cpu = time.perf_counter(), time.process_time()
     records = [run_one(sweep.job(run), str(sweep.folder), sweep.source) for run in sweep.runs]
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
@@ -112,7 +112,8 @@ def main() -> int:
     elif args.output is None:
         args.output = HERE / "RESULTS-sweep.md"
     from servoarm.io.files import write_text_atomically
-    from servoarm.studies.sweep import dask_client, read_sweep, run_one
+    from servoarm.studies.sweep import read_sweep
+    from servoarm.studies.sweep_runner import dask_client, run_one
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         sweep = read_sweep(make_sweep(tmp, args.runs))

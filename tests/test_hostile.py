@@ -391,7 +391,8 @@ def test_a_zero_length_move_and_a_tiny_offset_print_no_negative_zero(tmp_path, c
 # -- 9: a sweep's workers bounded, its checking shown -----------------------------------------------
 
 def test_sweep_workers_are_bounded_and_checking_reports_progress(tmp_path, capsys):
-    from servoarm.studies.sweep import MAX_WORKERS_PER_CORE, available_cores, read_sweep
+    from servoarm.studies.sweep import read_sweep
+    from servoarm.studies.sweep_runner import MAX_WORKERS_PER_CORE, available_cores
     job_folder(tmp_path)
     sweep = tmp_path / "s.yaml"
     sweep.write_text("format: servoarm-sweep/1\njob: job.yaml\n"

@@ -222,6 +222,19 @@ def test_paper_out_writes_the_summary_beside_the_papers_values(tmp_path, capsys)
     assert "Table 4: motor torques holding P0 [Nm]" in report and "K_v &lt;= 1/(2 T_x)" in report  # escaped
     assert_drawn(open_in_chromium(tmp_path / "report.html"), frames=120)
     assert "Table 2" in printed and "wrote" in printed
+    # The text and the report show the same tables, row for row.
+    from servoarm.io.report import html_table
+    from servoarm.io.tables import text_table
+    from servoarm.twin.paper import paper_tables
+    tables = paper_tables(s)
+    assert [t.heading.split(":")[0] for t in tables] == [
+        "Forward transformation FK(0) (paper", "Inverse transformation, configuration ARM, ELBOW, FLIP = (-1, -1, 1) "
+        "(DH joints)", "Table 2", "Table 4", "LIN P1 -> P2 at 0.5 m/s (the paper gives no speed)"]
+    for t in tables:
+        assert t.heading in printed and html_table(t.header, t.rows) in report
+        assert all(line in printed for line in text_table(t.header, t.rows))
+    holding = next(t for t in tables if t.heading.startswith("Table 4")).rows
+    assert [row[1] for row in holding] == pytest.approx(s["holding_torque_p0"], abs=1e-9)
 
 
 def test_progress_bar_draws_on_request():

@@ -16,7 +16,10 @@ import yaml
 from servoarm.cli.main import main
 from servoarm.io.errors import ServoarmError
 from servoarm.twin.job import JobSpec
-from servoarm.studies.sweep import RECORD, VALUE_NAMES, RunStore, parse_path, place, read_sweep, run_one, run_sweep
+from servoarm.studies.sweep import RunStore, read_sweep, run_sweep
+from servoarm.studies.sweep_runner import run_one
+from servoarm.studies.sweep_spec import VALUE_NAMES, parse_path, place
+from servoarm.studies.sweep_store import RECORD
 
 # The LIN job of the example sweep (0.3 m along y at P1, K_v of axis 1 given).
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "sweep-kv-speed.yaml"
@@ -151,7 +154,7 @@ def test_bad_base_job_and_file_fields(tmp_path):
 
 
 def test_batches_shrink_towards_the_end():
-    from servoarm.studies.sweep import MAX_BATCH, batches
+    from servoarm.studies.sweep_runner import MAX_BATCH, batches
     sizes = [len(b) for b in batches(list(range(200)), 2)]
     assert sum(sizes) == 200 and max(sizes) == MAX_BATCH and sizes == sorted(sizes, reverse=True) and sizes[-1] == 1
     assert [len(b) for b in batches(list(range(7)), 2, size=3)] == [3, 3, 1]

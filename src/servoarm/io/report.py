@@ -14,16 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from .files import write_text_atomically
+from .tables import cell
 
 MAX_POINTS = 3000  # per trace; longer series are shown at a coarser stride (the files hold every sample)
 
 
 def html_table(header: list[str], rows: list[list]) -> str:
     """An HTML table of escaped cells; floats shown with 5 significant digits, None as a dash."""
-    def cell(v):
-        if isinstance(v, float):
-            return f"{v:.5g}"
-        return "–" if v is None else str(v)  # a dash: no value (e.g. not settled)
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(cell(v))}</td>" for v in row) + "</tr>" for row in rows)
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"

@@ -149,8 +149,24 @@ def _speed_overshoot(sim, tr: Tracks, t0: float, t_end: float) -> list:
 
 def move_transients(plan, sim, tr: Tracks, band: float) -> list[MoveTransients]:
     """Per move: when it starts and when its target stops [s], the joints' speed overshoot, and
-    the transients at its start and end (_move_start, _move_end). Moves after the end of the log (of a run that stopped
-    early) are left out."""
+    the transients at its start and end (_move_start, _move_end).
+
+    Parameters
+    ----------
+    plan : servoarm.motion.plan.Plan
+        The plan run (its moves, path speeds and end points).
+    sim : servoarm.drives.simulate.SimulationResult
+        The log.
+    tr : Tracks
+        Target and actual TCP on the log's grid.
+    band : float
+        The settle band [m].
+
+    Returns
+    -------
+    list of MoveTransients
+        One per move; moves after the end of the log (of a run that stopped early) are left out.
+    """
     out = []
     moves = np.unique(plan.move)
     for number, m in enumerate(moves):
@@ -169,7 +185,19 @@ def move_transients(plan, sim, tr: Tracks, band: float) -> list[MoveTransients]:
 
 
 def peaks(sim, tr: Tracks) -> Peaks:
-    """Largest absolute values per axis, target (the plan) and actual."""
+    """Largest absolute values per axis, target (the plan) and actual.
+
+    Parameters
+    ----------
+    sim : servoarm.drives.simulate.SimulationResult
+        The log.
+    tr : Tracks
+        The run on the log's grid (the plan's derivatives, the actual jerk).
+
+    Returns
+    -------
+    Peaks
+    """
     def peak(x):
         return np.abs(x).max(axis=0).tolist()
     return Peaks(TargetActual(peak(tr.qd_target), peak(sim.v)), TargetActual(peak(tr.qdd_target), peak(sim.a)),
@@ -178,7 +206,19 @@ def peaks(sim, tr: Tracks) -> Peaks:
 
 def limits_reached(robot, sim) -> list[LimitReached]:
     """Every limit that the run reached: the drives' saturations (from the log's bits) and the
-    robot's joint speed limits, per axis, with the first time and how many log samples."""
+    robot's joint speed limits, per axis, with the first time and how many log samples.
+
+    Parameters
+    ----------
+    robot : servoarm.model.robot.Robot
+        The robot that ran.
+    sim : servoarm.drives.simulate.SimulationResult
+        The log.
+
+    Returns
+    -------
+    list of LimitReached
+    """
     found = []
 
     def add(what, axis, hit):
@@ -204,7 +244,7 @@ def summarize(robot, plan, sim, tr: Tracks, band: float, /, **run) -> RunSummary
     ----------
     robot : servoarm.model.robot.Robot
         The robot that ran (its drives' limits and joint speed limits).
-    plan : servoarm.motion.setpoints.Plan
+    plan : servoarm.motion.plan.Plan
         The plan it ran.
     sim : servoarm.drives.simulate.SimulationResult
         The log.

@@ -7,6 +7,8 @@ Poses are [X, Y, Z (m), A, B, C (rad)] in the paper's angle set, R = Rz(C) Ry(B)
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from ..io.errors import ServoarmError
@@ -69,8 +71,19 @@ def paper_job(robot: Robot, preset: str = "consistent", **simulation):
 
 
 def trajectory_summary(run) -> dict:
-    """The paper's Figure 6 quantities of a run of paper_job: deviations at equal times [mm,
-    deg] and the transients at the start and end of the move."""
+    """The paper's Figure 6 quantities of a run of paper_job.
+
+    Parameters
+    ----------
+    run : servoarm.twin.job.RunResult
+        A run of paper_job.
+
+    Returns
+    -------
+    dict
+        JSON-ready: the preset, path speed [m/s] and duration [s], the deviations at equal times
+        [mm, deg], the transients at the start and end of the move, the paper's deviation.
+    """
     tcp, move = run.summary.tcp, run.summary.moves[0]
     return {"preset": run.job.spec.controller.preset, "path_speed_m_s": PAPER_MOVE_SPEED,
             "duration_s": float(run.plan.t[-1]), "max_deviation_mm": tcp.max_deviation_mm.to_dict(),
@@ -118,42 +131,72 @@ def reproduce(robot: Robot | None = None):
     return result, run
 
 
-def report_sections(result: dict) -> list[tuple[str, str]]:
-    """The paper's values beside servoarm's, as report sections (heading, escaped HTML)."""
-    import html
-    from ..io.report import html_table
+@dataclass(frozen=True)
+class Table:
+    """One table of the paper's results: its heading, column names, rows (floats, ints, text or
+    None for no value) and the notes under it; the report shows it as HTML, `servoarm paper` as text."""
+
+    heading: str
+    header: list[str]
+    rows: list[list]
+    notes: list[str] = field(default_factory=list)
+
+
+def _rounded(values):
+    """To 1e-9: FK and IK rounding noise (1e-17) shown as 0."""
+    return [None if v is None else round(v, 9) + 0.0 for v in values]
+
+
+def paper_tables(result: dict) -> list[Table]:
+    """The paper's values beside servoarm's, as tables.
+
+    Parameters
+    ----------
+    result : dict
+        What reproduce() returns (the JSON of `servoarm paper --json`).
+
+    Returns
+    -------
+    list of Table
+        FK(0), the IK of P0, P1, P2, and for a robot with dynamics Table 2, Table 4 and the
+        P1 -> P2 move.
+    """
     deg = 180 / np.pi
-
-    def rounded(values):  # to 1e-9: FK and IK rounding noise (1e-17) shown as 0
-        return [None if v is None else round(v, 9) + 0.0 for v in values]
-
     names = ["X [m]", "Y [m]", "Z [m]", "A [rad]", "B [rad]", "C [rad]"]
     d = result["fk_zero_difference"]
-    sections = [("Forward transformation FK(0) (paper: P0)",
-                 html_table(["", "servoarm", "paper"], [[n, *rounded([a, b])] for n, a, b in
-                                                        zip(names, result["fk_zero"], result["fk_zero_paper"])]) +
-                 f"<p>difference {d['position_m'] * 1e3:.4f} mm, {d['rotation_rad'] * deg:.5f} deg "
-                 "(the paper prints P0 to 5 digits)</p>")]
-    rows = [[f"theta{j + 1} [deg]", *rounded([None if result[f"ik_{p}"] is None else result[f"ik_{p}"][j] * deg
-                                              for p in ("p0", "p1", "p2")]), 0.0] for j in range(6)]
-    sections.append((f"Inverse transformation, configuration ARM, ELBOW, FLIP = {P0_CONFIG} (DH joints)",
-                     html_table(["", "IK(P0)", "IK(P1)", "IK(P2)", "paper IK(P0)"], rows)))
+    tables = [Table("Forward transformation FK(0) (paper: P0)", ["", "servoarm", "paper"],
+                    [[n, *_rounded([a, b])] for n, a, b in zip(names, result["fk_zero"], result["fk_zero_paper"])],
+                    [f"difference {d['position_m'] * 1e3:.4f} mm, {d['rotation_rad'] * deg:.5f} deg "
+                     "(the paper prints P0 to 5 digits)"])]
+    poses = ("p0", "p1", "p2")
+    rows = [[f"theta{j + 1} [deg]", *_rounded([None if result[f"ik_{p}"] is None else result[f"ik_{p}"][j] * deg
+                                               for p in poses]), 0.0] for j in range(6)]
+    notes = []
+    for p in poses:
+        if result[f"ik_{p}"] is None:
+            notes.append(f"IK({p.upper()}): no solution in this configuration")
+            continue
+        miss = result[f"ik_{p}_fk_difference"]
+        controller = ", ".join(f"{v * deg:.4f}" for v in result[f"ik_{p}_controller"])
+        notes.append(f"IK({p.upper()}): controller joints [{controller}] deg; FK of it misses the pose by "
+                     f"{miss['position_m']:.1e} m, {miss['rotation_rad']:.1e} rad")
+    notes.append("The paper: 'During this movement [P1 to P2], theta_1 must rotate by -90 deg' (the controller's "
+                 "count; the DH theta1 turns by +90 deg)")
+    tables.append(Table(f"Inverse transformation, configuration ARM, ELBOW, FLIP = {P0_CONFIG} (DH joints)",
+                        ["", "IK(P0)", "IK(P1)", "IK(P2)", "paper IK(P0)"], rows, notes))
     if "controller" not in result:
-        return sections
+        return tables
     axes = result["controller"]["axes"]
-    params = list(TABLE2_AXIS1)
-    rows = [[p, TABLE2_AXIS1[p], *(a[p] for a in axes)] for p in params]
-    notes = "".join(f"<li>{html.escape(n)}</li>" for n in axes[0]["notes"])
-    sections.append(("Table 2: controller parameters (preset paper; SI units)",
-                     html_table(["", "paper (axis 1)", *(f"axis {j + 1}" for j in range(6))], rows) +
-                     f"<ul>{notes}</ul>"))
-    rows = [[j + 1, *rounded([a, b, c])] for j, (a, b, c) in enumerate(zip(result["holding_torque_p0"],
-                                                              result["holding_torque_p0_paper_simulation"],
-                                                              result["holding_torque_p0_paper_robot"]))]
-    sections.append(("Table 4: motor torques holding P0 [Nm]",
-                     html_table(["axis", "servoarm", "paper simulation", "real Comau NJ130 2.05"], rows) +
-                     "<p>servoarm's gear ratios of axes 2, 3, 5 are calibrated to the paper's simulation column "
-                     "(see the robot file).</p>"))
+    tables.append(Table("Table 2: controller parameters (preset paper; SI units)",
+                        ["", "paper (axis 1)", *(f"axis {j + 1}" for j in range(6))],
+                        [[p, TABLE2_AXIS1[p], *(a[p] for a in axes)] for p in TABLE2_AXIS1], list(axes[0]["notes"])))
+    rows = [[j + 1, *_rounded([a, b, c])] for j, (a, b, c) in enumerate(zip(result["holding_torque_p0"],
+                                                               result["holding_torque_p0_paper_simulation"],
+                                                               result["holding_torque_p0_paper_robot"]))]
+    tables.append(Table("Table 4: motor torques holding P0 [Nm]",
+                        ["axis", "servoarm", "paper simulation", "real Comau NJ130 2.05"], rows,
+                        ["servoarm's gear ratios of axes 2, 3, 5 are calibrated to the paper's simulation column "
+                         "(see the robot file)."]))
     rows = []
     for name, tr in [("servoarm (consistent preset, feedforward)", result["trajectory"]),
                      *result["trajectory_variants"].items()]:
@@ -161,8 +204,48 @@ def report_sections(result: dict) -> list[tuple[str, str]]:
         rows.append([name, m["x"], m["y"], m["z"], tr["start"]["peak_deviation_mm"], tr["end"]["overshoot_mm"]])
     p = result["trajectory"]["paper_max_deviation_mm"]
     rows.append(["paper (Figure 6)", p["x"], p["y"], None, None, None])
-    sections.append((f"LIN P1 -> P2 at {PAPER_MOVE_SPEED} m/s (the paper gives no speed): largest deviation of the "
-                     "actual from the target TCP at equal times",
-                     html_table(["run", "x [mm]", "y [mm]", "z [mm]", "start: peak deviation [mm]",
-                                 "end: overshoot [mm]"], rows)))
-    return sections
+    tables.append(Table(f"LIN P1 -> P2 at {PAPER_MOVE_SPEED} m/s (the paper gives no speed): largest deviation of the "
+                        "actual from the target TCP at equal times",
+                        ["run", "x [mm]", "y [mm]", "z [mm]", "start: peak deviation [mm]", "end: overshoot [mm]"],
+                        rows, [f"the move takes {result['trajectory']['duration_s']:.2f} s; the paper's Figure 6 "
+                               "shows 'oscillations at the beginning'"]))
+    return tables
+
+
+def report_sections(result: dict) -> list[tuple[str, str]]:
+    """The paper's tables (paper_tables) as report sections (heading, escaped HTML).
+
+    Parameters
+    ----------
+    result : dict
+        What reproduce() returns.
+
+    Returns
+    -------
+    list of (str, str)
+    """
+    import html
+    from ..io.report import html_table
+    return [(t.heading, html_table(t.header, t.rows) + "".join(f"<p>{html.escape(n)}</p>" for n in t.notes))
+            for t in paper_tables(result)]
+
+
+def paper_text(result: dict) -> str:
+    """The paper's tables (paper_tables) as text, as `servoarm paper` prints them.
+
+    Parameters
+    ----------
+    result : dict
+        What reproduce() returns.
+
+    Returns
+    -------
+    str
+        Lines of text, the last without a line end.
+    """
+    from ..io.tables import text_table
+    lines = [f"servoarm reproduces: Schleinitz et al., 6DoF robot model, robot {result['robot']}",
+             "poses [X Y Z (m), A B C (rad)] in the paper's angle set, R = Rz(C) Ry(B) Rx(A)"]
+    for t in paper_tables(result):
+        lines += ["", t.heading, *("  " + line for line in text_table(t.header, t.rows)), *("  " + n for n in t.notes)]
+    return "\n".join(lines)
