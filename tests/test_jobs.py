@@ -78,6 +78,20 @@ def test_the_csv_at_the_log_rate_when_asked(tmp_path):
         assert np.array_equal(csv[name], parquet[name]), name
 
 
+def test_the_shipped_column_map_reads_both_time_series(job_result):
+    # examples/columns/servoarm-timeseries.yaml reads the Parquet file (every sample) and the
+    # CSV (every T_Ax) of a run alike: the CSV's rows are the Parquet file's at those times.
+    from servoarm.io.columnmap import load_recording
+    column_map = Path(__file__).resolve().parents[1] / "examples" / "columns" / "servoarm-timeseries.yaml"
+    full = load_recording(job_result / "timeseries.parquet", column_map)
+    thin = load_recording(job_result / "timeseries.csv", column_map)
+    parquet = columns(job_result / "timeseries.parquet")
+    assert full.n == len(parquet["t_s"]) and thin.n == (full.n - 1) // 32 + 1
+    assert np.array_equal(full.joint_angles(), stack(parquet, "q{}_rad"))
+    assert np.array_equal(thin.joint_angles(), full.joint_angles()[::32])
+    assert np.array_equal(thin.time, full.time[::32])
+
+
 def test_the_result_folder_reads_back_as_written(job_result):
     from servoarm.twin.results import RunSummary, read_results
     run = read_results(job_result)
