@@ -22,7 +22,7 @@ SUBPACKAGES = {
     "model": "Robot files, the robot, its dynamics, URDF",
     "motion": "Moves, profiles, the planner, task files",
     "drives": "Controller tuning, the closed-loop simulation, single-axis analysis",
-    "twin": "Jobs, the analysis of a run, comparison with measurements, the paper",
+    "twin": "Jobs, the analysis of a run, its result folder, comparison with measurements, the paper",
     "studies": "Parameter studies (sweeps)",
 }
 
@@ -31,7 +31,7 @@ SCHEMAS = [
     ("Robot files", "servoarm.model.robotfile", "RobotSpec", "servoarm-robot/1"),
     ("Task files", "servoarm.motion.task", "TaskSpec", "servoarm-task/1"),
     ("Job files", "servoarm.twin.job", "JobSpec", "servoarm-job/1"),
-    ("Sweep files", "servoarm.studies.sweep", "SweepSpec", "servoarm-sweep/1"),
+    ("Sweep files", "servoarm.studies.sweep_spec", "SweepSpec", "servoarm-sweep/1"),
     ("Column maps", "servoarm.io.columnmap", "ColumnMapSpec", "servoarm-columns/1"),
 ]
 

@@ -22,11 +22,9 @@ servoarm.cli.sweep.
 
 from __future__ import annotations
 
-from .sweep_build import Run, Sweep, parse_sweep, read_sweep
-from .sweep_plots import summary_text, write_summary
-from .sweep_runner import Outcome, run_sweep
-from .sweep_spec import FORMAT, SweepSpec
-from .sweep_store import RunStore
-
-__all__ = ["FORMAT", "Outcome", "Run", "RunStore", "Sweep", "SweepSpec", "parse_sweep", "read_sweep", "run_sweep",
-           "summary_text", "write_summary"]
+# The entry points, from the modules that define them (documented there).
+from .sweep_build import Run, Sweep, parse_sweep, read_sweep  # noqa: F401
+from .sweep_plots import summary_text, write_summary  # noqa: F401
+from .sweep_runner import Outcome, run_sweep  # noqa: F401
+from .sweep_spec import FORMAT, SweepSpec  # noqa: F401
+from .sweep_store import RunStore  # noqa: F401
