@@ -2,6 +2,7 @@
 `servoarm paper --out`, and the errors of bad job files."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -90,6 +91,21 @@ def test_the_shipped_column_map_reads_both_time_series(job_result):
     assert np.array_equal(full.joint_angles(), stack(parquet, "q{}_rad"))
     assert np.array_equal(thin.joint_angles(), full.joint_angles()[::32])
     assert np.array_equal(thin.time, full.time[::32])
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda s: "{", "not a servoarm result folder (summary.json: "),
+    (lambda s: json.dumps({k: v for k, v in s.items() if k != "peaks"}), "(summary.json: 'peaks')"),
+    (lambda s: json.dumps(dict(s, moves=3)), "not a servoarm result folder (summary.json: "),
+    (lambda s: json.dumps(dict(s, tcp=[1, 2])), "not a servoarm result folder (summary.json: "),
+])
+def test_a_damaged_result_folder_gets_one_message(job_result, tmp_path, change, message):
+    from servoarm.twin.results import read_results
+    import shutil
+    shutil.copy(job_result / "timeseries.csv", tmp_path)
+    (tmp_path / "summary.json").write_text(change(json.loads((job_result / "summary.json").read_text())))
+    with pytest.raises(ServoarmError, match=re.escape(f"{tmp_path}: ") + ".*" + re.escape(message)):
+        read_results(tmp_path)
 
 
 def test_the_result_folder_reads_back_as_written(job_result):
