@@ -124,6 +124,16 @@ def test_the_result_folder_reads_back_as_written(job_result):
                                                                                    parquet["b_actual_paper_rad"])
 
 
+def test_a_folder_with_only_the_csv_reads_back_at_its_rate(job_result, tmp_path):
+    import shutil
+    from servoarm.twin.compare import read_result
+    for name in ("summary.json", "timeseries.csv"):
+        shutil.copy(job_result / name, tmp_path)
+    sim, full = read_result(tmp_path), read_result(job_result)  # the CSV, and the Parquet file
+    assert np.array_equal(sim.t, full.t[::32]) and np.array_equal(sim.joints, full.joints[::32])
+    assert np.allclose(sim.rotation, full.rotation[::32], rtol=0, atol=1e-12)
+
+
 def test_parquet_float_columns_without_dictionary_encoding(job_result):
     # Dictionary encoding of nearly all-distinct floats costs time and no space: written plainly.
     meta = pq.ParquetFile(job_result / "timeseries.parquet").metadata
