@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from servoarm.model.dynamics import Body
+from servoarm.model.dynamics import BodyInertia
 from servoarm.model.robot import Robot
 from servoarm.io.signals import savgol_derivatives
 from servoarm.twin.replay import fit_errors, motor_torque_along
@@ -105,14 +105,10 @@ def test_drive_torques_include_the_friction_offset_and_second_tanh(kr300):
 def test_predicted_motor_torque_matches_the_published_baseline(kr300, name):
     t, q, measured = recording(name)
     qd, qdd = savgol_derivatives(np.arange(len(t)) * 0.004, q, [41, 41, 41, 11, 11, 11])   # t_s is single precision
-    dyn = kr300.dynamics
     bundled = motor_torque_along(kr300, q, qd, qdd)
-    published = dyn.payload
-    dyn.set_payload(Body.point_mass(published.mass, published.com))    # the source's point mass
-    try:
-        point_mass = motor_torque_along(kr300, q, qd, qdd)
-    finally:
-        dyn.set_payload(published)
+    published = kr300.dynamics.payload
+    point_mass = motor_torque_along(kr300.with_payload(BodyInertia.point_mass(published.mass, published.com)),
+                                    q, qd, qdd)    # the source's point mass
     moving = (t >= 1.8) & (t <= 8.2)    # on the file's t_s, as the README's baseline
     for window, rows in (("moving", moving), ("full", slice(None))):
         rmse, r2 = BASELINE[(name, window)]

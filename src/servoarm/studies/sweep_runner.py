@@ -4,7 +4,6 @@ given cluster, each finished run recorded at once, progress and interruption."""
 from __future__ import annotations
 
 import os
-import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -15,9 +14,6 @@ from ..io.errors import ServoarmError
 from .sweep_build import Run, Sweep
 from .sweep_spec import VALUE_NAMES
 from .sweep_store import RunStore
-
-
-_ONE_AT_A_TIME = threading.Lock()  # servoarm's Dynamics is not thread-safe: one run per process at a time
 
 
 def summary_values(summary) -> dict:
@@ -67,14 +63,13 @@ def run_one(job: dict, folder: str, source: str) -> dict:
     """
     from ..twin.job import job_from_dict, run_job
     start = time.perf_counter()
-    with _ONE_AT_A_TIME:
-        try:
-            result = run_job(job_from_dict(job, source, Path(folder)))
-            values, error = summary_values(result.summary), result.error
-            status = "diverged" if error else "ok"
-        except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
-            values, status = dict.fromkeys(VALUE_NAMES), "failed"
-            error = str(exc) if isinstance(exc, ServoarmError) else f"{type(exc).__name__}: {exc}"
+    try:
+        result = run_job(job_from_dict(job, source, Path(folder)))
+        values, error = summary_values(result.summary), result.error
+        status = "diverged" if error else "ok"
+    except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
+        values, status = dict.fromkeys(VALUE_NAMES), "failed"
+        error = str(exc) if isinstance(exc, ServoarmError) else f"{type(exc).__name__}: {exc}"
     return {"status": status, **values, "error": error, "wall_time_s": time.perf_counter() - start}
 
 
