@@ -183,6 +183,23 @@ def job_from_dict(data: dict, source: str = "<job>", folder: Path = Path(".")) -
 
 
 def read_job(path) -> Job:
+    """Read a job file (``format: servoarm-job/1``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The job file; the files it names are taken relative to its folder.
+
+    Returns
+    -------
+    Job
+        The validated job.
+
+    Raises
+    ------
+    servoarm.io.errors.ServoarmError
+        The file is missing, not a job file, or a field is outside what is allowed (named).
+    """
     path = Path(path)
     spec = read_spec(path, JobSpec, "job", FORMAT)
     return Job(spec, str(path), path.parent)
@@ -221,8 +238,22 @@ def _robot_file(robot: Robot) -> dict:
 
 
 def run_job(job: Job, progress=None) -> RunResult:
-    """Plan, simulate and analyse `job`. progress(stage, simulated_s, total_s) is called while
-    it simulates and once when it analyses."""
+    """Plan, simulate and analyse a job.
+
+    Parameters
+    ----------
+    job : Job
+        The job; the robot passed to it is not changed (the run uses a copy with the job's
+        payload).
+    progress : callable, optional
+        progress(stage, simulated_s, total_s), called while it simulates and once when it
+        analyses.
+
+    Returns
+    -------
+    RunResult
+        The plan, the simulation log, target and actual TCP, and the summary.
+    """
     return run_plan(job, job.plan(), progress)
 
 
