@@ -2,6 +2,7 @@
 `servoarm paper --out`, and the errors of bad job files."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -56,9 +57,81 @@ def test_run_writes_every_file_and_nothing_half_written(job_result):
     parquet = columns(job_result / "timeseries.parquet")
     csv = {k: np.asarray(v) for k, v in pacsv.read_csv(job_result / "timeseries.csv").to_pydict().items()}
     assert csv.keys() == parquet.keys()
+    # Parquet holds every logged sample (T_An = 125 us here), the CSV one per position-loop
+    # cycle T_Ax = 4 ms: every 32nd, at the position controller's samples.
+    assert np.allclose(np.diff(parquet["t_s"]), 1.25e-4, rtol=0, atol=1e-12)
+    assert len(csv["t_s"]) == (len(parquet["t_s"]) - 1) // 32 + 1
+    assert np.allclose(csv["t_s"], np.arange(len(csv["t_s"])) * 4e-3, rtol=0, atol=1e-12)
     for name in ("t_s", "q1_rad", "x_actual_m", "motor_torque2_Nm"):
-        assert np.array_equal(csv[name], parquet[name]), name  # CSV keeps every digit
+        assert np.array_equal(csv[name], parquet[name][::32]), name  # CSV keeps every digit
     assert (job_result / "tcp.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_csv_at_the_log_rate_when_asked(tmp_path):
+    (tmp_path / "job.yaml").write_text(JOB.replace("output: {animation_frames: 40}",
+                                                   "output: {formats: [parquet, csv], csv_rate: log, plots: false, "
+                                                   "report: false}"))
+    assert servoarm_cli("run", tmp_path / "job.yaml", "--out", tmp_path / "out", "--quiet").returncode == 0
+    parquet = columns(tmp_path / "out" / "timeseries.parquet")
+    csv = {k: np.asarray(v) for k, v in pacsv.read_csv(tmp_path / "out" / "timeseries.csv").to_pydict().items()}
+    assert csv.keys() == parquet.keys()
+    for name in csv:
+        assert np.array_equal(csv[name], parquet[name]), name
+
+
+def test_the_shipped_column_map_reads_both_time_series(job_result):
+    # examples/columns/servoarm-timeseries.yaml reads the Parquet file (every sample) and the
+    # CSV (every T_Ax) of a run alike: the CSV's rows are the Parquet file's at those times.
+    from servoarm.io.columnmap import load_recording
+    column_map = Path(__file__).resolve().parents[1] / "examples" / "columns" / "servoarm-timeseries.yaml"
+    full = load_recording(job_result / "timeseries.parquet", column_map)
+    thin = load_recording(job_result / "timeseries.csv", column_map)
+    parquet = columns(job_result / "timeseries.parquet")
+    assert full.n == len(parquet["t_s"]) and thin.n == (full.n - 1) // 32 + 1
+    assert np.array_equal(full.joint_angles(), stack(parquet, "q{}_rad"))
+    assert np.array_equal(thin.joint_angles(), full.joint_angles()[::32])
+    assert np.array_equal(thin.time, full.time[::32])
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda s: "{", "not a servoarm result folder (summary.json: "),
+    (lambda s: json.dumps({k: v for k, v in s.items() if k != "peaks"}), "(summary.json: 'peaks')"),
+    (lambda s: json.dumps(dict(s, moves=3)), "not a servoarm result folder (summary.json: "),
+    (lambda s: json.dumps(dict(s, tcp=[1, 2])), "not a servoarm result folder (summary.json: "),
+])
+def test_a_damaged_result_folder_gets_one_message(job_result, tmp_path, change, message):
+    from servoarm.twin.results import read_results
+    import shutil
+    shutil.copy(job_result / "timeseries.csv", tmp_path)
+    (tmp_path / "summary.json").write_text(change(json.loads((job_result / "summary.json").read_text())))
+    with pytest.raises(ServoarmError, match=re.escape(f"{tmp_path}: ") + ".*" + re.escape(message)):
+        read_results(tmp_path)
+
+
+def test_the_result_folder_reads_back_as_written(job_result):
+    from servoarm.twin.results import RunSummary, read_results
+    run = read_results(job_result)
+    text = (job_result / "summary.json").read_text()
+    assert run.summary.to_dict() == json.loads(text)  # every key and value, in the file's order
+    assert list(run.summary.to_dict()) == list(json.loads(text))
+    assert run.summary.tcp.max_distance_mm == json.loads(text)["tcp"]["max_distance_mm"]
+    assert [m.move for m in run.summary.moves] == [1, 2] and run.summary.process_wrench is None
+    assert isinstance(RunSummary.from_dict(json.loads(text)).moves[0].end.joint_overshoot_rad, list)
+    parquet = columns(job_result / "timeseries.parquet")
+    assert np.array_equal(run.axes("motor_torque", "Nm")[:, 1], parquet["motor_torque2_Nm"])
+    position, angles = run.tcp("actual")
+    assert np.array_equal(position[:, 2], parquet["z_actual_m"]) and np.array_equal(angles[:, 1],
+                                                                                   parquet["b_actual_paper_rad"])
+
+
+def test_a_folder_with_only_the_csv_reads_back_at_its_rate(job_result, tmp_path):
+    import shutil
+    from servoarm.twin.compare import read_result
+    for name in ("summary.json", "timeseries.csv"):
+        shutil.copy(job_result / name, tmp_path)
+    sim, full = read_result(tmp_path), read_result(job_result)  # the CSV, and the Parquet file
+    assert np.array_equal(sim.t, full.t[::32]) and np.array_equal(sim.joints, full.joints[::32])
+    assert np.allclose(sim.rotation, full.rotation[::32], rtol=0, atol=1e-12)
 
 
 def test_parquet_float_columns_without_dictionary_encoding(job_result):
@@ -189,6 +262,19 @@ def test_paper_out_writes_the_summary_beside_the_papers_values(tmp_path, capsys)
     assert "Table 4: motor torques holding P0 [Nm]" in report and "K_v &lt;= 1/(2 T_x)" in report  # escaped
     assert_drawn(open_in_chromium(tmp_path / "report.html"), frames=120)
     assert "Table 2" in printed and "wrote" in printed
+    # The text and the report show the same tables, row for row.
+    from servoarm.io.report import html_table
+    from servoarm.io.tables import text_table
+    from servoarm.twin.paper import paper_tables
+    tables = paper_tables(s)
+    assert [t.heading.split(":")[0] for t in tables] == [
+        "Forward transformation FK(0) (paper", "Inverse transformation, configuration ARM, ELBOW, FLIP = (-1, -1, 1) "
+        "(DH joints)", "Table 2", "Table 4", "LIN P1 -> P2 at 0.5 m/s (the paper gives no speed)"]
+    for t in tables:
+        assert t.heading in printed and html_table(t.header, t.rows) in report
+        assert all(line in printed for line in text_table(t.header, t.rows))
+    holding = next(t for t in tables if t.heading.startswith("Table 4")).rows
+    assert [row[1] for row in holding] == pytest.approx(s["holding_torque_p0"], abs=1e-9)
 
 
 def test_progress_bar_draws_on_request():
@@ -338,18 +424,18 @@ def test_a_move_that_does_not_move_and_a_run_that_stops_early(nj130):
                                             {"type": "ptp", "joints": [0.1, 0, 0.35, 0, -0.35, 0]}]},
                          "simulation": {"settle_time": 0.1, "log_every": 3}})  # moves shorter than a log step
     r = run_job(job)
-    still, moved, again = r.summary["moves"]
-    assert still["start_s"] == still["end_s"] == 0.0 and still["end"]["overshoot_mm"] == 0.0
-    assert again["start_s"] == again["end_s"] and again["joint_speed_overshoot"] == [None] * 6
-    assert moved["start_s"] == pytest.approx(0.1) and moved["end_s"] > moved["start_s"]
-    assert again["end"]["settling_time_s"] is not None  # the robot comes to rest after the last move
+    still, moved, again = r.summary.moves
+    assert still.start_s == still.end_s == 0.0 and still.end.overshoot_mm == 0.0
+    assert again.start_s == again.end_s and again.joint_speed_overshoot == [None] * 6
+    assert moved.start_s == pytest.approx(0.1) and moved.end_s > moved.start_s
+    assert again.end.settling_time_s is not None  # the robot comes to rest after the last move
     # The log of a run that stopped during the first move: the second is left out, nothing fails.
     import dataclasses
     n = int(np.searchsorted(r.sim.t, 0.05))
     cut = dataclasses.replace(r.sim, **{f.name: getattr(r.sim, f.name)[:n] for f in dataclasses.fields(r.sim)
                                         if isinstance(getattr(r.sim, f.name), np.ndarray)})
     from servoarm.twin.analysis import tracks
-    assert [m["move"] for m in move_transients(r.plan, cut, tracks(nj130, r.plan, cut), 5e-5)] == [1]
+    assert [m.move for m in move_transients(r.plan, cut, tracks(nj130, r.plan, cut), 5e-5)] == [1]
 
 
 def test_a_diverged_run_keeps_its_log_and_exits_2(tmp_path, monkeypatch, capsys):
