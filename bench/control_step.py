@@ -36,13 +36,16 @@ AIM_STEP_US, AIM_PEERS = 1.0, 20.0
 MARK_BEGIN, MARK_END = "<!-- control_step.py: begin -->", "<!-- control_step.py: end -->"
 
 
-def measure(robot, rounds: int) -> dict:
+def measure(robot, rounds: int, seconds: float | None = None) -> dict:
     """Per round: the control step [us] with the default and the sparse log, the forward dynamics
     [us per call] (C++: link side, motor side with friction; Python: pinocchio.aba), and each
-    peer's wall per run over servoarm's with the default log."""
+    peer's wall per run over servoarm's with the default log; on the first `seconds` [s] of the
+    job only, if given (the smoke run)."""
     from servoarm import _core
 
     job = closed_loop.paper_job(robot)
+    if seconds is not None:
+        job = job.cut(seconds, 0.0)
     per_log = round(robot.dynamics.sample_times.position / robot.dynamics.sample_times.speed)
     reference = job.run(substeps=closed_loop.REFERENCE_SUBSTEPS, log_every=per_log).q
     cascade = job.for_peers()
@@ -76,9 +79,9 @@ def section(m: dict, load: tuple[float, float]) -> list[str]:
     lines = [
         MARK_BEGIN, "## One control step (issue 14, item 1)", "",
         f"- machine: {machine()}; date: {datetime.datetime.now():%Y-%m-%d %H:%M}; load average (1 min) at the "
-        f"start and the end: {load[0]:.2f}, {load[1]:.2f} (2 cores shared with 3 other agents: absolute times "
-        "vary between runs, the ratios are taken within each round)",
-        "- command: `.venv/bin/python bench/control_step.py --write` (bench/control_step.py)", "",
+        f"start and the end: {load[0]:.2f}, {load[1]:.2f} (absolute times vary with the load of "
+        "the machine; the ratios are taken within each round)",
+        "- command: `.venv/bin/python bench/control_step.py --write` (bench/control_step.py; also part of `make bench`)", "",
         f"The paper's P1 -> P2 job as `servoarm paper` runs it (comau-nj130, {m['simulated_s']:g} s simulated, "
         f"{m['steps']:,} control steps of T_Ai = 125 us, semi-implicit Euler, one forward dynamics per step), "
         f"{len(m['step'])} interleaved rounds; median [min, max]. servoarm's forward dynamics is its own ABA of the "

@@ -319,6 +319,10 @@ def main() -> int:
     speed_kinematics = speed.kinematics_per_pose(robot, *((2000, 1) if args.smoke else ()))
     text = report(cpp, py, compare, plan, trips, size.n, size.repeats, command, (load_start, os.getloadavg()[0]))
     text += "\n" + "\n".join(speed.section(speed_calls, speed_kinematics, (load_start, os.getloadavg()[0]))) + "\n"
+    import control_step  # issue 14: one control step against its forward dynamics and the Python loops
+
+    step = control_step.measure(robot, 2 if args.smoke else control_step.ROUNDS, size.loop_seconds)
+    text += "\n" + "\n".join(control_step.section(step, (load_start, os.getloadavg()[0]))) + "\n"
     print(text)
     output = args.output or (None if args.smoke else ROOT / "bench" / "RESULTS.md")
     if output is not None:
