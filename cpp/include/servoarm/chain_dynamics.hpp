@@ -51,11 +51,6 @@ public:
     /// at joint angles q [rad] and speeds v [rad/s] under joint torques tau [Nm].
     Vector6d forward_dynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau) const;
 
-    const std::array<JointPlacement, kJoints>& joints() const { return joints_; }
-    const std::array<SpatialInertia, kJoints>& bodies() const { return bodies_; }
-    const Vector6d& armature() const { return armature_; }
-    const Eigen::Vector3d& gravity() const { return gravity_; }
-
 private:
     std::array<JointPlacement, kJoints> joints_;
     std::array<SpatialInertia, kJoints> bodies_;
