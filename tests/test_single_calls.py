@@ -1,5 +1,5 @@
 """Robot.fk, Robot.jacobian, Robot.ik and Pose take one C++ call for plain float64 arrays
-(servoarm/_core's fk_single, jacobian_single, ik_single, pose_parts_are_proper) and their
+(servoarm._core's fk_single, jacobian_single, SingleIK, pose_parts_are_proper) and their
 general Python path for anything else: both must give identical results and the same errors."""
 
 import numpy as np
@@ -87,3 +87,16 @@ def test_pose_checks_agree_at_the_tolerance():
         else:
             with pytest.raises(ServoarmError, match="orthonormality error"):
                 Pose(np.zeros(3), r)
+
+
+def test_an_ik_result_is_read_only_and_makes_its_solutions_once(robots):
+    robot = robots["comau-nj130"]
+    result = robot.ik(robot.fk(np.array([0.3, 0.4, 0.5, 0.6, -0.7, 0.8])))
+    assert result.solutions is result.solutions and len(result.solutions) == 2
+    for s in result.solutions:
+        assert np.array_equal(s.controller_joints, robot.controller_from_dh(s.joints))
+        assert np.abs(robot.fk(s.joints).matrix - robot.fk(np.array([0.3, 0.4, 0.5, 0.6, -0.7, 0.8])).matrix).max() < 1e-12
+    assert np.array_equal(result.reference, np.zeros(6))
+    with pytest.raises(AttributeError, match="read-only"):
+        result.reach = "beyond_reach"
+    assert result.select(arm=result.solutions[0].arm).solutions[0] is result.solutions[0]

@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <utility>
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
@@ -77,64 +78,76 @@ Out matrix_of(const Matrix& m) {
     return out;
 }
 
-/// IK of one pose for ik_single, for any closed-form solver (AnalyticIK, URIK, RefinedIK).
-template <class Solver>
-nb::object ik_single(const Solver& ik, nb::handle position, nb::handle rotation, nb::handle reference, double tol,
-                     double max_angle, const Joints& sign, const Joints& offset) {
-    // The pose: position (3,) and rotation (3, 3), or a 4x4 transform as `rotation` with
-    // position None (then its last row must be [0, 0, 0, 1] within 1e-12).
-    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-    Eigen::Matrix3d rot;
-    if (position.is_none()) {
-        Matrix4 t;
-        if (!nb::try_cast(rotation, t, false)) return nb::none();
-        const auto v = t.view();
-        for (int i = 0; i < 3; ++i) {
-            pose.translation()[i] = v(i, 3);
-            if (!std::isfinite(v(i, 3)) || !(std::abs(v(3, i)) <= 1e-12)) return nb::none();
-        }
-        if (!(std::abs(v(3, 3) - 1.0) <= 1e-12)) return nb::none();
-        if (!proper_rotation(v, tol, rot)) return nb::none();
-    } else {  // the parts of a Pose, checked when it was made
-        Vector3 p;
-        Matrix3 r;
-        if (!nb::try_cast(position, p, false) || !nb::try_cast(rotation, r, false)) return nb::none();
-        const auto pv = p.view();
-        const auto rv = r.view();
-        for (int i = 0; i < 3; ++i) {
-            pose.translation()[i] = pv(i);
-            for (int j = 0; j < 3; ++j) rot(i, j) = rv(i, j);
-        }
+/// The IK of one pose from Python in one call: a closed-form solver (AnalyticIK, URIK or
+/// RefinedIK, kept alive by this object) with the tolerances Robot.ik checks its inputs with.
+class SingleIK {
+public:
+    SingleIK(nb::object solver, double tol, double max_angle) : solver_(std::move(solver)), tol_(tol),
+                                                               max_angle_(max_angle) {
+        if (!(bind<AnalyticIK>() || bind<URIK>() || bind<RefinedIK>()))
+            throw nb::type_error("SingleIK: the solver must be an AnalyticIK, URIK or RefinedIK");
     }
-    pose.linear() = rot;
-    Vector6d ref = Vector6d::Zero();
-    if (!reference.is_none() && !read_joints(reference, max_angle, ref)) return nb::none();
-    IKSolutions sols;
-    ik.solve(pose, ref, sols);
-    if (sols.reach != Reach::kReachable) return nb::make_tuple(nb::none(), nb::none(), nb::none(), int(sols.reach));
-    Out q = new_array(8, kJoints), controller = new_array(8, kJoints);
-    const auto sv = sign.view(), ov = offset.view();
-    unsigned char flags[8];
-    for (int b = 0; b < 8; ++b) {
-        for (int j = 0; j < kJoints; ++j) {
-            const double qj = sols.branch[b].q[j];
-            q.data()[kJoints * b + j] = qj;
-            controller.data()[kJoints * b + j] = sv(j) * qj + ov(j);
-        }
-        flags[b] = sols.branch[b].status;
-    }
-    return nb::make_tuple(q, controller, nb::bytes(flags, 8), 0);
-}
 
-template <class Solver>
-void bind_ik_single(nb::module_& m) {
-    m.def("ik_single", &ik_single<Solver>, "ik"_a, "position"_a.none(), "rotation"_a, "reference"_a.none(), "tol"_a,
-          "max_angle"_a, "sign"_a, "offset"_a,
-          "All 8 branches of one pose, checked as servoarm's Robot.ik checks it: returns (q (8, 6)\n"
-          "[rad], controller angles sign * q + offset (8, 6) [rad], status bits (8 bytes), reach code),\n"
-          "(None, None, None, reach) if unreachable, or None if an argument is not a plain float64\n"
-          "array that passes the checks.");
-}
+    /// (q (8, 6) [rad], status bits (8 bytes), reach code) of a checked pose: q is None unless
+    /// reachable; None if an argument is not a plain float64 array that passes the checks.
+    nb::object operator()(nb::handle position, nb::handle rotation, nb::handle reference) const {
+        // The pose: position (3,) and rotation (3, 3), or a 4x4 transform as `rotation` with
+        // position None (then its last row must be [0, 0, 0, 1] within 1e-12).
+        Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+        Eigen::Matrix3d rot;
+        if (position.is_none()) {
+            Matrix4 t;
+            if (!nb::try_cast(rotation, t, false)) return nb::none();
+            const auto v = t.view();
+            for (int i = 0; i < 3; ++i) {
+                pose.translation()[i] = v(i, 3);
+                if (!std::isfinite(v(i, 3)) || !(std::abs(v(3, i)) <= 1e-12)) return nb::none();
+            }
+            if (!(std::abs(v(3, 3) - 1.0) <= 1e-12)) return nb::none();
+            if (!proper_rotation(v, tol_, rot)) return nb::none();
+        } else {  // the parts of a Pose, checked when it was made
+            Vector3 p;
+            Matrix3 r;
+            if (!nb::try_cast(position, p, false) || !nb::try_cast(rotation, r, false)) return nb::none();
+            const auto pv = p.view();
+            const auto rv = r.view();
+            for (int i = 0; i < 3; ++i) {
+                pose.translation()[i] = pv(i);
+                for (int j = 0; j < 3; ++j) rot(i, j) = rv(i, j);
+            }
+        }
+        pose.linear() = rot;
+        Vector6d ref = Vector6d::Zero();
+        if (!reference.is_none() && !read_joints(reference, max_angle_, ref)) return nb::none();
+        IKSolutions sols;
+        solve_(ik_, pose, ref, sols);
+        if (sols.reach != Reach::kReachable) return nb::make_tuple(nb::none(), nb::none(), int(sols.reach));
+        Out q = new_array(8, kJoints);
+        unsigned char flags[8];
+        for (int b = 0; b < 8; ++b) {
+            for (int j = 0; j < kJoints; ++j) q.data()[kJoints * b + j] = sols.branch[b].q[j];
+            flags[b] = sols.branch[b].status;
+        }
+        return nb::make_tuple(q, nb::bytes(flags, 8), 0);
+    }
+
+private:
+    template <class Solver>
+    bool bind() {
+        const Solver* ik = nullptr;
+        if (!nb::try_cast(solver_, ik) || ik == nullptr) return false;
+        ik_ = ik;
+        solve_ = [](const void* s, const Eigen::Isometry3d& t, const Vector6d& r, IKSolutions& out) {
+            static_cast<const Solver*>(s)->solve(t, r, out);
+        };
+        return true;
+    }
+
+    nb::object solver_;
+    const void* ik_ = nullptr;
+    void (*solve_)(const void*, const Eigen::Isometry3d&, const Vector6d&, IKSolutions&) = nullptr;
+    double tol_, max_angle_;
+};
 
 }  // namespace
 
@@ -165,9 +178,14 @@ void bind_single_calls(nb::module_& m) {
           }, "position"_a, "rotation"_a, "tol"_a,
           "True if position is a finite float64 array (3,) and rotation a float64 array (3, 3) that\n"
           "passes servoarm.kinematics.poses.check_rotation with the orthonormality tolerance tol.");
-    bind_ik_single<AnalyticIK>(m);  // one overload per closed-form solver
-    bind_ik_single<URIK>(m);
-    bind_ik_single<RefinedIK>(m);
+    nb::class_<SingleIK>(m, "SingleIK",
+                         "Robot.ik's call: SingleIK(solver, tol, max_angle)(position, rotation, reference) gives\n"
+                         "(q (8, 6) [rad], status bits (8 bytes), reach code) with q None if unreachable, checking the\n"
+                         "pose (position None and a 4x4 transform as rotation, or a Pose's position and rotation) and\n"
+                         "the reference as Robot.ik does (orthonormality tol, angles up to max_angle [rad]); None if\n"
+                         "an argument is not a plain float64 array that passes the checks.")
+        .def(nb::init<nb::object, double, double>(), "solver"_a, "tol"_a, "max_angle"_a)
+        .def("__call__", &SingleIK::operator(), "position"_a.none(), "rotation"_a, "reference"_a.none());
 }
 
 }  // namespace servoarm

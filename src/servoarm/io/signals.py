@@ -7,7 +7,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import butter, savgol_filter, sosfiltfilt
 
 from .columnmap import Recording
 from .errors import ServoarmError
@@ -55,6 +54,8 @@ class Samples:
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
     """Zero-phase 4th-order Butterworth low-pass of `x` (n, ...) along axis 0, sampled every
     `dt` [s], cut-off `cutoff_hz` [Hz] (limited to 0.4 of the Nyquist frequency)."""
+    from scipy.signal import butter, sosfiltfilt  # here, not above: scipy.signal takes about 0.5 s to import
+
     nyquist = 0.5 / dt
     sos = butter(4, min(cutoff_hz, 0.4 * nyquist) / nyquist, output="sos")
     return sosfiltfilt(sos, x, axis=0)
@@ -84,6 +85,8 @@ def savgol_derivatives(t, q, windows) -> tuple[np.ndarray, np.ndarray]:
     qd, qdd : (n, 6) arrays
         Speeds [rad/s] and accelerations [rad/s^2].
     """
+    from scipy.signal import savgol_filter
+
     t, q = np.asarray(t, float), np.asarray(q, float)
     steps = np.diff(t)
     if len(t) < 2 or steps.min() <= 0 or np.ptp(steps) > 1e-6 * steps.mean():

@@ -132,15 +132,49 @@ def _solution(joints, controller_joints, arm, elbow, flip, flags) -> IKSolution:
     return solution
 
 
-@dataclass(frozen=True)
 class IKResult:
     """The IK of one pose. reach: "reachable", "beyond_reach", "inside_reach",
-    "inside_shoulder_offset", or "not_converged" (numerical solver). reference: the DH joint
-    vector [rad] whose 2*pi turns the solutions keep."""
+    "inside_shoulder_offset", or "not_converged" (numerical solver). solutions: the IKSolution
+    list. reference: the DH joint vector [rad] whose 2*pi turns the solutions keep.
 
-    reach: str
-    solutions: list[IKSolution]
-    reference: np.ndarray
+    Read-only. A result of the closed-form IK keeps the solver's plain arrays and makes its
+    IKSolution objects when `solutions` is first read (most callers of a single IK read one
+    solution, or none): that keeps `Robot.ik` near the cost of the C++ call itself.
+    """
+
+    def __init__(self, reach: str, solutions: list[IKSolution], reference: Optional[np.ndarray]):
+        self.__dict__.update(reach=reach, _solutions=list(solutions), _reference=reference)
+
+    @classmethod
+    def _of_branches(cls, reach: str, reference, q, robot: Robot, status: bytes, include_unusable: bool) -> IKResult:
+        """A reachable result of the 8 branches q (8, 6) [rad] of `robot` with their status bits,
+        its solutions made on first use; reference None stands for 0."""
+        result = object.__new__(cls)
+        result.__dict__.update(reach=reach, _solutions=None, _reference=reference,
+                               _branches=(q, robot, status, include_unusable))
+        return result
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"IKResult is read-only: cannot set {name!r}")
+
+    @property
+    def reference(self) -> np.ndarray:
+        if self._reference is None:
+            self.__dict__["_reference"] = np.zeros(6)
+        return self._reference
+
+    @property
+    def solutions(self) -> list[IKSolution]:
+        if self._solutions is None:
+            q, robot, status, include_unusable = self._branches
+            controller = robot.controller_from_dh(q)
+            self.__dict__["_solutions"] = [
+                _solution(q[b], controller[b], *_BRANCH_CONFIGURATION[b], _FLAG_NAMES[bits])
+                for b, bits in enumerate(status) if include_unusable or not bits & _UNUSABLE]
+        return self._solutions
+
+    def __repr__(self) -> str:
+        return f"IKResult(reach={self.reach!r}, solutions={self.solutions!r}, reference={self.reference!r})"
 
     def select(self, arm: Optional[int] = None, elbow: Optional[int] = None,
                flip: Optional[int] = None) -> IKResult:
@@ -236,6 +270,9 @@ class Robot:
         self.chain = _core.DHChain(self.dh, self.base, self.tool)
         self.structure = kin.structure or ("opw" if kin.opw is not None else None)
         self._ik, self.ik_method, self.analytic_ik_reason = self._closed_form_ik()
+        # ik()'s one call into C++ for plain float64 arrays, with the tolerances of the Python checks.
+        self._ik_single = (_core.SingleIK(self._ik, ORTHONORMAL_TOLERANCE, MAX_JOINT_ANGLE) if self._ik is not None
+                           else None)
         self.dynamics = Dynamics(self.chain, spec.dynamics) if spec.dynamics is not None else None
 
     # -- construction -------------------------------------------------------------------------
@@ -401,27 +438,22 @@ class Robot:
         (all 8 branches with include_unusable), in branch order. `reference` [rad] picks the
         2*pi turns and, at singularities, the free angle; default 0."""
         single = None
-        if self.analytic:  # one call that checks plain float64 arrays in C++; None for anything else
-            position, rotation = (pose.position, pose.rotation) if isinstance(pose, Pose) else (None, pose)
-            single = _core.ik_single(self._ik, position, rotation, reference, ORTHONORMAL_TOLERANCE, MAX_JOINT_ANGLE,
-                                     self.controller_sign, self.controller_offset)
+        if self._ik_single is not None:  # checks plain float64 arrays in C++; None for anything else
+            single = (self._ik_single(pose.position, pose.rotation, reference) if isinstance(pose, Pose)
+                      else self._ik_single(None, pose, reference))
         if single is not None:
-            reference = np.zeros(6) if reference is None else reference
-            q_all, controller, status_all, reach_code = single
-        else:
-            pose = self.checked_poses(pose, single=True)
-            reference = np.zeros(6) if reference is None else self.checked_joints(reference, "reference", single=True)
-            if not self.analytic:
-                return self._ik_numeric(pose, reference)
-            q_all, status_all, reach_code = self._ik.solve_batch(pose, reference[None])  # both checked above
-            q_all, status_all, reach_code = q_all[0], status_all[0].tobytes(), reach_code[0]
-            controller = self.controller_from_dh(q_all)
-        reach = _REACH[int(reach_code)]
-        if reach != "reachable":
-            return IKResult(reach, [], reference)
-        solutions = [_solution(q_all[b], controller[b], *_BRANCH_CONFIGURATION[b], _FLAG_NAMES[status])
-                     for b, status in enumerate(status_all) if include_unusable or not status & _UNUSABLE]
-        return IKResult(reach, solutions, reference)
+            q_all, status_all, reach_code = single
+            if reach_code:
+                return IKResult(_REACH[reach_code], [], reference)
+            return IKResult._of_branches("reachable", reference, q_all, self, status_all, include_unusable)
+        pose = self.checked_poses(pose, single=True)
+        reference = np.zeros(6) if reference is None else self.checked_joints(reference, "reference", single=True)
+        if not self.analytic:
+            return self._ik_numeric(pose, reference)
+        q_all, status_all, reach_code = self._ik.solve_batch(pose, reference[None])  # both checked above
+        if reach_code[0]:
+            return IKResult(_REACH[int(reach_code[0])], [], reference)
+        return IKResult._of_branches("reachable", reference, q_all[0], self, status_all[0].tobytes(), include_unusable)
 
     def ik_numeric(self, pose, q0, max_iterations: int = 200, tolerance: float = 1e-12):
         """Damped least squares IK from q0 [rad], for any DH chain: returns (q [rad], converged,
