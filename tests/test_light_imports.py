@@ -8,6 +8,7 @@ import sys
 import pytest
 
 HEAVY = {"matplotlib", "plotly", "dask"}
+KINEMATICS_ONLY = {"fk", "ik"}  # these load no scipy either
 SCRIPT = """
 import json, runpy, sys
 sys.argv = ["servoarm", *json.loads(sys.argv[1])]
@@ -32,3 +33,5 @@ def test_commands_that_draw_nothing_import_no_plotting(command):
     imported = set(json.loads(proc.stdout.splitlines()[-1]))
     assert "servoarm" in imported
     assert not imported & HEAVY, sorted(imported & HEAVY)
+    if command[0] in KINEMATICS_ONLY:
+        assert "scipy" not in imported

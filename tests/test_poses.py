@@ -23,6 +23,19 @@ def rz(a):
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
+@pytest.mark.parametrize("angle_set", ANGLE_SETS)
+def test_rotations_from_angles_are_scipys_to_the_bit(angle_set):
+    # servoarm builds them without scipy (whose import costs most of a short command); every
+    # result it gave with scipy's Rotation.from_euler must stay as it was, to the last bit.
+    from scipy.spatial.transform import Rotation
+    rng = np.random.default_rng(7)
+    angles = np.concatenate([rng.uniform(-7, 7, (20000, 3)),
+                             np.round(rng.uniform(-7, 7, (2000, 3)) / (np.pi / 4)) * (np.pi / 4)])
+    seq = "ZYZ" if angle_set == "zyz" else "ZYX"
+    values = angles[:, ::-1] if angle_set == "paper" else angles
+    assert np.array_equal(rotation_from_angles(angles, angle_set), Rotation.from_euler(seq, values).as_matrix())
+
+
 def test_angle_sets_follow_their_definitions():
     a, b, c = 0.3, -0.7, 1.9
     assert np.allclose(rotation_from_angles([a, b, c], "paper"), rz(c) @ ry(b) @ rx(a), atol=1e-15)

@@ -554,8 +554,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON (SI units, radians)")
     p.add_argument("--out", help="folder for summary.json, report.html, PNG figures and the P1 -> P2 time series")
     p.set_defaults(func=cmd_paper)
-    from ..studies.sweep import add_sweep_parser
-    add_sweep_parser(sub)
+    from .sweep import add_parsers as add_sweep_parsers
+    add_sweep_parsers(sub)
     from .elastic import add_parsers as add_elastic_parsers
     add_elastic_parsers(sub)
     from .calibration import add_parsers as add_calibration_parsers

@@ -5,11 +5,14 @@ and the exclusion of standstill. Every step has a stated default (:class:`Signal
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .columnmap import Recording
 from .errors import ServoarmError
+
+if TYPE_CHECKING:  # the column maps' pydantic models are not needed to build the command line
+    from .columnmap import Recording
 
 
 @dataclass(frozen=True)

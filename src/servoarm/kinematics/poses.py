@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .. import _core
 from ..io.errors import ServoarmError
@@ -28,7 +27,7 @@ from ..io.errors import ServoarmError
 AngleSet = Literal["paper", "kuka", "zyz"]
 ANGLE_SETS: tuple[str, ...] = ("paper", "kuka", "zyz")
 
-# scipy's intrinsic sequence for each set, and whether the set's values are in reverse order.
+# The intrinsic sequence (scipy's name) of each set, and whether the set's values are in reverse order.
 _SCIPY_SEQUENCE = {"paper": ("ZYX", True), "kuka": ("ZYX", False), "zyz": ("ZYZ", False)}
 
 ORTHONORMAL_TOLERANCE = 1e-6
@@ -77,8 +76,50 @@ def rotation_from_angles(angles, angle_set: AngleSet) -> np.ndarray:
     """Rotation matrices (..., 3, 3) from angles (..., 3) [rad] of the named set."""
     seq, reverse = _sequence(angle_set)
     a = _finite(angles, "angles", (3,))
-    values = a[..., ::-1] if reverse else a
-    return Rotation.from_euler(seq, values.reshape(-1, 3)).as_matrix().reshape(a.shape[:-1] + (3, 3))
+    values = (a[..., ::-1] if reverse else a).reshape(-1, 3)
+    return _matrices_from_quaternions(_quaternions_from_euler(seq, values)).reshape(a.shape[:-1] + (3, 3))
+
+
+def _quaternions_from_euler(seq: str, angles: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) as (x, y, z, w) of intrinsic rotations `seq` (e.g. "ZYX") by angles
+    (N, 3) [rad]: the product of the three elementary ones. The same operations in the same
+    order as scipy's Rotation.from_euler, so the same bits (tests/test_poses.py), without
+    importing scipy.spatial (about 0.3 s, most of a short command's time)."""
+    result = None
+    for k, axis in enumerate(seq):
+        q = np.zeros((len(angles), 4))
+        half = angles[:, k] / 2
+        q[:, "XYZ".index(axis)] = np.sin(half)
+        q[:, 3] = np.cos(half)
+        if result is None:
+            result = q
+            continue
+        p, out = result, np.empty_like(q)
+        out[:, 3] = p[:, 3] * q[:, 3] - (p[:, 0] * q[:, 0] + p[:, 1] * q[:, 1] + p[:, 2] * q[:, 2])
+        cross = (p[:, 1] * q[:, 2] - p[:, 2] * q[:, 1], p[:, 2] * q[:, 0] - p[:, 0] * q[:, 2],
+                 p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0])
+        for i in range(3):
+            out[:, i] = p[:, 3] * q[:, i] + q[:, 3] * p[:, i] + cross[i]
+        result = out
+    return result
+
+
+def _matrices_from_quaternions(xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) as (x, y, z, w), as scipy's as_matrix."""
+    x, y, z, w = xyzw.T
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    m = np.empty((len(xyzw), 3, 3))
+    m[:, 0, 0] = x2 - y2 - z2 + w2
+    m[:, 1, 0] = 2 * (xy + zw)
+    m[:, 2, 0] = 2 * (xz - yw)
+    m[:, 0, 1] = 2 * (xy - zw)
+    m[:, 1, 1] = -x2 + y2 - z2 + w2
+    m[:, 2, 1] = 2 * (yz + xw)
+    m[:, 0, 2] = 2 * (xz + yw)
+    m[:, 1, 2] = 2 * (yz - xw)
+    m[:, 2, 2] = -x2 - y2 + z2 + w2
+    return m
 
 
 def _rot_z(angle: np.ndarray) -> np.ndarray:
@@ -119,6 +160,8 @@ def angles_from_rotation(rotation, angle_set: AngleSet) -> np.ndarray:
 
 def quaternion_from_rotation(rotation) -> np.ndarray:
     """Unit quaternions (..., 4) as (w, x, y, z) with w >= 0."""
+    from scipy.spatial.transform import Rotation  # here: scipy.spatial takes about 0.3 s to import
+
     r = check_rotation(rotation)
     xyzw = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat(canonical=True)
     return np.roll(xyzw, 1, axis=-1).reshape(r.shape[:-2] + (4,))
@@ -130,6 +173,8 @@ def rotation_from_quaternion(quaternion) -> np.ndarray:
     norm = np.linalg.norm(q, axis=-1)
     if np.any(norm < 1e-12):
         raise ServoarmError("quaternion: has zero length")
+    from scipy.spatial.transform import Rotation
+
     xyzw = np.roll(q.reshape(-1, 4), -1, axis=-1)
     return Rotation.from_quat(xyzw).as_matrix().reshape(q.shape[:-1] + (3, 3))
 
