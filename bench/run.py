@@ -127,7 +127,8 @@ def planning_benchmark(robot, repeats: int, seconds: float) -> dict:
     """Planning and IK of one LIN of `seconds` sampled at T_Ax (issue 5)."""
     from servoarm.twin.paper import P1, P2, joints_at
     from servoarm.kinematics.poses import Pose
-    from servoarm.motion.setpoints import CartesianLimits, Lin, Planner
+    from servoarm.motion.moves import CartesianLimits, Lin
+    from servoarm.motion.planner import Planner
 
     start = joints_at(robot, P1)
     p2 = Pose.from_xyzabc(P2, "paper")

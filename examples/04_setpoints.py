@@ -6,7 +6,8 @@ import numpy as np
 from servoarm.twin.paper import P0_CONFIG, P1, P2
 from servoarm.kinematics.poses import Pose
 from servoarm.model.robot import Robot
-from servoarm.motion.setpoints import CartesianLimits, Circ, Lin, Planner, Ptp
+from servoarm.motion.moves import CartesianLimits, Circ, Lin, Ptp
+from servoarm.motion.planner import Planner
 from servoarm.drives.simulate import SimulationOptions, simulate
 
 robot = Robot.load("comau-nj130")

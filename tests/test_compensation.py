@@ -12,7 +12,9 @@ from test_jobs import open_in_chromium
 
 from servoarm.io.errors import ServoarmError
 from servoarm.model.robot import Robot, bundled_robot_files
-from servoarm.motion.setpoints import JointPath, Planner, joint_derivatives
+from servoarm.motion.moves import JointPath
+from servoarm.motion.plan import joint_derivatives
+from servoarm.motion.planner import Planner
 from servoarm.motion.task import read_joints_csv
 from servoarm.studies import compensation as comp
 from servoarm.twin.job import read_job

@@ -90,7 +90,7 @@ TASK_PATHS = [p for p in paths(TASK) if p]
                                                                  HealthCheck.function_scoped_fixture])
 @given(st.sampled_from(TASK_PATHS), junk, st.booleans())
 def test_damaged_task_files_give_only_clear_errors(tmp_path, path, value, delete):
-    from servoarm.motion.setpoints import Planner
+    from servoarm.motion.planner import Planner
     from servoarm.motion.task import read_task
     robot = Robot.load("comau-nj130")
     file = tmp_path / "task.yaml"
@@ -105,7 +105,7 @@ def test_damaged_task_files_give_only_clear_errors(tmp_path, path, value, delete
 
 
 def test_the_undamaged_task_plans():
-    from servoarm.motion.setpoints import Planner
+    from servoarm.motion.planner import Planner
     from servoarm.motion.task import Task, TaskSpec
     robot = Robot.load("comau-nj130")
     task = Task(TaskSpec.model_validate(TASK), robot)

@@ -13,8 +13,11 @@ from servoarm.cli.main import main
 from servoarm.io.errors import ServoarmError
 from servoarm.twin.paper import P0_CONFIG, P1, P2
 from servoarm.kinematics.poses import Pose
-from servoarm.motion.setpoints import (CartesianLimits, Circ, Lin, PathMove, Planner, Ptp, ruckig_profile,
-                                trapezoid_profile)
+from servoarm.motion import planner as planner_module
+from servoarm.motion.moves import CartesianLimits, Circ, Lin, PathMove, Ptp
+from servoarm.motion.planner import Planner
+from servoarm.motion.profiles import ruckig_profile, trapezoid_profile
+from servoarm.motion.segments import build_segment
 from servoarm.motion.task import read_task
 
 P1_POSE, P2_POSE = Pose.from_xyzabc(P1, "paper"), Pose.from_xyzabc(P2, "paper")
@@ -59,7 +62,7 @@ def test_single_axis_profiles_last_as_ruckig_computes(nj130):
     for j, span in ((0, 1.2), (3, -2.0), (5, 0.3)):
         target = np.zeros(6)
         target[j] = span
-        segment = planner._segment(0, Ptp(joints=target), 0.0, np.zeros(6), 1.0)
+        segment = build_segment(planner, 0, Ptp(joints=target), 0.0, np.zeros(6), 1.0)
         inp = InputParameter(1)
         inp.current_position, inp.target_position = [0.0], [span]
         inp.max_velocity, inp.max_acceleration = [nj130.velocity[j]], [nj130.acceleration[j]]
@@ -81,7 +84,7 @@ def test_trapezoid_profile():
 
 
 def test_quintic_profile_meets_its_tightest_limit():
-    from servoarm.motion.setpoints import quintic_profile
+    from servoarm.motion.profiles import quintic_profile
     for v, a, j in ((0.5, 100, 1e4), (100, 1.0, 1e4), (100, 100, 5.0)):
         p = quintic_profile(1.0, v, a, j)
         t = np.linspace(0, p.duration, 200001)
@@ -164,7 +167,7 @@ def test_circ_runs_on_its_circle_through_the_via_point(nj130):
     via, end = a + [-0.2, 0.2, 0.05], a + [-0.4, 0.0, 0.1]
     plan = Planner(nj130, CartesianLimits(speed=0.3)).plan([Circ(via, Pose(end, P1_POSE.rotation))], start)
     p = plan.pose[:, :3, 3]
-    seg = Planner(nj130)._segment(0, Circ(via, Pose(end, P1_POSE.rotation)), 0, start, 1.0)
+    seg = build_segment(Planner(nj130), 0, Circ(via, Pose(end, P1_POSE.rotation)), 0, start, 1.0)
     r = np.linalg.norm(p - seg.path.centre, axis=1)
     assert np.abs(r - seg.path.radius).max() < 1e-9
     assert np.abs((p - seg.path.centre) @ seg.path.normal).max() < 1e-9         # in its plane
@@ -318,7 +321,7 @@ def test_slowed_down_only_where_needed(nj130, monkeypatch):
     assert_within_joint_limits(nj130, local, Planner(nj130, fast), slack=1.0 + 1e-6)
     assert np.abs(local.pose[-1] - P2_POSE.matrix).max() < 1e-12 and np.allclose(np.diff(local.t), 4e-3)
     # The same move slowed down as a whole takes longer.
-    monkeypatch.setattr(Planner, "_slow_where_needed", lambda *args: None)
+    monkeypatch.setattr(planner_module, "slow_where_needed", lambda *args: None)
     whole = Planner(nj130, fast).plan([Lin(P2_POSE)], start_at_p1(nj130))
     assert any("slowed down" in e and "where needed" not in e for e in whole.events)
     assert local.t[-1] < 0.9 * whole.t[-1]

@@ -13,7 +13,7 @@ only those before it (tests/test_layout.py checks this)::
     cli         the command line
 
 The names below are what the README's first lines need; everything else is imported from its
-module (``from servoarm.motion.setpoints import Circ``). They load on first use, so that
+module (``from servoarm.motion.moves import Circ``). They load on first use, so that
 ``import servoarm`` stays cheap.
 """
 
@@ -27,9 +27,9 @@ _EXPORTS = {
     "Robot": "servoarm.model.robot",
     "SimulationOptions": "servoarm.drives.simulate",
     "simulate": "servoarm.drives.simulate",
-    "CartesianLimits": "servoarm.motion.setpoints",
-    "Lin": "servoarm.motion.setpoints",
-    "Planner": "servoarm.motion.setpoints",
+    "CartesianLimits": "servoarm.motion.moves",
+    "Lin": "servoarm.motion.moves",
+    "Planner": "servoarm.motion.planner",
     "read_job": "servoarm.twin.job",
     "run_job": "servoarm.twin.job",
     "write_results": "servoarm.twin.job",

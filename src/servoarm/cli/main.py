@@ -243,7 +243,9 @@ def cmd_axis(args) -> int:
 def cmd_plan(args) -> int:
     from ..io.files import save_figure, spare_inputs, write_table
     from ..model.robot import Robot
-    from ..motion.setpoints import Planner, plot_joint_kinematics
+    from ..io.figures import joint_kinematics_figure
+    from ..motion.limits import joint_jerk_limits
+    from ..motion.planner import Planner
     from ..motion.task import plan_columns, read_task
     robot = Robot.load(args.robot)
     task = read_task(args.task, robot)
@@ -261,7 +263,9 @@ def cmd_plan(args) -> int:
                "peak_joint_acceleration_rad_s2": np.abs(plan.qdd).max(axis=0).tolist(),
                "peak_joint_jerk_rad_s3": np.abs(plan.qddd).max(axis=0).tolist()}
     write_text_atomically(out / "plan.json", json_text(summary))
-    save_figure(plot_joint_kinematics(plan, robot, f"{robot.name}: {args.task}"), out / "joint_kinematics.png")
+    limits = (robot.velocity, robot.acceleration, joint_jerk_limits(robot))
+    save_figure(joint_kinematics_figure(plan, robot.joint_names, limits, f"{robot.name}: {args.task}"),
+                out / "joint_kinematics.png")
     if not args.quiet:
         print(f"planned {len(task.moves)} moves, {plan.t[-1]:.3f} s, {len(plan.t)} setpoints every "
               f"{summary['sample_time_s'] or 0:g} s")

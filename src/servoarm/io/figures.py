@@ -1,5 +1,10 @@
 """PNG figures of a run (matplotlib), for papers: the TCP (target against actual, as the paper's
-Figure 6) and the axes (following errors, speeds, motor torques, currents)."""
+Figure 6) and the axes (following errors, speeds, motor torques, currents).
+
+Long lines are drawn thinned (:func:`thinned`: the smallest and largest value of each of a few
+thousand buckets, so peaks and the envelope of oscillations stay as they are), and legends sit
+at a fixed place beside the axes: finding the "best" place scans every point of every line.
+"""
 
 from __future__ import annotations
 
@@ -9,12 +14,50 @@ import numpy as np
 
 from .files import save_figure
 
+MAX_POINTS = 4000  # per drawn line: about three per pixel column of a 9-inch figure at 100 dpi
+BESIDE = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0}  # right of the axes
 
-def _figure(rows: int, height: float):
+
+def thinned(t, y, points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """At most `points` samples of the line y(t) that draw like all of it: t and y (n,) split
+    into (points - 2) / 2 buckets of consecutive samples, of each bucket its smallest and largest
+    y in their order in time, and the first and last sample. Shorter lines come back as they are.
+
+    Parameters
+    ----------
+    t, y : (n,) arrays
+        The abscissa (e.g. times [s], increasing) and the values.
+    points : int
+        Most samples to keep, at least 4.
+
+    Returns
+    -------
+    t, y : arrays of at most `points` samples, a subset of the given ones.
+    """
+    t, y = np.asarray(t), np.asarray(y)
+    n = len(y)
+    if n <= points:
+        return t, y
+    buckets = (points - 2) // 2
+    size = -(-n // buckets)  # samples per bucket, the last one padded with the last sample
+    padded = np.concatenate([y, np.full(size * buckets - n, y[-1])]).reshape(-1, size)
+    start = np.arange(len(padded)) * size
+    low, high = start + padded.argmin(axis=1), start + padded.argmax(axis=1)
+    keep = np.unique(np.concatenate([[0, n - 1], np.minimum(low, n - 1), np.minimum(high, n - 1)]))
+    return t[keep], y[keep]
+
+
+def _figure(rows: int, height: float, width: float = 9.0):
+    """A figure of `rows` panels over one time axis, `width` x `height` inches, with fixed margins
+    (room for the tick labels on the left and the legends on the right): a layout engine would
+    measure every text of the figure once more before drawing it."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    return plt.subplots(rows, 1, figsize=(9, height), sharex=True, constrained_layout=True)
+    fig, ax = plt.subplots(rows, 1, figsize=(width, height), sharex=True)
+    fig.subplots_adjust(left=1.125 / width, right=1 - 1.3 / width, top=1 - 0.4 / height, bottom=0.55 / height,
+                        hspace=0.1)
+    return fig, ax
 
 
 def tcp_figure(result, title: str):
@@ -22,18 +65,19 @@ def tcp_figure(result, title: str):
     tr = result.tracks
     fig, ax = _figure(4, 9)
     for i, name in enumerate("xyz"):
-        ax[i].plot(tr.t, tr.target[:, i, 3] * 1e3, label="target", lw=1.5)
-        ax[i].plot(tr.t, tr.actual[:, i, 3] * 1e3, "--", label="actual", lw=1.2)
+        ax[i].plot(*thinned(tr.t, tr.target[:, i, 3] * 1e3), label="target", lw=1.5)
+        ax[i].plot(*thinned(tr.t, tr.actual[:, i, 3] * 1e3), "--", label="actual", lw=1.2)
         ax[i].set_ylabel(f"{name} [mm]")
         ax[i].grid(alpha=0.3)
-    ax[0].legend(loc="best")
+    ax[0].legend(**BESIDE)
     for i, name in enumerate("xyz"):
-        ax[3].plot(tr.t, tr.deviation[:, i] * 1e3, label=f"{name} actual - target")
+        ax[3].plot(*thinned(tr.t, tr.deviation[:, i] * 1e3), label=f"{name} actual\n- target")
     ax[3].set_ylabel("deviation [mm]")
     ax[3].set_xlabel("t [s]")
-    ax[3].legend(loc="best")
+    ax[3].legend(**BESIDE)
     ax[3].grid(alpha=0.3)
     ax[0].set_title(f"{title}: TCP, target against actual")
+    fig.align_ylabels(ax)
     return fig
 
 
@@ -45,12 +89,49 @@ def joints_figure(result, title: str):
               (sim.motor_torque, "motor torque [Nm]"), (sim.current, "current [A]"))
     for a, (values, label) in zip(ax, panels):
         for j in range(6):
-            a.plot(sim.t, values[:, j], lw=1, label=f"axis {j + 1}")
+            a.plot(*thinned(sim.t, values[:, j]), lw=1, label=f"axis {j + 1}")
         a.set_ylabel(label)
         a.grid(alpha=0.3)
-    ax[0].legend(loc="best", ncol=6, fontsize=8)
+    ax[0].legend(fontsize=8, **BESIDE)
     ax[-1].set_xlabel("t [s]")
     ax[0].set_title(f"{title}: axes")
+    fig.align_ylabels(ax)
+    return fig
+
+
+def joint_kinematics_figure(plan, joint_names, limits, title: str = ""):
+    """Joint angles, speeds, accelerations and jerks of a plan over time [deg, deg/s, ...], with
+    the limits dashed where an axis comes near them.
+
+    Parameters
+    ----------
+    plan : servoarm.motion.plan.Plan
+        Its t [s] and q, qd, qdd, qddd (N, 6) [rad, rad/s, rad/s^2, rad/s^3] are drawn.
+    joint_names : sequence of 6 str
+    limits : (speed, acceleration, jerk)
+        The joint limits (6,) each [rad/s, rad/s^2, rad/s^3].
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    deg = 180 / np.pi
+    rows = (("angle [deg]", plan.q, None), ("speed [deg/s]", plan.qd, limits[0]),
+            ("acceleration [deg/s^2]", plan.qdd, limits[1]), ("jerk [deg/s^3]", plan.qddd, limits[2]))
+    fig, axes = _figure(len(rows), 11, width=11)
+    for ax, (label, values, limit) in zip(axes, rows):
+        for j in range(6):
+            line, = ax.plot(*thinned(plan.t, values[:, j] * deg), lw=1, label=joint_names[j])
+            if limit is not None and np.abs(values[:, j]).max() > 0.5 * limit[j]:
+                ax.axhline(limit[j] * deg, ls="--", lw=0.7, color=line.get_color())
+                ax.axhline(-limit[j] * deg, ls="--", lw=0.7, color=line.get_color())
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8, **BESIDE)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(title + "  (dashed: joint limits near which an axis comes)")
+    fig.align_ylabels(axes)
     return fig
 
 

@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .figures import thinned
 from .files import write_text_atomically
 
-MAX_POINTS = 3000  # per trace; longer series are shown at a coarser stride (the files hold every sample)
+MAX_POINTS = 3000  # per trace; longer series are thinned (the files hold every sample)
 
 
 def html_table(header: list[str], rows: list[list]) -> str:
@@ -34,10 +35,14 @@ def _stride(n: int) -> int:
 
 
 def time_figure(t, series: list[tuple[str, np.ndarray, str]], ylabel: str, title: str) -> dict:
-    """A plotly figure (as a dict) of named series over t [s]; dash 'dash' for the second style."""
-    k = _stride(len(t))
-    traces = [{"type": "scatter", "mode": "lines", "name": name, "x": t[::k].tolist(), "y": y[::k].tolist(),
-               "line": {"dash": dash, "width": 1.5}} for name, y, dash in series]
+    """A plotly figure (as a dict) of named series over t [s]; dash 'dash' for the second style.
+    Series longer than MAX_POINTS are thinned to their smallest and largest values per bucket
+    (servoarm.io.figures.thinned), so their peaks stay in the plot."""
+    traces = []
+    for name, y, dash in series:
+        x, y = thinned(t, y, MAX_POINTS)
+        traces.append({"type": "scatter", "mode": "lines", "name": name, "x": x.tolist(), "y": y.tolist(),
+                       "line": {"dash": dash, "width": 1.5}})
     return {"data": traces, "layout": {"title": {"text": title}, "xaxis": {"title": {"text": "t [s]"}},
                                        "yaxis": {"title": {"text": ylabel}}, "height": 380,
                                        "margin": {"l": 70, "r": 20, "t": 50, "b": 50}}}

@@ -138,13 +138,13 @@ def _csv_wrench(path: Path, t: np.ndarray, s: np.ndarray, what: str) -> np.ndarr
 
 def process_wrench(spec: WrenchSpec, plan, folder: Path = Path("."), what: str = "wrench") -> np.ndarray:
     """The wrench (N, 6) [N, N, N, Nm, Nm, Nm] on the TCP in the world frame at each setpoint of
-    `plan` (a servoarm.motion.setpoints.Plan), the moment about the TCP.
+    `plan` (a servoarm.motion.plan.Plan), the moment about the TCP.
 
     Parameters
     ----------
     spec : WrenchSpec
         The task file's ``wrench``.
-    plan : servoarm.motion.setpoints.Plan
+    plan : servoarm.motion.plan.Plan
         Setpoints every T_Ax; a wrench in the tool frame turns with the target TCP, a CSV over
         path length follows the target TCP's travelled distance.
     folder : Path

@@ -21,7 +21,8 @@ from ..io.yamlfiles import read_spec
 from ..io.schema import NonNegative, Positive, Strict
 from ..model.robotfile import UnitsSpec
 from .process import WrenchSpec
-from .setpoints import PROFILE_LIMITS, CartesianLimits, Circ, JointPath, Lin, PathMove, Ptp
+from .moves import CartesianLimits, Circ, JointPath, Lin, PathMove, Ptp
+from .profiles import PROFILE_LIMITS
 
 FORMAT = "servoarm-task/1"
 Values6 = Annotated[list[FiniteFloat], Field(min_length=6, max_length=6)]

@@ -34,7 +34,9 @@ from ..drives.simulate import feedforward_leads
 from ..io.errors import ServoarmError
 from ..model.robot import Robot
 from ..motion.process import WRENCH_COLUMNS, process_wrench
-from ..motion.setpoints import JointPath, Planner, joint_derivatives
+from ..motion.moves import JointPath
+from ..motion.plan import joint_derivatives
+from ..motion.planner import Planner
 from ..twin import analysis
 from ..twin.job import Job, RunResult, run_plan
 

@@ -166,7 +166,7 @@ class Job:
 
     def plan(self):
         """The task's setpoints every T_Ax (a servoarm.setpoints.Plan)."""
-        from ..motion.setpoints import Planner
+        from ..motion.planner import Planner
         spec = self.task.spec
         return Planner(self.robot, self.task.limits, spec.profile, spec.on_joint_limit).plan(self.task.moves,
                                                                                              self.task.start)
@@ -225,7 +225,7 @@ def run_job(job: Job, progress=None) -> RunResult:
 
 
 def run_plan(job: Job, plan, progress=None, wrench=None) -> RunResult:
-    """Simulate and analyse `plan` (a servoarm.motion.setpoints.Plan of job's robot) with the
+    """Simulate and analyse `plan` (a servoarm.motion.plan.Plan of job's robot) with the
     job's robot, controllers and options, as run_job does with the job's own plan; wrench: a
     process wrench (N, 6) on the plan's grid (servoarm.drives.simulate.simulate) instead of the
     task's own."""
