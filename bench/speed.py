@@ -54,6 +54,7 @@ def single_calls(robot, rounds: int = ROUNDS, calls_per_round: int = CALLS) -> d
         "`Robot.fk(q)`": lambda: robot.fk(q),
         "`Robot.ik(Pose)`": lambda: robot.ik(pose),
         "`Robot.ik(4x4 array)`": lambda: robot.ik(matrix),
+        "`Robot.ik(4x4 array).solutions` (the result objects made)": lambda: robot.ik(matrix).solutions,
         "`Robot.jacobian(q)`": lambda: robot.jacobian(q),
         "`Pose(position, rotation)`": lambda: Pose(position, rotation),
     }
@@ -94,7 +95,7 @@ def section(calls: dict, kin: dict, load: tuple[float, float]) -> list[str]:
              f"Single calls from Python, comau-nj130, one joint vector / its TCP pose ({calls['usable']} usable IK "
              f"solutions), {calls['rounds']} rounds of {calls['calls']:,} calls each; median [min, max]. Aim: at most the peer's bare "
              "call (ratio <= 1), with servoarm's checks of every input (done in C++ for plain float64 arrays, "
-             "tests/test_single_calls.py) and its result objects.", "",
+             "tests/test_single_calls.py); `Robot.ik` makes its IKSolution objects when `solutions` is first read.", "",
              "| call | per call [us] | / the peer's call, same round |", "|---|---|---|"]
     for name, t in calls["times"].items():
         lines.append(f"| {name} | {span(t, digits=2)} | {span(calls['ratios'][name], digits=2)} |")
@@ -112,12 +113,14 @@ def section(calls: dict, kin: dict, load: tuple[float, float]) -> list[str]:
     return lines
 
 
-def write_section(lines: list[str]) -> None:
+def write_section(lines: list[str], begin: str = MARK_BEGIN, end: str = MARK_END) -> None:
+    """Put `lines` (which start with `begin` and end with `end`) into bench/RESULTS.md, in place
+    of the block between the two marks, or at its end."""
     path = ROOT / "bench" / "RESULTS.md"
     text = path.read_text()
     block = "\n".join(lines)
-    if MARK_BEGIN in text:
-        text = text[:text.index(MARK_BEGIN)] + block + text[text.index(MARK_END) + len(MARK_END):]
+    if begin in text:
+        text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]
     else:
         text = text.rstrip("\n") + "\n\n" + block + "\n"
     tmp = path.with_name(path.name + ".tmp")
