@@ -50,11 +50,11 @@ def thinned(t, y, points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
 def _figure(rows: int, height: float, width: float = 9.0):
     """A figure of `rows` panels over one time axis, `width` x `height` inches, with fixed margins
     (room for the tick labels on the left and the legends on the right): a layout engine would
-    measure every text of the figure once more before drawing it."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(rows, 1, figsize=(width, height), sharex=True)
+    measure every text of the figure once more before drawing it. A plain Figure, not pyplot's:
+    it draws to PNG without a backend chosen and is freed like any object."""
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width, height))
+    ax = fig.subplots(rows, 1, sharex=True)
     fig.subplots_adjust(left=1.125 / width, right=1 - 1.3 / width, top=1 - 0.4 / height, bottom=0.55 / height,
                         hspace=0.1)
     return fig, ax
@@ -136,12 +136,10 @@ def joint_kinematics_figure(plan, joint_names, limits, title: str = ""):
 
 
 def save_run_figures(result, out: Path, title: str) -> list[str]:
-    import matplotlib.pyplot as plt
+    """Write tcp.png and joints.png of a run into the folder `out`; returns their names."""
     names = []
     for name, make in (("tcp.png", tcp_figure), ("joints.png", joints_figure)):
-        fig = make(result, title)
-        save_figure(fig, Path(out) / name)
-        plt.close(fig)
+        save_figure(make(result, title), Path(out) / name)
         names.append(name)
     return names
 
