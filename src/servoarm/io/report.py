@@ -51,21 +51,21 @@ def time_figure(t, series: list[tuple[str, np.ndarray, str]], ylabel: str, title
 def _box_mesh(points: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (8 m, 3) and triangles (12 m, 3) of square boxes of half-width `width` [m] along
     the m segments between consecutive `points` (m + 1, 3): the links as simple solids."""
-    vertices, triangles = [], []
     box = np.array([[0, 1, 2], [1, 3, 2], [4, 6, 5], [5, 6, 7], [0, 4, 1], [1, 4, 5],
                     [2, 3, 6], [3, 7, 6], [0, 2, 4], [2, 6, 4], [1, 5, 3], [3, 5, 7]])
-    for p0, p1 in zip(points[:-1], points[1:]):
-        d = p1 - p0
-        length = np.linalg.norm(d)
-        axis = d / length if length > 1e-9 else np.array([0.0, 0.0, 1.0])
-        helper = np.eye(3)[np.argmin(np.abs(axis))]
-        u = np.cross(axis, helper)
-        u /= np.linalg.norm(u)
-        v = np.cross(axis, u)
-        corners = [end + width * (su * u + sv * v) for end in (p0, p1) for su in (-1, 1) for sv in (-1, 1)]
-        triangles.append(box + len(vertices))
-        vertices.extend(corners)
-    return np.array(vertices), np.concatenate(triangles)
+    p0, p1 = points[:-1], points[1:]
+    d = p1 - p0
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    axis = np.where(length > 1e-9, d / np.maximum(length, 1e-300), [0.0, 0.0, 1.0])
+    helper = np.eye(3)[np.argmin(np.abs(axis), axis=1)]
+    u = np.cross(axis, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(axis, u)
+    # Corner order per box: (end p0, p1) x (su -1, 1) x (sv -1, 1), as the triangles number them.
+    corners = [end + width * (su * u + sv * v) for end in (p0, p1) for su in (-1, 1) for sv in (-1, 1)]
+    vertices = np.stack(corners, axis=1).reshape(-1, 3)
+    triangles = (box[None] + 8 * np.arange(len(d))[:, None, None]).reshape(-1, 3)
+    return vertices, triangles
 
 
 def robot_animation(result, frames: int) -> dict:
