@@ -55,6 +55,7 @@ def single_calls(robot, rounds: int = ROUNDS, calls_per_round: int = CALLS) -> d
         "`Robot.ik(Pose)`": lambda: robot.ik(pose),
         "`Robot.ik(4x4 array)`": lambda: robot.ik(matrix),
         "`Robot.ik(4x4 array).solutions` (the result objects made)": lambda: robot.ik(matrix).solutions,
+        "`Robot.ik(4x4 array).select(-1, -1, 1).nearest()`": lambda: robot.ik(matrix).select(-1, -1, 1).nearest(),
         "`Robot.jacobian(q)`": lambda: robot.jacobian(q),
         "`Pose(position, rotation)`": lambda: Pose(position, rotation),
     }
@@ -95,7 +96,7 @@ def section(calls: dict, kin: dict, load: tuple[float, float]) -> list[str]:
              f"Single calls from Python, comau-nj130, one joint vector / its TCP pose ({calls['usable']} usable IK "
              f"solutions), {calls['rounds']} rounds of {calls['calls']:,} calls each; median [min, max]. Aim: at most the peer's bare "
              "call (ratio <= 1), with servoarm's checks of every input (done in C++ for plain float64 arrays, "
-             "tests/test_single_calls.py); `Robot.ik` makes its IKSolution objects when `solutions` is first read.", "",
+             "tests/test_single_calls.py); `Robot.ik` makes its IKSolution objects when `solutions` is first read (`select` and `nearest` work on the arrays and make only the one returned).", "",
              "| call | per call [us] | / the peer's call, same round |", "|---|---|---|"]
     for name, t in calls["times"].items():
         lines.append(f"| {name} | {span(t, digits=2)} | {span(calls['ratios'][name], digits=2)} |")

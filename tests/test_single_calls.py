@@ -99,4 +99,28 @@ def test_an_ik_result_is_read_only_and_makes_its_solutions_once(robots):
     assert np.array_equal(result.reference, np.zeros(6))
     with pytest.raises(AttributeError, match="read-only"):
         result.reach = "beyond_reach"
-    assert result.select(arm=result.solutions[0].arm).solutions[0] is result.solutions[0]
+
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_select_and_nearest_give_what_the_solution_objects_give(robots, name):
+    # select and nearest work on the solver's arrays until the solutions are read; the same
+    # answers as from the IKSolution objects.
+    robot = robots[name]
+    if not robot.analytic:
+        pytest.skip("numerical IK: no branches")
+    q = random_joints(robot, 60, 5)
+    for k, qk in enumerate(q):
+        reference = q[(k + 7) % len(q)]
+        for include_unusable in (False, True):
+            for flags in ((None, None, None), (-1, None, None), (1, -1, None), (-1, 1, 1), (1, 1, -1)):
+                fresh = robot.ik(robot.fk(qk), reference, include_unusable=include_unusable).select(*flags)
+                a = fresh.nearest()  # before its solutions are read
+                read = robot.ik(robot.fk(qk), reference, include_unusable=include_unusable)
+                read.solutions  # noqa: B018 -- made now: select and nearest then go through the objects
+                read = read.select(*flags)
+                b = read.nearest()
+                same_solutions(fresh, read)
+                assert (a is None) == (b is None)
+                if a is not None:
+                    assert np.array_equal(a.joints, b.joints) and (a.arm, a.elbow, a.flip) == (b.arm, b.elbow, b.flip)

@@ -39,6 +39,14 @@ Out new_array(std::size_t rows, std::size_t cols) {
     return Out(data, cols ? 2 : 1, shape, owner);
 }
 
+/// A new numpy array of n0 x n1 x n2 doubles, owning its buffer.
+Out new_array(std::size_t n0, std::size_t n1, std::size_t n2) {
+    auto* data = new double[n0 * n1 * n2];
+    nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+    const std::size_t shape[3] = {n0, n1, n2};
+    return Out(data, 3, shape, owner);
+}
+
 /// q as 6 finite joint angles of magnitude at most max_angle [rad], if it is a float64 array (6,).
 bool read_joints(nb::handle h, double max_angle, Vector6d& q) {
     Joints a;
@@ -79,16 +87,22 @@ Out matrix_of(const Matrix& m) {
 }
 
 /// The IK of one pose from Python in one call: a closed-form solver (AnalyticIK, URIK or
-/// RefinedIK, kept alive by this object) with the tolerances Robot.ik checks its inputs with.
+/// RefinedIK, kept alive by this object) with the tolerances Robot.ik checks its inputs with
+/// and the robot's controller joint mapping (sign, offset).
 class SingleIK {
 public:
-    SingleIK(nb::object solver, double tol, double max_angle) : solver_(std::move(solver)), tol_(tol),
-                                                               max_angle_(max_angle) {
+    SingleIK(nb::object solver, double tol, double max_angle, const Joints& sign, const Joints& offset)
+        : solver_(std::move(solver)), tol_(tol), max_angle_(max_angle) {
         if (!(bind<AnalyticIK>() || bind<URIK>() || bind<RefinedIK>()))
             throw nb::type_error("SingleIK: the solver must be an AnalyticIK, URIK or RefinedIK");
+        for (int j = 0; j < kJoints; ++j) {
+            sign_[j] = sign.view()(j);
+            offset_[j] = offset.view()(j);
+        }
     }
 
-    /// (q (8, 6) [rad], status bits (8 bytes), reach code) of a checked pose: q is None unless
+    /// (q (2, 8, 6) [rad]: the DH angles of the 8 branches and their controller angles
+    /// sign * q + offset, status bits (8 bytes), reach code) of a checked pose: q is None unless
     /// reachable; None if an argument is not a plain float64 array that passes the checks.
     nb::object operator()(nb::handle position, nb::handle rotation, nb::handle reference) const {
         // The pose: position (3,) and rotation (3, 3), or a 4x4 transform as `rotation` with
@@ -122,10 +136,15 @@ public:
         IKSolutions sols;
         solve_(ik_, pose, ref, sols);
         if (sols.reach != Reach::kReachable) return nb::make_tuple(nb::none(), nb::none(), int(sols.reach));
-        Out q = new_array(8, kJoints);
+        Out q = new_array(2, 8, kJoints);
+        double* dh = q.data();
+        double* controller = dh + 8 * kJoints;
         unsigned char flags[8];
         for (int b = 0; b < 8; ++b) {
-            for (int j = 0; j < kJoints; ++j) q.data()[kJoints * b + j] = sols.branch[b].q[j];
+            for (int j = 0; j < kJoints; ++j) {
+                dh[kJoints * b + j] = sols.branch[b].q[j];
+                controller[kJoints * b + j] = sign_[j] * sols.branch[b].q[j] + offset_[j];
+            }
             flags[b] = sols.branch[b].status;
         }
         return nb::make_tuple(q, nb::bytes(flags, 8), 0);
@@ -147,6 +166,7 @@ private:
     const void* ik_ = nullptr;
     void (*solve_)(const void*, const Eigen::Isometry3d&, const Vector6d&, IKSolutions&) = nullptr;
     double tol_, max_angle_;
+    Vector6d sign_, offset_;
 };
 
 }  // namespace
@@ -179,12 +199,14 @@ void bind_single_calls(nb::module_& m) {
           "True if position is a finite float64 array (3,) and rotation a float64 array (3, 3) that\n"
           "passes servoarm.kinematics.poses.check_rotation with the orthonormality tolerance tol.");
     nb::class_<SingleIK>(m, "SingleIK",
-                         "Robot.ik's call: SingleIK(solver, tol, max_angle)(position, rotation, reference) gives\n"
-                         "(q (8, 6) [rad], status bits (8 bytes), reach code) with q None if unreachable, checking the\n"
+                         "Robot.ik's call: SingleIK(solver, tol, max_angle, sign, offset)(position, rotation,\n"
+                         "reference) gives (q (2, 8, 6) [rad]: the 8 branches' DH angles and controller angles\n"
+                         "sign * q + offset, status bits (8 bytes), reach code) with q None if unreachable, checking the\n"
                          "pose (position None and a 4x4 transform as rotation, or a Pose's position and rotation) and\n"
                          "the reference as Robot.ik does (orthonormality tol, angles up to max_angle [rad]); None if\n"
                          "an argument is not a plain float64 array that passes the checks.")
-        .def(nb::init<nb::object, double, double>(), "solver"_a, "tol"_a, "max_angle"_a)
+        .def(nb::init<nb::object, double, double, const Joints&, const Joints&>(), "solver"_a, "tol"_a, "max_angle"_a,
+             "sign"_a, "offset"_a)
         .def("__call__", &SingleIK::operator(), "position"_a.none(), "rotation"_a, "reference"_a.none());
 }
 

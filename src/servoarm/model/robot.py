@@ -6,6 +6,7 @@ Units: metres, radians, seconds. Joint angles are DH angles unless a name says
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -123,6 +124,15 @@ class IKSolution:
                 "flags": list(self.flags)}
 
 
+_ALL_BRANCHES = tuple(range(8))
+
+
+@functools.lru_cache(maxsize=1024)
+def _usable_branches(status: bytes) -> tuple[int, ...]:
+    """The branches whose status byte has no unusable bit (few distinct patterns occur: memoised)."""
+    return tuple(b for b, bits in enumerate(status) if not bits & _UNUSABLE)
+
+
 def _solution(joints, controller_joints, arm, elbow, flip, flags) -> IKSolution:
     """IKSolution(...) in one update of its __dict__: the frozen dataclass's __init__ sets the six
     fields one by one through object.__setattr__, which costs more than the IK itself."""
@@ -137,21 +147,23 @@ class IKResult:
     "inside_shoulder_offset", or "not_converged" (numerical solver). solutions: the IKSolution
     list. reference: the DH joint vector [rad] whose 2*pi turns the solutions keep.
 
-    Read-only. A result of the closed-form IK keeps the solver's plain arrays and makes its
-    IKSolution objects when `solutions` is first read (most callers of a single IK read one
-    solution, or none): that keeps `Robot.ik` near the cost of the C++ call itself.
+    Read-only. A result of the closed-form IK keeps the solver's plain arrays and the numbers of
+    its branches; `select` and `nearest` work on those, and the IKSolution objects are made when
+    `solutions` is first read (or the one that `nearest` returns): that keeps `Robot.ik` near the
+    cost of the C++ call itself.
     """
 
     def __init__(self, reach: str, solutions: list[IKSolution], reference: Optional[np.ndarray]):
-        self.__dict__.update(reach=reach, _solutions=list(solutions), _reference=reference)
+        self.__dict__.update(reach=reach, _solutions=list(solutions), _reference=reference, _branches=None)
 
     @classmethod
-    def _of_branches(cls, reach: str, reference, q, robot: Robot, status: bytes, include_unusable: bool) -> IKResult:
-        """A reachable result of the 8 branches q (8, 6) [rad] of `robot` with their status bits,
-        its solutions made on first use; reference None stands for 0."""
+    def _of_branches(cls, reach: str, reference, q, controller, status: bytes, branches: tuple[int, ...]) -> IKResult:
+        """A reachable result of the given branches (numbers 0..7, see BRANCH_FLAGS) out of the 8 in
+        q (8, 6) [rad] with their controller angles (8, 6) [rad] and status bits, its solutions
+        made on first use; reference None stands for 0."""
         result = object.__new__(cls)
         result.__dict__.update(reach=reach, _solutions=None, _reference=reference,
-                               _branches=(q, robot, status, include_unusable))
+                               _branches=(q, controller, status, branches))
         return result
 
     def __setattr__(self, name, value):
@@ -163,14 +175,14 @@ class IKResult:
             self.__dict__["_reference"] = np.zeros(6)
         return self._reference
 
+    def _made(self, b: int) -> IKSolution:
+        q, controller, status, _ = self._branches
+        return _solution(q[b], controller[b], *_BRANCH_CONFIGURATION[b], _FLAG_NAMES[status[b]])
+
     @property
     def solutions(self) -> list[IKSolution]:
         if self._solutions is None:
-            q, robot, status, include_unusable = self._branches
-            controller = robot.controller_from_dh(q)
-            self.__dict__["_solutions"] = [
-                _solution(q[b], controller[b], *_BRANCH_CONFIGURATION[b], _FLAG_NAMES[bits])
-                for b, bits in enumerate(status) if include_unusable or not bits & _UNUSABLE]
+            self.__dict__["_solutions"] = [self._made(b) for b in self._branches[3]]
         return self._solutions
 
     def __repr__(self) -> str:
@@ -179,13 +191,25 @@ class IKResult:
     def select(self, arm: Optional[int] = None, elbow: Optional[int] = None,
                flip: Optional[int] = None) -> IKResult:
         """The result with only the solutions whose flags match the given ones (None matches any)."""
-        return IKResult(self.reach, [s for s in self.solutions
-                                     if (arm is None or s.arm == arm) and (elbow is None or s.elbow == elbow)
-                                     and (flip is None or s.flip == flip)], self.reference)
+        def wanted(configuration) -> bool:
+            return ((arm is None or configuration[0] == arm) and (elbow is None or configuration[1] == elbow)
+                    and (flip is None or configuration[2] == flip))
+        if self._solutions is None:
+            q, controller, status, branches = self._branches
+            return IKResult._of_branches(self.reach, self._reference, q, controller, status,
+                                         tuple(b for b in branches if wanted(_BRANCH_CONFIGURATION[b])))
+        return IKResult(self.reach, [s for s in self.solutions if wanted((s.arm, s.elbow, s.flip))], self._reference)
 
     def nearest(self) -> Optional[IKSolution]:
         """The usable solution nearest to the reference (sum of squared joint differences), or None.
         To be near another joint vector, solve with it as the reference."""
+        if self._solutions is None:
+            q, _, status, branches = self._branches
+            usable = [b for b in branches if not status[b] & _UNUSABLE]
+            if len(usable) < 2:
+                return self._made(usable[0]) if usable else None
+            distance = ((q - self.reference) ** 2).sum(axis=1)  # of all 8: cheaper than picking rows first
+            return self._made(min(usable, key=distance.__getitem__))
         usable = [s for s in self.solutions if s.usable]
         return min(usable, key=lambda s: float(np.sum((s.joints - self.reference) ** 2)), default=None)
 
@@ -271,8 +295,8 @@ class Robot:
         self.structure = kin.structure or ("opw" if kin.opw is not None else None)
         self._ik, self.ik_method, self.analytic_ik_reason = self._closed_form_ik()
         # ik()'s one call into C++ for plain float64 arrays, with the tolerances of the Python checks.
-        self._ik_single = (_core.SingleIK(self._ik, ORTHONORMAL_TOLERANCE, MAX_JOINT_ANGLE) if self._ik is not None
-                           else None)
+        self._ik_single = (_core.SingleIK(self._ik, ORTHONORMAL_TOLERANCE, MAX_JOINT_ANGLE, self.controller_sign,
+                                          self.controller_offset) if self._ik is not None else None)
         self.dynamics = Dynamics(self.chain, spec.dynamics) if spec.dynamics is not None else None
 
     # -- construction -------------------------------------------------------------------------
@@ -445,7 +469,8 @@ class Robot:
             q_all, status_all, reach_code = single
             if reach_code:
                 return IKResult(_REACH[reach_code], [], reference)
-            return IKResult._of_branches("reachable", reference, q_all, self, status_all, include_unusable)
+            return IKResult._of_branches("reachable", reference, q_all[0], q_all[1], status_all,
+                                         _ALL_BRANCHES if include_unusable else _usable_branches(status_all))
         pose = self.checked_poses(pose, single=True)
         reference = np.zeros(6) if reference is None else self.checked_joints(reference, "reference", single=True)
         if not self.analytic:
@@ -453,7 +478,9 @@ class Robot:
         q_all, status_all, reach_code = self._ik.solve_batch(pose, reference[None])  # both checked above
         if reach_code[0]:
             return IKResult(_REACH[int(reach_code[0])], [], reference)
-        return IKResult._of_branches("reachable", reference, q_all[0], self, status_all[0].tobytes(), include_unusable)
+        status_all = status_all[0].tobytes()
+        return IKResult._of_branches("reachable", reference, q_all[0], self.controller_from_dh(q_all[0]), status_all,
+                                     _ALL_BRANCHES if include_unusable else _usable_branches(status_all))
 
     def ik_numeric(self, pose, q0, max_iterations: int = 200, tolerance: float = 1e-12):
         """Damped least squares IK from q0 [rad], for any DH chain: returns (q [rad], converged,
