@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <initializer_list>
 #include <utility>
 
 #include <nanobind/eigen/dense.h>
@@ -31,20 +32,13 @@ using Matrix4 = nb::ndarray<const double, nb::shape<4, 4>, nb::device::cpu>;
 using Joints = nb::ndarray<const double, nb::shape<6>, nb::device::cpu>;
 using Out = nb::ndarray<nb::numpy, double>;
 
-/// A new numpy array of `rows` x `cols` doubles (cols = 0: a vector of `rows`), owning its buffer.
-Out new_array(std::size_t rows, std::size_t cols) {
-    auto* data = new double[rows * (cols ? cols : 1)];
+/// A new numpy array of doubles of the given shape, owning its buffer.
+Out new_array(std::initializer_list<std::size_t> shape) {
+    std::size_t size = 1;
+    for (const std::size_t n : shape) size *= n;
+    auto* data = new double[size];
     nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-    const std::size_t shape[2] = {rows, cols};
-    return Out(data, cols ? 2 : 1, shape, owner);
-}
-
-/// A new numpy array of n0 x n1 x n2 doubles, owning its buffer.
-Out new_array(std::size_t n0, std::size_t n1, std::size_t n2) {
-    auto* data = new double[n0 * n1 * n2];
-    nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-    const std::size_t shape[3] = {n0, n1, n2};
-    return Out(data, 3, shape, owner);
+    return Out(data, shape.size(), shape.begin(), owner);
 }
 
 /// q as 6 finite joint angles of magnitude at most max_angle [rad], if it is a float64 array (6,).
@@ -74,14 +68,14 @@ bool proper_rotation(const View& v, double tol, Eigen::Matrix3d& r) {
 }
 
 Out vector3_of(const Eigen::Vector3d& p) {
-    Out out = new_array(3, 0);
+    Out out = new_array({3});
     for (int i = 0; i < 3; ++i) out.data()[i] = p[i];
     return out;
 }
 
 template <int Rows, int Cols, typename Matrix>
 Out matrix_of(const Matrix& m) {
-    Out out = new_array(Rows, Cols);
+    Out out = new_array({Rows, Cols});
     Eigen::Map<Eigen::Matrix<double, Rows, Cols, Eigen::RowMajor>>(out.data()) = m;
     return out;
 }
@@ -136,7 +130,7 @@ public:
         IKSolutions sols;
         solve_(ik_, pose, ref, sols);
         if (sols.reach != Reach::kReachable) return nb::make_tuple(nb::none(), nb::none(), int(sols.reach));
-        Out q = new_array(2, 8, kJoints);
+        Out q = new_array({2, 8, kJoints});
         double* dh = q.data();
         double* controller = dh + 8 * kJoints;
         unsigned char flags[8];
