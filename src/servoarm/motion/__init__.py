@@ -1,2 +1,3 @@
-"""The setpoint generator: profiles, PTP, LIN, CIRC and path moves, blending, the planner with IK along the
-path, task files."""
+"""The setpoint generator: profiles (profiles), PTP, LIN, CIRC, path and joint moves (moves), their
+geometry (paths), the planner (planner) in its steps (segments, tracking, warping, limits) and the
+plan it gives (plan), task files (task), process wrenches (process)."""
