@@ -31,8 +31,6 @@ def cmd_modes(args) -> int:
 
 
 def _plot_map(robot, q, args) -> None:
-    import matplotlib.pyplot as plt
-
     from ..io.figures import frequency_map_figure
     from ..io.files import save_figure
     from ..model.elasticity import lowest_frequency_map
@@ -41,7 +39,6 @@ def _plot_map(robot, q, args) -> None:
     fig = frequency_map_figure(first, second, frequency, names,
                                f"{robot.name}: lowest natural frequency, motors {args.motors}")
     save_figure(fig, args.plot)
-    plt.close(fig)
 
 
 def cmd_deflection(args) -> int:

@@ -146,10 +146,9 @@ def save_run_figures(result, out: Path, title: str) -> list[str]:
 
 def frequency_map_figure(first, second, frequency, names: tuple[str, str], title: str):
     """The lowest natural frequency [Hz] over a grid of two joint angles [rad] (shown in degrees)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 5.5), constrained_layout=True)
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(7, 5.5), layout="constrained")
+    ax = fig.subplots()
     mesh = ax.pcolormesh(np.degrees(second), np.degrees(first), frequency, shading="auto", cmap="viridis")
     lines = ax.contour(np.degrees(second), np.degrees(first), frequency, colors="white", linewidths=0.6)
     ax.clabel(lines, fontsize=7, fmt="%.3g")
