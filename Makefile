@@ -20,7 +20,7 @@ tools: $(PY)
 # tree is formatted in one go later (then these lists give way to the whole tree); until then
 # nobody formats files that others are editing, so there is no `make format`.
 FORMATTED_PY := src/servoarm/__init__.py tests/test_layout.py
-FORMATTED_CPP := cpp/src/atan2_pair.hpp
+FORMATTED_CPP := cpp/src/atan2_pair.hpp examples/cpp/01_closed_loop.cpp
 lint: tools
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check $(FORMATTED_PY)
@@ -40,7 +40,7 @@ browser:
 	@command -v chromium >/dev/null || { $(SUDO) apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends chromium; }
 
-# The linters first, then the C++ core's tests (cpp/tests) under the sanitizers,
+# The linters first, then the C++ core's tests (cpp/tests) and examples under the sanitizers,
 # then the documentation site (tests/test_docs.py opens it), then every Python test.
 test: lint install sanitize browser docs
 	$(PY) -m pytest
@@ -50,8 +50,8 @@ test: lint install sanitize browser docs
 docs: install
 	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs build/docs/html
 
-# The C++ core's tests under AddressSanitizer (with LeakSanitizer) and UndefinedBehaviorSanitizer,
-# in their own incremental build tree: Debug, so that Eigen's and our assertions are on, but at
+# The C++ core's tests and the C++ examples (examples/cpp) under AddressSanitizer (with
+# LeakSanitizer) and UndefinedBehaviorSanitizer, in their own incremental build tree: Debug, so that Eigen's and our assertions are on, but at
 # -O1 with line tables only (-g1), which compiles the Pinocchio unit as fast as -O0 -g and runs
 # the tests about six times faster. GCC's runtimes (libasan, libubsan) come with g++ (libgcc-12-dev
 # depends on them). Any report fails the run: UBSan is compiled not to recover, ASan stops at its
@@ -63,7 +63,7 @@ sanitize: tools
 	$(VENV)/bin/cmake -Wno-dev -S . -B $(SANITIZE_DIR) -G Ninja -DCMAKE_MAKE_PROGRAM=$(abspath $(VENV))/bin/ninja \
 	  -DPython_EXECUTABLE=$(abspath $(PY)) -DCMAKE_BUILD_TYPE=Debug '-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1' \
 	  -DSERVOARM_BUILD_TESTS=ON -DSERVOARM_SANITIZE=ON
-	$(VENV)/bin/cmake --build $(SANITIZE_DIR) --target test_core
+	$(VENV)/bin/cmake --build $(SANITIZE_DIR) --target test_core example_closed_loop
 	ASAN_OPTIONS=$(ASAN_OPTIONS) UBSAN_OPTIONS=$(UBSAN_OPTIONS) $(VENV)/bin/ctest --test-dir $(SANITIZE_DIR) --output-on-failure
 
 bench: install

@@ -76,15 +76,10 @@ def test_lowest_frequency_map(kr300):
 
 
 def test_point_mass_payload_leaves_no_frequency(kr300):
-    from servoarm.model.dynamics import Body
-    dyn = kr300.dynamics
-    payload = dyn.payload
-    dyn.set_payload(Body.point_mass(payload.mass, payload.com))
-    try:
-        with pytest.raises(ServoarmError, match="mass matrix .* is singular"):
-            modes(kr300, POSE)
-    finally:
-        dyn.set_payload(payload)
+    from servoarm.model.dynamics import BodyInertia
+    payload = kr300.dynamics.payload
+    with pytest.raises(ServoarmError, match="mass matrix .* is singular"):
+        modes(kr300.with_payload(BodyInertia.point_mass(payload.mass, payload.com)), POSE)
 
 
 def test_deflection_under_a_vertical_force_at_home(kr300):

@@ -9,40 +9,58 @@ motor_speed are motor-side speeds [rad/s] (q_motor = gear_ratio * q_joint).
 from __future__ import annotations
 
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Literal, Optional
 
 import numpy as np
 
 from .. import _core
 from ..io.errors import ServoarmError
+from ..model.dynamics import core_struct
 from .tuning import AxisTuning, tune_robot
 
-INTEGRATORS = {"euler": 0, "rk4": 1}
+INTEGRATORS = ("euler", "rk4")
+CURRENT_MODELS = ("equivalent", "explicit")
 
 
 @dataclass(frozen=True)
 class SimulationOptions:
-    """How to run the closed loop.
+    """How to run the closed loop. The C++ core's SimulationOptions has the same fields
+    (`to_core`).
 
-    integrator: "euler" (semi-implicit, one dynamics evaluation per step) or "rk4" (four);
-    substeps: integration steps per current-controller sample T_Ai; log_every: log every n-th
-    speed-controller sample; settle_time [s]: simulated time after the last target;
-    start_from_holding: controllers start holding the robot against gravity (else from zero
-    torque, so that the robot first sags); current_model: "equivalent" (the paper's first-order
-    lag T_Ei) or "explicit" (R-L motor with a PI current controller, needs the drives' circuit
-    data); velocity_feedforward and torque_feedforward: 0..1 (the torque from the model's
-    inverse dynamics of the targets without gravity; needs target speeds and accelerations);
-    speed_feedforward_lead, torque_feedforward_lead [s]: the feedforwards take the targets this
-    much ahead, to make up for the delay of what they feed (None: see feedforward_leads);
-    fine_interpolation: the speed setpoint is interpolated linearly over each T_Ax.
-
-    With elastic joints (the robot file's ``elasticity`` blocks) ``substeps`` is the least: the
-    simulator takes as many as the stiffest joint needs (h times the fastest rate of the
-    linearised robot at most 0.15 for euler, 0.3 for rk4; see docs/elastic-joints.md) and refuses
-    a robot that would need more than max_substeps. initial_deflection (6,) [rad]: theta - q of
-    the elastic joints at the start, at rest (None: the springs carry the holding torques, or
-    nothing without start_from_holding).
+    Parameters
+    ----------
+    integrator : {"euler", "rk4"}
+        "euler": semi-implicit, one dynamics evaluation per step; "rk4": classic Runge-Kutta,
+        four.
+    substeps : int
+        Integration steps per current-controller sample T_Ai. With elastic joints (the robot
+        file's ``elasticity`` blocks) the least: the simulator takes as many as the stiffest
+        joint needs (h times the fastest rate of the linearised robot at most 0.15 for euler,
+        0.3 for rk4; see docs/elastic-joints.md).
+    log_every : int
+        Log every n-th speed-controller sample.
+    settle_time : float
+        Simulated time after the last target [s].
+    start_from_holding : bool
+        The controllers start holding the robot against gravity (else from zero torque, so
+        that the robot first sags).
+    current_model : {"equivalent", "explicit"}
+        "equivalent": the paper's first-order lag T_Ei; "explicit": an R-L motor with a PI
+        current controller (needs the drives' ``circuit`` data).
+    velocity_feedforward, torque_feedforward : float
+        0..1. The torque is the model's inverse dynamics of the targets without gravity; both
+        need the target speeds, the torque also their accelerations.
+    speed_feedforward_lead, torque_feedforward_lead : float or None
+        The feedforwards take the targets this much ahead [s], to make up for the delay of what
+        they feed (None: `feedforward_leads`).
+    fine_interpolation : bool
+        The speed setpoint is interpolated linearly over each T_Ax.
+    max_substeps : int
+        The most substeps an elastic robot may need; a stiffer one is refused.
+    initial_deflection : tuple of 6 float or None
+        theta - q of the elastic joints at the start, at rest [rad] (None: the springs carry the
+        holding torques, or nothing without start_from_holding).
     """
 
     integrator: Literal["euler", "rk4"] = "euler"
@@ -60,10 +78,11 @@ class SimulationOptions:
     initial_deflection: Optional[tuple[float, ...]] = None
 
     def check(self) -> None:
+        """Raise a ServoarmError naming the first field outside its range."""
         if self.integrator not in INTEGRATORS:
             raise ServoarmError(f"integrator {self.integrator!r} is unknown; allowed: {', '.join(INTEGRATORS)}")
-        if self.current_model not in ("equivalent", "explicit"):
-            raise ServoarmError(f"current_model {self.current_model!r} is unknown; allowed: equivalent, explicit")
+        if self.current_model not in CURRENT_MODELS:
+            raise ServoarmError(f"current_model {self.current_model!r} is unknown; allowed: {', '.join(CURRENT_MODELS)}")
         for name in ("substeps", "log_every", "max_substeps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
@@ -83,6 +102,25 @@ class SimulationOptions:
             if value is not None and not (np.isfinite(value) and value >= 0):
                 raise ServoarmError(f"{name} = {value!r} s: must be >= 0")
 
+    def to_core(self, speed_lead: float, torque_lead: float) -> _core.SimulationOptions:
+        """The C++ struct of the same fields.
+
+        Parameters
+        ----------
+        speed_lead, torque_lead : float
+            The feedforward leads [s] that None stands for (`feedforward_leads`).
+
+        Returns
+        -------
+        servoarm._core.SimulationOptions
+        """
+        return core_struct(_core.SimulationOptions(), {
+            **vars(self), "integrator": getattr(_core.Integrator, self.integrator),
+            "initial_deflection": None if self.initial_deflection is None else np.array(self.initial_deflection, float),
+            "current_model": getattr(_core.CurrentModel, self.current_model),
+            "speed_feedforward_lead": speed_lead if self.speed_feedforward_lead is None else self.speed_feedforward_lead,
+            "torque_feedforward_lead": torque_lead if self.torque_feedforward_lead is None else self.torque_feedforward_lead})
+
 
 def feedforward_leads(times, tuning: list[AxisTuning], fine_interpolation: bool) -> tuple[float, float]:
     """How far ahead [s] the speed and the torque feedforward look, by default: the delay of
@@ -95,26 +133,29 @@ def feedforward_leads(times, tuning: list[AxisTuning], fine_interpolation: bool)
     return (hold + lag - times.speed / 2, 1.5 * times.position + times.speed + float(np.mean([t.T_Ei for t in tuning])))
 
 
-def cascade_table(robot, tuning: list[AxisTuning], options: SimulationOptions) -> np.ndarray:
-    """The (6, 16) per-axis parameter table of the C++ cascade (see cpp/bindings/module.cpp)."""
+def axis_cascades(robot, tuning: list[AxisTuning], current_model: str) -> list[_core.AxisCascade]:
+    """The six C++ drive cascades of the robot's drives with the given gains; current_model
+    "explicit" adds the motor circuits with a current PI by the magnitude optimum."""
     dyn = robot.require_dynamics()
-    times = dyn.sample_times
-    rows = []
+    axes = []
     for j, (t, d) in enumerate(zip(tuning, dyn.spec.drives)):
-        explicit = options.current_model == "explicit"
-        if explicit and d.circuit is None:
-            raise ServoarmError(f"robot {robot.name}: drive {j + 1} has no 'circuit' data, which the explicit "
-                                "current loop needs")
-        c = d.circuit
-        # Current PI by the magnitude optimum: T_ni = L / R, K_Pi = L / (2 T_si), T_si = 1.5 T_Ai.
-        current = ([1.0, d.torque_constant, t.T_Ei, c.resistance, c.inductance, c.back_emf_constant,
-                    c.inductance / (3.0 * times.current), c.inductance / c.resistance, c.voltage_limit]
-                   if explicit else [0.0, d.torque_constant, t.T_Ei, 0, 0, 0, 0, 0, 0])
+        axis = _core.AxisCascade()
+        axis.position.K_v, axis.position.speed_limit = t.K_v, d.max_speed
+        axis.speed.K_P, axis.speed.T_n, axis.speed.T_Gn = t.K_P, t.T_n or 0.0, t.T_Gn
         # The torque limit: the motor's, or what its current limit allows.
-        torque_limit = min(d.max_torque, d.torque_constant * d.max_current)
-        rows.append([t.K_v, options.velocity_feedforward, d.max_speed, t.K_P, t.T_n or 0.0, t.T_Gn, torque_limit,
-                     *current])
-    return np.array(rows, float)
+        axis.speed.torque_limit = min(d.max_torque, d.torque_constant * d.max_current)
+        axis.current.K_m, axis.current.T_Ei = d.torque_constant, t.T_Ei
+        if current_model == "explicit":
+            c = d.circuit
+            if c is None:
+                raise ServoarmError(f"robot {robot.name}: drive {j + 1} has no 'circuit' data, which the explicit "
+                                    "current loop needs")
+            axis.current.R, axis.current.L, axis.current.k_e = c.resistance, c.inductance, c.back_emf_constant
+            # Current PI by the magnitude optimum: T_ni = L / R, K_Pi = L / (2 T_si), T_si = 1.5 T_Ai.
+            axis.current.K_Pi = c.inductance / (3.0 * dyn.sample_times.current)
+            axis.current.T_ni, axis.current.voltage_limit = c.inductance / c.resistance, c.voltage_limit
+        axes.append(axis)
+    return axes
 
 
 @dataclass(frozen=True)
@@ -176,17 +217,46 @@ def _series_on_targets(x, name: str, n: int) -> np.ndarray:
 def simulate(robot, controllers: Optional[list[AxisTuning]], targets, options: SimulationOptions = SimulationOptions(),
              v_targets=None, a_targets=None, progress=None, wrench=None,
              motor_torque_feedforward=None) -> SimulationResult:
-    """Run the closed loop on joint targets (N, 6) [rad] sampled at the robot's T_Ax, starting at
-    rest at the first target. controllers: the per-axis tuning (None: the ``consistent`` preset at
-    the zero pose). v_targets, a_targets (N, 6) [rad/s, rad/s^2]: the targets' speeds and
-    accelerations, which the speed and torque feedforward need. progress: called with the
-    simulated time [s] every 0.1 s or so (an exception it raises, or Ctrl-C, stops the run).
+    """Run the closed loop on joint targets sampled at the robot's T_Ax, starting at rest at the
+    first target.
 
-    wrench (N, 6) [N, N, N, Nm, Nm, Nm]: the wrench that a process exerts on the TCP, world frame,
-    its moment about the TCP, one row per target (linear between rows, held after the last); it
-    acts on the joints as J(q)^T w at the actual link angles, for rigid and elastic joints alike.
-    motor_torque_feedforward (N, 6) [Nm, motor side]: a torque series on the same grid, added to
-    each speed controller's output before the torque limit (a controller's own feedforward table)."""
+    Parameters
+    ----------
+    robot : servoarm.model.robot.Robot
+        The robot, with its dynamics (and payload).
+    controllers : list of six AxisTuning, or None
+        The per-axis tuning (None: the ``consistent`` preset at the zero pose).
+    targets : array_like (N, 6)
+        Joint targets [rad], one row per T_Ax.
+    options : SimulationOptions
+        How to run the loop.
+    v_targets, a_targets : array_like (N, 6), optional
+        The targets' speeds and accelerations [rad/s, rad/s^2], which the speed and torque
+        feedforward need.
+    progress : callable, optional
+        Called with the simulated time [s] every 0.1 s or so; an exception it raises, or
+        Ctrl-C, stops the run.
+    wrench : array_like (N, 6), optional
+        The wrench that a process exerts on the TCP [N, N, N, Nm, Nm, Nm], world frame, its
+        moment about the TCP, one row per target (linear between rows, held after the last); it
+        acts on the joints as J(q)^T w at the actual link angles, for rigid and elastic joints
+        alike.
+    motor_torque_feedforward : array_like (N, 6), optional
+        A motor-side torque series [Nm] on the same grid, added to each speed controller's
+        output before the torque limit (a controller's own feedforward table).
+
+    Returns
+    -------
+    SimulationResult
+        The log, every speed-controller sample (or every log_every-th).
+
+    Raises
+    ------
+    SimulationDiverged
+        The state left physical bounds; its ``result`` holds the log up to then.
+    servoarm.io.errors.ServoarmError
+        An input outside what is allowed, named with its value.
+    """
     dyn = robot.require_dynamics()
     if not isinstance(options, SimulationOptions):
         raise ServoarmError(f"options: {type(options).__name__} given, a SimulationOptions is needed")
@@ -204,7 +274,6 @@ def simulate(robot, controllers: Optional[list[AxisTuning]], targets, options: S
             raise ServoarmError(f"{name}: shape {a.shape} is not (N, 6)")
         arrays.append(np.ascontiguousarray(a))
     q, v, a = arrays
-    deflection = None if options.initial_deflection is None else np.array(options.initial_deflection, float)
     inputs = []
     for x, name in ((wrench, "wrench"), (motor_torque_feedforward, "motor_torque_feedforward")):
         inputs.append(None if x is None else _series_on_targets(x, name, len(q)))
@@ -223,20 +292,18 @@ def simulate(robot, controllers: Optional[list[AxisTuning]], targets, options: S
     if rows > MAX_LOG_ROWS:
         raise ServoarmError(f"the log would hold {rows:.3g} samples (more than {MAX_LOG_ROWS:.0e}); "
                             "log less often with log_every, or simulate a shorter time")
-    speed_lead, torque_lead = feedforward_leads(times, tuning, options.fine_interpolation)
-    speed_lead = speed_lead if options.speed_feedforward_lead is None else options.speed_feedforward_lead
-    torque_lead = torque_lead if options.torque_feedforward_lead is None else options.torque_feedforward_lead
+    core_options = options.to_core(*feedforward_leads(times, tuning, options.fine_interpolation))
     try:
-        log = _core.simulate(dyn._core, cascade_table(robot, tuning, options), robot.lower, robot.upper, q, v, a,
-                             times.current, times.speed, times.position, INTEGRATORS[options.integrator],
-                             options.substeps, options.log_every, options.settle_time, options.start_from_holding,
-                             options.fine_interpolation, options.torque_feedforward, speed_lead, torque_lead,
-                             progress, *inputs, deflection, options.max_substeps)
+        # A workspace of this run's own: runs on other threads share only the immutable model.
+        workspace = dyn.workspace()
+        simulator = _core.Simulator(workspace, axis_cascades(robot, tuning, options.current_model), times.to_core(),
+                                    core_options, _core.JointLimits(robot.lower, robot.upper))
+        log = simulator.run(q, v, a, progress, *inputs)
     except ValueError as exc:
         raise ServoarmError(str(exc)) from None
-    error = log.pop("error")
-    log.pop("interrupted")  # only by an exception in `progress` or a signal, which is raised above
-    result = SimulationResult(**log, tuning=tuning)
-    if error:
-        raise SimulationDiverged(error, result)
+    # log.interrupted: only by an exception in `progress` or a signal, which is raised above.
+    result = SimulationResult(**{f.name: getattr(log, f.name) for f in fields(SimulationResult) if f.name != "tuning"},
+                              tuning=tuning)
+    if log.error:
+        raise SimulationDiverged(log.error, result)
     return result

@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
-from .dynamics import Body
+from .dynamics import BodyInertia
 
 BODY_PARAMETERS = (("m", "kg", "mass"), ("mx", "kg m", "first moment m*c_x"), ("my", "kg m", "first moment m*c_y"),
                    ("mz", "kg m", "first moment m*c_z"), ("Ixx", "kg m^2", "inertia I_xx about the frame origin"),
@@ -45,18 +45,18 @@ class Parameter:
     meaning: str
 
 
-def body_parameters(body: Body) -> np.ndarray:
+def body_parameters(body: BodyInertia) -> np.ndarray:
     """The ten inertial parameters of `body` about its frame's origin (Pinocchio's order)."""
     return pin.Inertia(body.mass, np.asarray(body.com, float), np.asarray(body.inertia, float)).toDynamicParameters()
 
 
-def body_from_parameters(p) -> Body:
-    """The Body (mass, centre of mass, inertia about it) of ten inertial parameters."""
+def body_from_parameters(p) -> BodyInertia:
+    """The BodyInertia (mass, centre of mass, inertia about it) of ten inertial parameters."""
     m = float(p[0])
     com = np.asarray(p[1:4], float) / m if m > 0 else np.zeros(3)
     i_origin = np.array([[p[4], p[5], p[7]], [p[5], p[6], p[8]], [p[7], p[8], p[9]]], float)
     inertia = i_origin + m * (skew(com) @ skew(com))  # parallel axes back to the centre of mass
-    return Body(m, com, 0.5 * (inertia + inertia.T))
+    return BodyInertia(m, com, 0.5 * (inertia + inertia.T))
 
 
 def skew(v) -> np.ndarray:

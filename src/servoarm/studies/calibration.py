@@ -25,7 +25,7 @@ from scipy.spatial.transform import Rotation
 
 from .. import _core
 from ..io.errors import ServoarmError
-from ..model.dynamics import Body
+from ..model.dynamics import BodyInertia
 from ..model.robot import Robot
 
 DH_NAMES = ("a", "d", "alpha", "theta")
@@ -199,15 +199,12 @@ class CalibrationModel:
 
     def holding_torques(self, q) -> np.ndarray:
         """Holding torques (n, 6) [Nm] at joint angles q (n, 6) [rad] under gravity and the payload
-        (options.payload_mass at the target, else the robot file's); the robot is left as it was."""
-        dyn = self.robot.require_dynamics()
-        saved = dyn.payload
-        try:
-            if self.options.payload_mass is not None:
-                dyn.set_payload(Body.point_mass(self.options.payload_mass, self.payload_position))
-            return np.array([dyn.holding_torque(x) for x in q])
-        finally:
-            dyn.set_payload(saved)
+        (options.payload_mass at the target, else the robot file's); the robot is left as it is."""
+        robot = self.robot
+        if self.options.payload_mass is not None:  # a copy with it: the robot given stays as it is
+            robot = robot.with_payload(BodyInertia.point_mass(self.options.payload_mass, self.payload_position))
+        dyn = robot.require_dynamics()
+        return np.array([dyn.holding_torque(x) for x in q])
 
     def predict(self, x, k: int, data: Optional[MeasuredPoses] = None, holding=None):
         """Predicted target poses (n, 4, 4) of setup k (or of `data` measured in setup k's frame)."""
