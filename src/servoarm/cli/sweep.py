@@ -1,5 +1,4 @@
-"""The command ``sweep`` (the study in servoarm.studies.sweep, imported when the command runs:
-building the command line stays cheap for the commands that need no sweep)."""
+"""The command ``sweep``: many runs of one job on Dask (servoarm.studies.sweep)."""
 
 from __future__ import annotations
 
@@ -9,7 +8,7 @@ from ..io.errors import ServoarmError
 
 
 def add_parsers(sub) -> None:
-    """The `servoarm sweep` subcommand, on the CLI's subparsers."""
+    """The `servoarm sweep` subcommand, on the command line's subparsers."""
     p = sub.add_parser("sweep", help="run a parameter sweep of a job on Dask: Parquet dataset, summary, plots")
     p.add_argument("sweep", help="sweep file (YAML), see docs/sweep-files.md")
     p.add_argument("--out", required=True, help="folder for runs/*.parquet, summary.csv, sweep.json, PNG plots; "
@@ -24,8 +23,8 @@ def add_parsers(sub) -> None:
 def cmd_sweep(args) -> int:
     from ..io.files import json_text, output_folder, write_text_atomically
     from ..io.progress import ProgressBar
-    from ..studies.sweep import (MAX_WORKERS_PER_CORE, RunStore, available_cores, read_sweep, run_sweep, summary_text,
-                                 write_summary)
+    from ..studies.sweep import RunStore, read_sweep, run_sweep, summary_text, write_summary
+    from ..studies.sweep_runner import MAX_WORKERS_PER_CORE, available_cores
     most = MAX_WORKERS_PER_CORE * available_cores()
     if args.workers is not None and not 1 <= args.workers <= most:
         raise ServoarmError(f"--workers {args.workers}: must be 1 to {most} ({MAX_WORKERS_PER_CORE} per core here; "
