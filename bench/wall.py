@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -38,23 +39,31 @@ COMMANDS = (
 )
 
 
-def wall_times(rounds: int) -> tuple[dict[str, list[float]], list[float]]:
-    """Wall time [s] of every command in every round, and the 1-minute load averages seen."""
+def cpu_of_children() -> float:
+    """CPU time [s] (user and system) of the finished child processes so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def wall_times(rounds: int) -> tuple[dict[str, list[float]], dict[str, list[float]], list[float]]:
+    """Wall and CPU time [s] of every command in every round, and the 1-minute load averages seen."""
     times = {name: [] for name, _, _ in COMMANDS}
+    cpu = {name: [] for name, _, _ in COMMANDS}
     loads = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory() as scratch:
         for r in range(rounds):
             for k, (name, args, _) in enumerate(COMMANDS):
                 out = Path(scratch) / f"{k}-{r}"
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), cpu_of_children()
                 subprocess.run([str(SERVOARM), *(a.format(out=out) for a in args)], check=True,
                                stdout=subprocess.DEVNULL, cwd=ROOT)
                 times[name].append(time.perf_counter() - start)
+                cpu[name].append(cpu_of_children() - start_cpu)
             loads.append(os.getloadavg()[0])
-    return times, loads
+    return times, cpu, loads
 
 
-def section(times: dict[str, list[float]], loads: list[float], rounds: int) -> list[str]:
+def section(times: dict[str, list[float]], cpu: dict[str, list[float]], loads: list[float], rounds: int) -> list[str]:
     lines = [MARK_BEGIN, "## Whole commands, wall time (issue 14)", "",
              f"- machine: {machine()}; date: {datetime.datetime.now():%Y-%m-%d %H:%M}; load average (1 min) over "
              f"the rounds: median {statistics.median(loads):.2f} [{min(loads):.2f}, {max(loads):.2f}] on "
@@ -62,11 +71,13 @@ def section(times: dict[str, list[float]], loads: list[float], rounds: int) -> l
              "time: a load above the core count stretches every wall time here.",
              "- command: `.venv/bin/python bench/wall.py --write`", "",
              f"Each command a fresh process of the installed console script, end to end (interpreter, imports, work, "
-             f"files); {rounds} rounds, one run of each command per round; median [min, max].", "",
-             "| command | wall [s] | aim [s] | median within the aim |", "|---|---|---|---|"]
+             f"files); {rounds} rounds, one run of each command per round; median [min, max]. CPU: user and system "
+             "time of the process (less stretched by the other agents than the wall time, which waits for a core).", "",
+             "| command | wall [s] | CPU [s] | aim, wall [s] | median wall within the aim |", "|---|---|---|---|---|"]
     for name, _, aim in COMMANDS:
         t = times[name]
-        lines.append(f"| {name} | {span(t, digits=2)} | {aim:g} | {'yes' if statistics.median(t) <= aim else 'no'} |")
+        lines.append(f"| {name} | {span(t, digits=2)} | {span(cpu[name], digits=2)} | {aim:g} | "
+                     f"{'yes' if statistics.median(t) <= aim else 'no'} |")
     lines.append(MARK_END)
     return lines
 
@@ -76,8 +87,8 @@ def main() -> int:
     parser.add_argument("--rounds", type=int, default=7, help="rounds of all commands (default 7)")
     parser.add_argument("--write", action="store_true", help="put the section into bench/RESULTS.md")
     args = parser.parse_args()
-    times, loads = wall_times(args.rounds)
-    lines = section(times, loads, args.rounds)
+    times, cpu, loads = wall_times(args.rounds)
+    lines = section(times, cpu, loads, args.rounds)
     print("\n".join(lines))
     if args.write:
         write_section(lines, MARK_BEGIN, MARK_END)
