@@ -14,6 +14,15 @@ def random_joints(robot, n, seed):
     return np.random.default_rng(seed).uniform(robot.lower, robot.upper, (n, 6))
 
 
+def analytic_robot_and_joints(robots, name, n, seed):
+    """The bundled robot `name` and n random joint vectors inside its limits; the test is skipped
+    for a robot with only the numerical IK (it has one path and no branches)."""
+    robot = robots[name]
+    if not robot.analytic:
+        pytest.skip("numerical IK: one path, no branches")
+    return robot, random_joints(robot, n, seed)
+
+
 def same_solutions(a, b):
     assert a.reach == b.reach
     assert np.array_equal(a.reference, b.reference)
@@ -36,10 +45,7 @@ def test_fk_and_jacobian_of_arrays_equal_the_general_path(robots, name):
 
 @pytest.mark.parametrize("name", BUNDLED)
 def test_ik_of_poses_and_arrays_equals_the_general_path(robots, name):
-    robot = robots[name]
-    if not robot.analytic:
-        pytest.skip("numerical IK: one path")
-    q = random_joints(robot, 100, 3)
+    robot, q = analytic_robot_and_joints(robots, name, 100, 3)
     for k, qk in enumerate(q):
         pose = robot.fk(qk)
         reference = None if k % 2 else q[(k + 1) % len(q)]
@@ -101,15 +107,11 @@ def test_an_ik_result_is_read_only_and_makes_its_solutions_once(robots):
         result.reach = "beyond_reach"
 
 
-
 @pytest.mark.parametrize("name", BUNDLED)
 def test_select_and_nearest_give_what_the_solution_objects_give(robots, name):
     # select and nearest work on the solver's arrays until the solutions are read; the same
     # answers as from the IKSolution objects.
-    robot = robots[name]
-    if not robot.analytic:
-        pytest.skip("numerical IK: no branches")
-    q = random_joints(robot, 60, 5)
+    robot, q = analytic_robot_and_joints(robots, name, 60, 5)
     for k, qk in enumerate(q):
         reference = q[(k + 7) % len(q)]
         for include_unusable in (False, True):
