@@ -158,13 +158,12 @@ class IKResult:
         self.__dict__.update(reach=reach, _solutions=list(solutions), _reference=reference, _branches=None)
 
     @classmethod
-    def _of_branches(cls, reach: str, reference, q, controller, status: bytes, branches: tuple[int, ...]) -> IKResult:
+    def _of_branches(cls, reach: str, reference, q, status: bytes, branches: tuple[int, ...]) -> IKResult:
         """A reachable result of the given branches (numbers 0..7, see BRANCH_FLAGS) out of the 8 in
-        q (8, 6) [rad] with their controller angles (8, 6) [rad] and status bits, its solutions
-        made on first use; reference None stands for 0."""
+        q (2, 8, 6) [rad] (their DH angles, then their controller angles) with their status bits,
+        its solutions made on first use; reference None stands for 0."""
         result = object.__new__(cls)
-        result.__dict__.update(reach=reach, _solutions=None, _reference=reference,
-                               _branches=(q, controller, status, branches))
+        result.__dict__.update(reach=reach, _solutions=None, _reference=reference, _branches=(q, status, branches))
         return result
 
     def __setattr__(self, name, value):
@@ -177,13 +176,13 @@ class IKResult:
         return self._reference
 
     def _made(self, b: int) -> IKSolution:
-        q, controller, status, _ = self._branches
-        return _solution(q[b], controller[b], *_BRANCH_CONFIGURATION[b], _FLAG_NAMES[status[b]])
+        q, status, _ = self._branches
+        return _solution(q[0, b], q[1, b], *_BRANCH_CONFIGURATION[b], _FLAG_NAMES[status[b]])
 
     @property
     def solutions(self) -> list[IKSolution]:
         if self._solutions is None:
-            self.__dict__["_solutions"] = [self._made(b) for b in self._branches[3]]
+            self.__dict__["_solutions"] = [self._made(b) for b in self._branches[2]]
         return self._solutions
 
     def __repr__(self) -> str:
@@ -196,8 +195,8 @@ class IKResult:
             return ((arm is None or configuration[0] == arm) and (elbow is None or configuration[1] == elbow)
                     and (flip is None or configuration[2] == flip))
         if self._solutions is None:
-            q, controller, status, branches = self._branches
-            return IKResult._of_branches(self.reach, self._reference, q, controller, status,
+            q, status, branches = self._branches
+            return IKResult._of_branches(self.reach, self._reference, q, status,
                                          tuple(b for b in branches if wanted(_BRANCH_CONFIGURATION[b])))
         return IKResult(self.reach, [s for s in self.solutions if wanted((s.arm, s.elbow, s.flip))], self._reference)
 
@@ -205,11 +204,11 @@ class IKResult:
         """The usable solution nearest to the reference (sum of squared joint differences), or None.
         To be near another joint vector, solve with it as the reference."""
         if self._solutions is None:
-            q, _, status, branches = self._branches
+            q, status, branches = self._branches
             usable = [b for b in branches if not status[b] & _UNUSABLE]
             if len(usable) < 2:
                 return self._made(usable[0]) if usable else None
-            distance = ((q - self.reference) ** 2).sum(axis=1)  # of all 8: cheaper than picking rows first
+            distance = ((q[0] - self.reference) ** 2).sum(axis=1)  # of all 8: cheaper than picking rows first
             return self._made(min(usable, key=distance.__getitem__))
         usable = [s for s in self.solutions if s.usable]
         return min(usable, key=lambda s: float(np.sum((s.joints - self.reference) ** 2)), default=None)
@@ -477,7 +476,7 @@ class Robot:
             q_all, status_all, reach_code = single
             if reach_code:
                 return IKResult(_REACH[reach_code], [], reference)
-            return IKResult._of_branches("reachable", reference, q_all[0], q_all[1], status_all,
+            return IKResult._of_branches("reachable", reference, q_all, status_all,
                                          _ALL_BRANCHES if include_unusable else _usable_branches(status_all))
         pose = self.checked_poses(pose, single=True)
         reference = np.zeros(6) if reference is None else self.checked_joints(reference, "reference", single=True)
@@ -487,7 +486,8 @@ class Robot:
         if reach_code[0]:
             return IKResult(_REACH[int(reach_code[0])], [], reference)
         status_all = status_all[0].tobytes()
-        return IKResult._of_branches("reachable", reference, q_all[0], self.controller_from_dh(q_all[0]), status_all,
+        q_all = np.stack([q_all[0], self.controller_from_dh(q_all[0])])  # as SingleIK gives them
+        return IKResult._of_branches("reachable", reference, q_all, status_all,
                                      _ALL_BRANCHES if include_unusable else _usable_branches(status_all))
 
     def ik_numeric(self, pose, q0, max_iterations: int = 200, tolerance: float = 1e-12):
