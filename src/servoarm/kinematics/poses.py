@@ -206,7 +206,21 @@ def xyzabc_from_matrices(transforms, angle_set: AngleSet) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Pose:
-    """A frame in space: position [m] and rotation matrix, both in the parent (world) frame."""
+    """A frame in space: position [m] and rotation matrix, both in the parent (world) frame.
+
+    Parameters
+    ----------
+    position : array_like (3,)
+        The frame's origin [m].
+    rotation : array_like (3, 3)
+        The rotation matrix whose columns are the frame's axes; it must be orthonormal within
+        ORTHONORMAL_TOLERANCE with determinant +1.
+
+    Raises
+    ------
+    servoarm.io.errors.ServoarmError
+        A value is not finite, a shape is wrong, or `rotation` is no rotation matrix.
+    """
 
     position: np.ndarray
     rotation: np.ndarray
@@ -230,7 +244,21 @@ class Pose:
 
     @classmethod
     def from_xyzabc(cls, values, angle_set: AngleSet) -> Pose:
-        """From [x, y, z (m), three angles (rad) of the named set]."""
+        """The pose of a position and three angles.
+
+        Parameters
+        ----------
+        values : array_like (6,)
+            [x, y, z] [m], then the three angles [rad] of `angle_set`, in that set's order.
+        angle_set : {"paper", "kuka", "zyz"}
+            The angle set (see the module docstring): "paper" (A, B, C) with
+            R = Rz(C) Ry(B) Rx(A), "kuka" (A, B, C) with R = Rz(A) Ry(B) Rx(C), "zyz" (a, b, c)
+            with R = Rz(a) Ry(b) Rz(c).
+
+        Returns
+        -------
+        Pose
+        """
         v = _finite(values, "pose", (6,))
         if v.shape != (6,):
             raise ServoarmError(f"pose: shape {v.shape} is not (6,): [x, y, z, three angles] expected")
@@ -239,6 +267,18 @@ class Pose:
 
     @classmethod
     def from_matrix(cls, transform) -> Pose:
+        """The pose of a homogeneous transform.
+
+        Parameters
+        ----------
+        transform : array_like (4, 4)
+            Rotation in the upper left (3, 3), position [m] in the last column; the last row
+            must be [0, 0, 0, 1].
+
+        Returns
+        -------
+        Pose
+        """
         t = _finite(transform, "transform", (4, 4))
         if not np.allclose(t[3], [0.0, 0.0, 0.0, 1.0]):
             raise ServoarmError(f"transform: last row {t[3].tolist()} must be [0, 0, 0, 1]")
@@ -246,36 +286,108 @@ class Pose:
 
     @classmethod
     def from_quaternion(cls, position, quaternion_wxyz) -> Pose:
+        """The pose of a position and a quaternion.
+
+        Parameters
+        ----------
+        position : array_like (3,)
+            The origin [m].
+        quaternion_wxyz : array_like (4,)
+            The rotation as (w, x, y, z), scalar first; any non-zero length (it is normalised).
+
+        Returns
+        -------
+        Pose
+        """
         return cls(position, rotation_from_quaternion(quaternion_wxyz))
 
     @property
     def matrix(self) -> np.ndarray:
-        """The 4x4 homogeneous transform."""
+        """The homogeneous transform.
+
+        Returns
+        -------
+        numpy.ndarray (4, 4)
+            Rotation in the upper left (3, 3), position [m] in the last column, last row
+            [0, 0, 0, 1] (a new array on every call).
+        """
         t = np.eye(4)
         t[:3, :3] = self.rotation
         t[:3, 3] = self.position
         return t
 
     def angles(self, angle_set: AngleSet) -> np.ndarray:
-        """Three angles [rad] of the named set."""
+        """The rotation as three angles of the named set.
+
+        Parameters
+        ----------
+        angle_set : {"paper", "kuka", "zyz"}
+            "paper" (A, B, C) with R = Rz(C) Ry(B) Rx(A), "kuka" (A, B, C) with
+            R = Rz(A) Ry(B) Rx(C), "zyz" (a, b, c) with R = Rz(a) Ry(b) Rz(c).
+
+        Returns
+        -------
+        numpy.ndarray (3,)
+            The angles [rad] in the set's order, each in [-pi, pi] (the middle one of "paper"
+            and "kuka" in [-pi/2, pi/2], of "zyz" in [0, pi]). At gimbal lock the angle applied
+            first (the rightmost factor) is 0.
+        """
         return angles_from_rotation(self.rotation, angle_set)
 
     def xyzabc(self, angle_set: AngleSet) -> np.ndarray:
-        """[x, y, z (m), three angles (rad) of the named set]."""
+        """The pose as position and three angles (the inverse of `from_xyzabc`).
+
+        Parameters
+        ----------
+        angle_set : {"paper", "kuka", "zyz"}
+            The angle set, as in `angles`.
+
+        Returns
+        -------
+        numpy.ndarray (6,)
+            [x, y, z] [m], then the three angles [rad] of `angle_set`.
+        """
         return np.concatenate([self.position, self.angles(angle_set)])
 
     def quaternion(self) -> np.ndarray:
-        """(w, x, y, z) with w >= 0."""
+        """The rotation as a unit quaternion.
+
+        Returns
+        -------
+        numpy.ndarray (4,)
+            (w, x, y, z), scalar first, with w >= 0.
+        """
         return quaternion_from_rotation(self.rotation)
 
     def __matmul__(self, other: Pose) -> Pose:
         return Pose(self.rotation @ other.position + self.position, self.rotation @ other.rotation)
 
     def inverse(self) -> Pose:
+        """The inverse transform: the parent frame seen from this one.
+
+        Returns
+        -------
+        Pose
+            Position -R^T p [m] and rotation R^T, so that ``pose @ pose.inverse()`` is the
+            identity.
+        """
         return Pose(-self.rotation.T @ self.position, self.rotation.T)
 
     def distance(self, other: Pose) -> tuple[float, float]:
-        """(position distance [m], rotation angle [rad]) between two poses."""
+        """How far another pose is from this one.
+
+        Parameters
+        ----------
+        other : Pose
+            The other pose, in the same parent frame.
+
+        Returns
+        -------
+        position_distance : float
+            The distance between the origins [m].
+        rotation_angle : float
+            The angle of the rotation from this orientation to the other's, in [0, pi] [rad].
+        """
         return (float(np.linalg.norm(other.position - self.position)),
                 float(rotation_angle(self.rotation, other.rotation)))
 

@@ -251,6 +251,14 @@ class Robot:
     Attributes (SI, DH angles): dh (6, 4) rows [a m, d m, alpha rad, theta_offset rad];
     base, tool (4, 4); lower, upper [rad]; velocity [rad/s]; acceleration [rad/s^2];
     jerk [rad/s^3] or None; controller_sign, controller_offset [rad].
+
+    Parameters
+    ----------
+    spec : servoarm.model.robotfile.RobotSpec
+        The validated robot file (DH rows or OPW parameters, frames, joints, dynamics), in the
+        units its ``units`` block names; they are converted to SI here.
+    source : str
+        Where the spec came from (a file path), named in messages.
     """
 
     def __init__(self, spec: RobotSpec, source: str = "<robot>"):
@@ -303,7 +311,28 @@ class Robot:
 
     @classmethod
     def from_file(cls, path) -> Robot:
-        """The robot of a robot file; a warning where its values look like another unit's."""
+        """Read a robot file (``format: servoarm-robot/1``).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The robot file.
+
+        Returns
+        -------
+        Robot
+
+        Warns
+        -----
+        servoarm.io.errors.ServoarmWarning
+            Its joint ranges or DH lengths look like another unit's (degrees as radians,
+            millimetres as metres).
+
+        Raises
+        ------
+        servoarm.io.errors.ServoarmError
+            The file is missing, not a robot file, or a field is outside what is allowed.
+        """
         robot = cls(read_robot_spec(Path(path)), str(path))
         check_angles(np.r_[robot.lower, robot.upper], f"{path}: joint ranges")
         check_lengths(robot.dh[:, :2], f"{path}: DH lengths a, d")
@@ -311,7 +340,18 @@ class Robot:
 
     @classmethod
     def load(cls, name_or_path: str) -> Robot:
-        """A bundled robot by name (see `bundled_robots()`), or a robot file by path."""
+        """A bundled robot by name, or a robot file by path.
+
+        Parameters
+        ----------
+        name_or_path : str
+            The name of a robot shipped with servoarm (a key of `bundled_robot_files()`), or
+            the path of a robot file.
+
+        Returns
+        -------
+        Robot
+        """
         bundled = bundled_robot_files()
         if name_or_path in bundled:
             return cls.from_file(bundled[name_or_path])
@@ -340,43 +380,134 @@ class Robot:
 
     @property
     def analytic(self) -> bool:
-        """True if a closed-form IK with configuration flags applies: OPW or UR, exact or refined."""
+        """Whether a closed-form IK with configuration flags applies.
+
+        Returns
+        -------
+        bool
+            True for the OPW or UR closed form, exact or refined by Newton (`ik_method`
+            says which); False if only the numerical IK applies (`analytic_ik_reason` says why).
+        """
         return self._ik is not None
 
     def controller_from_dh(self, q) -> np.ndarray:
-        """Controller joint angles [rad] from DH angles (..., 6) [rad]."""
+        """Controller joint angles from DH angles: sign * q + offset per joint.
+
+        Parameters
+        ----------
+        q : array_like (..., 6)
+            DH joint angles [rad].
+
+        Returns
+        -------
+        numpy.ndarray (..., 6)
+            The controller's joint angles [rad].
+        """
         return self.controller_sign * np.asarray(q, float) + self.controller_offset
 
     def dh_from_controller(self, q_controller) -> np.ndarray:
-        """DH joint angles [rad] from controller angles (..., 6) [rad]."""
+        """DH joint angles from controller angles: (q_controller - offset) * sign per joint.
+
+        Parameters
+        ----------
+        q_controller : array_like (..., 6)
+            The controller's joint angles [rad].
+
+        Returns
+        -------
+        numpy.ndarray (..., 6)
+            DH joint angles [rad].
+        """
         return self.controller_sign * (np.asarray(q_controller, float) - self.controller_offset)
 
     def _dh_from_controller_joint(self, joint: int, value):
         return self.controller_sign[joint] * (np.asarray(value, float) - self.controller_offset[joint])
 
     def require_dynamics(self) -> Dynamics:
-        """The robot's dynamics, or a clear error if its file has no 'dynamics' block."""
+        """The robot's dynamics, for the callers that need them.
+
+        Returns
+        -------
+        servoarm.model.dynamics.Dynamics
+            The multi-body model, drives and sample times (with the payload, if any).
+
+        Raises
+        ------
+        servoarm.io.errors.ServoarmError
+            The robot file has no ``dynamics`` block.
+        """
         if self.dynamics is None:
             raise ServoarmError(f"robot {self.name} ({self.source}) has no 'dynamics' block: masses, inertias "
                                 "and drives are needed here")
         return self.dynamics
 
     def with_payload(self, payload) -> Robot:
-        """The same robot with another payload (a BodyInertia in the flange frame, DH frame 6),
-        or with none; this one stays as it is (it shares everything but the payload)."""
+        """The same robot with another payload; this one stays as it is.
+
+        Parameters
+        ----------
+        payload : servoarm.model.dynamics.BodyInertia or None
+            Mass [kg], centre of mass (3,) [m] and inertia (3, 3) about it [kg m^2], in the
+            flange frame (DH frame 6); None for no payload.
+
+        Returns
+        -------
+        Robot
+            A shallow copy that shares everything but the dynamics' payload.
+
+        Raises
+        ------
+        servoarm.io.errors.ServoarmError
+            The robot has no dynamics, or the payload's values are not finite, of the wrong
+            shapes, or its mass is negative.
+        """
         other = copy.copy(self)
         other.dynamics = self.require_dynamics().with_payload(payload)
         return other
 
     def within_limits(self, q, tolerance: float = 1e-9) -> np.ndarray:
-        """(...,) bool: every DH angle of q (..., 6) inside its limits."""
+        """Whether joint vectors lie inside the joint limits.
+
+        Parameters
+        ----------
+        q : array_like (..., 6)
+            DH joint angles [rad].
+        tolerance : float
+            Slack [rad] on each limit.
+
+        Returns
+        -------
+        numpy.ndarray (...,) of bool
+            True where every joint lies in [lower - tolerance, upper + tolerance].
+        """
         q = np.asarray(q, float)
         return np.all((q >= self.lower - tolerance) & (q <= self.upper + tolerance), axis=-1)
 
     # -- forward kinematics -------------------------------------------------------------------
 
     def checked_joints(self, q, name="q", single=False) -> np.ndarray:
-        """q as a float array (..., 6), or (6,) if single; a ServoarmError names `name` otherwise."""
+        """Joint angles checked as input.
+
+        Parameters
+        ----------
+        q : array_like (..., 6)
+            Joint angles [rad].
+        name : str
+            The argument's name in messages.
+        single : bool
+            Require exactly one joint vector, shape (6,).
+
+        Returns
+        -------
+        numpy.ndarray (..., 6), or (6,) if `single`
+            `q` as a float array.
+
+        Raises
+        ------
+        servoarm.io.errors.ServoarmError
+            Naming `name`: not numbers, a wrong shape, a NaN or Inf, or an angle beyond
+            +-MAX_JOINT_ANGLE.
+        """
         try:
             arr = np.asarray(q, dtype=float)
         except (TypeError, ValueError):
@@ -392,7 +523,18 @@ class Robot:
         return arr
 
     def fk(self, q) -> Pose:
-        """TCP pose in the world frame for DH joint angles q (6,) [rad]."""
+        """Forward kinematics of one joint vector.
+
+        Parameters
+        ----------
+        q : array_like (6,)
+            DH joint angles [rad].
+
+        Returns
+        -------
+        Pose
+            The TCP pose (base, DH chain and tool) in the world frame.
+        """
         parts = _core.fk_single(self.chain, q, MAX_JOINT_ANGLE)  # None unless q is a plain valid array
         if parts is not None:
             return Pose._unchecked(*parts)
@@ -400,23 +542,77 @@ class Robot:
         return Pose(t[:3, 3], t[:3, :3])
 
     def fk_batch(self, q) -> np.ndarray:
-        """TCP transforms (N, 4, 4) for DH joint angles (N, 6) [rad]."""
+        """Forward kinematics of many joint vectors.
+
+        Parameters
+        ----------
+        q : array_like (N, 6)
+            DH joint angles [rad] (any shape (..., 6) is taken as its N rows).
+
+        Returns
+        -------
+        numpy.ndarray (N, 4, 4)
+            The TCP transforms in the world frame, position [m].
+        """
         return self.chain.tcp_batch(np.ascontiguousarray(self.checked_joints(q).reshape(-1, 6)))
 
     def frames(self, q) -> np.ndarray:
-        """World transforms (8, 4, 4): base (DH frame 0), DH frames 1..6 (6 = flange), TCP."""
+        """The frames of the chain at one joint vector.
+
+        Parameters
+        ----------
+        q : array_like (6,)
+            DH joint angles [rad].
+
+        Returns
+        -------
+        numpy.ndarray (8, 4, 4)
+            World transforms, position [m]: the base (DH frame 0), DH frames 1 to 6 (6 is the
+            flange), and the TCP.
+        """
         return self.chain.frames(self.checked_joints(q, single=True))
 
     def jacobian(self, q) -> np.ndarray:
-        """Geometric TCP Jacobian (6, 6), world frame: [v (m/s); omega (rad/s)] per joint rate [rad/s]."""
+        """The geometric Jacobian of the TCP at one joint vector.
+
+        Parameters
+        ----------
+        q : array_like (6,)
+            DH joint angles [rad].
+
+        Returns
+        -------
+        numpy.ndarray (6, 6)
+            J with [v; omega] = J q_dot in the world frame: rows 0-2 the TCP's linear velocity
+            [m/s], rows 3-5 its angular velocity [rad/s], per joint rate [rad/s] (one column per
+            joint).
+        """
         j = _core.jacobian_single(self.chain, q, MAX_JOINT_ANGLE)  # None unless q is a plain valid array
         return j if j is not None else self.chain.jacobian(self.checked_joints(q, single=True))
 
     # -- inverse kinematics -------------------------------------------------------------------
 
     def checked_poses(self, poses, single=False) -> np.ndarray:
-        """poses (Pose, (4, 4) or (N, 4, 4)) as a contiguous (N, 4, 4) array of proper transforms,
-        or (1, 4, 4) if single; a ServoarmError otherwise."""
+        """TCP poses checked as input.
+
+        Parameters
+        ----------
+        poses : Pose or array_like (4, 4) or (N, 4, 4)
+            Homogeneous transforms, position [m]: rotation part a proper rotation matrix, last
+            row [0, 0, 0, 1].
+        single : bool
+            Require exactly one pose.
+
+        Returns
+        -------
+        numpy.ndarray (N, 4, 4), or (1, 4, 4) if `single`
+            A contiguous float array of the transforms.
+
+        Raises
+        ------
+        servoarm.io.errors.ServoarmError
+            Not numbers, a wrong shape, a NaN or Inf, a wrong last row or no rotation matrix.
+        """
         if isinstance(poses, Pose):
             return poses.matrix[None]
         try:
@@ -436,8 +632,27 @@ class Robot:
         return np.ascontiguousarray(t)
 
     def ik_batch(self, poses, reference=None) -> IKBatch:
-        """All 8 analytic IK branches of poses (N, 4, 4). Each angle is the 2*pi turn nearest to
-        `reference` (6,) or (N, 6) [rad] (default 0) inside the limits."""
+        """All 8 branches of the closed-form IK of many poses.
+
+        Parameters
+        ----------
+        poses : Pose or array_like (4, 4) or (N, 4, 4)
+            TCP poses in the world frame, position [m].
+        reference : array_like (6,) or (N, 6), optional
+            DH joint angles [rad]: each angle is the 2*pi turn nearest to it inside the limits,
+            and at singularities the free angle is taken from it (None: 0).
+
+        Returns
+        -------
+        IKBatch
+            q (N, 8, 6) [rad], status bits (N, 8) and reach codes (N,); branch b has the
+            configuration BRANCH_FLAGS[b] = (ARM, ELBOW, FLIP).
+
+        Raises
+        ------
+        servoarm.io.errors.ServoarmError
+            The robot has no closed-form IK (see `analytic`), or an input is invalid.
+        """
         if not self.analytic:
             raise ServoarmError(f"robot {self.name}: no analytic IK ({self.analytic_ik_reason}); use ik()")
         t = self.checked_poses(poses)
@@ -448,26 +663,100 @@ class Robot:
         return IKBatch(q, status, reach, np.broadcast_to(ref, (len(t), 6)))
 
     def branches_of(self, q, poses=None) -> tuple[np.ndarray, np.ndarray]:
-        """For DH joint vectors q (N, 6) [rad] (and their TCP poses, if known): the IK branch each
-        lies on (an index into BRANCH_FLAGS) and that branch's status bits."""
+        """The IK branch each joint vector lies on.
+
+        Parameters
+        ----------
+        q : array_like (N, 6)
+            DH joint angles [rad].
+        poses : array_like (N, 4, 4), optional
+            Their TCP poses, if known (None: computed by `fk_batch`).
+
+        Returns
+        -------
+        branch : numpy.ndarray (N,) of uint8
+            The branch whose solution is nearest to q: an index into BRANCH_FLAGS.
+        status : numpy.ndarray (N,) of uint8
+            That branch's IK status bits (servoarm._core's WRIST_SINGULAR, ...).
+
+        Raises
+        ------
+        servoarm.io.errors.ServoarmError
+            The robot has no closed-form IK (see `analytic`), or an input is invalid.
+        """
         q = self.checked_joints(q, "q").reshape(-1, 6)
         batch = self.ik_batch(self.fk_batch(q) if poses is None else poses, q)
         branch = np.argmin(np.sum((batch.q - q[:, None]) ** 2, axis=2), axis=1).astype(np.uint8)
         return branch, batch.status[np.arange(len(q)), branch]
 
     def ik_track(self, poses, start, max_step: float):
-        """IK along a path of poses (N, 4, 4) from the DH joints `start` [rad]: each pose takes the
-        usable solution nearest the previous one. Returns q (N, 6) [rad], branch (N,), status (N,)
-        and the number of poses solved (fewer than N where none is usable, or where the nearest
-        one jumps by more than max_step [rad] in a joint)."""
+        """IK along a path of poses with configuration continuity (closed-form IK only).
+
+        Each pose takes the usable solution (reachable, inside the limits) nearest to the
+        previous pose's, the first pose the one nearest to `start`.
+
+        Parameters
+        ----------
+        poses : Pose or array_like (4, 4) or (N, 4, 4)
+            TCP poses in the world frame, position [m].
+        start : array_like (6,)
+            DH joint angles [rad] the path starts from.
+        max_step : float
+            The largest change [rad] of any joint from one pose to the next.
+
+        Returns
+        -------
+        q : numpy.ndarray (N, 6)
+            DH joint angles [rad]; 0 from the first pose not solved on.
+        branch : numpy.ndarray (N,) of uint8
+            The branch of each solution (an index into BRANCH_FLAGS).
+        status : numpy.ndarray (N,) of uint8
+            Its IK status bits (servoarm._core's WRIST_SINGULAR, ...).
+        solved : int
+            How many poses were solved: fewer than N where a pose has no usable solution or
+            where the nearest one jumps by more than `max_step` in a joint.
+
+        Raises
+        ------
+        servoarm.io.errors.ServoarmError
+            The robot has no closed-form IK (see `analytic`), or an input is invalid.
+        """
         if not self.analytic:
             raise ServoarmError(f"robot {self.name}: no analytic IK ({self.analytic_ik_reason})")
         return self._ik.track(self.checked_poses(poses), self.checked_joints(start, "start", single=True), max_step)
 
     def ik(self, pose, reference=None, include_unusable: bool = False) -> IKResult:
-        """IK of one pose (Pose or 4x4): every solution that reaches it inside the joint limits
-        (all 8 branches with include_unusable), in branch order. `reference` [rad] picks the
-        2*pi turns and, at singularities, the free angle; default 0."""
+        """The inverse kinematics of one pose.
+
+        With a closed-form IK (`analytic`) it gives every branch that reaches the pose inside
+        the joint limits, in branch order; else the numerical IK's one solution, from
+        `reference` and then from 20 fixed pseudo-random starts.
+
+        Parameters
+        ----------
+        pose : Pose or array_like (4, 4)
+            The TCP pose in the world frame, position [m].
+        reference : array_like (6,), optional
+            DH joint angles [rad] (None: 0). It picks each angle's 2*pi turn and, at
+            singularities, the free angle; the numerical IK starts from it.
+        include_unusable : bool
+            Also give the branches flagged branch_unreachable or out_of_limits (all 8 of a
+            reachable pose).
+
+        Returns
+        -------
+        IKResult
+            reach: "reachable", "beyond_reach", "inside_reach", "inside_shoulder_offset" (no
+            solution), or "not_converged" (numerical IK). Each IKSolution has the DH and
+            controller joints [rad], ARM, ELBOW, FLIP (-1 or +1; None from the numerical IK)
+            and its flags, most severe first: branch_unreachable (this ARM branch cannot
+            reach the wrist centre), out_of_limits (no 2*pi turn of some joint is inside its
+            limits), shoulder_singular (wrist centre on axis 1, or on the
+            shoulder-offset cylinder), elbow_singular (elbow
+            stretched or folded), wrist_singular (axes 4 and 6 aligned: only theta4 +- theta6
+            is determined); status is the first of them or "ok". `nearest()` gives the usable
+            solution nearest to the reference.
+        """
         single = None
         if self._ik_single is not None:  # checks plain float64 arrays in C++; None for anything else
             single = (self._ik_single(pose.position, pose.rotation, reference) if isinstance(pose, Pose)
@@ -491,8 +780,34 @@ class Robot:
                                      _ALL_BRANCHES if include_unusable else _usable_branches(status_all))
 
     def ik_numeric(self, pose, q0, max_iterations: int = 200, tolerance: float = 1e-12):
-        """Damped least squares IK from q0 [rad], for any DH chain: returns (q [rad], converged,
-        iterations, position error [m], rotation error [rad])."""
+        """Damped least squares IK from one start, for any DH chain; the joints are kept
+        inside their limits.
+
+        Parameters
+        ----------
+        pose : Pose or array_like (4, 4)
+            The TCP pose in the world frame, position [m].
+        q0 : array_like (6,)
+            The start, DH joint angles [rad] (clipped to the limits).
+        max_iterations : int
+            The most iterations (each a damped step, kept only where it lowers the error).
+        tolerance : float
+            Converged when the position error [m] and the rotation error [rad] are both at most
+            this.
+
+        Returns
+        -------
+        q : numpy.ndarray (6,)
+            DH joint angles [rad], the last iterate.
+        converged : bool
+            Whether both errors reached `tolerance`.
+        iterations : int
+            The iterations done.
+        position_error : float
+            The distance of the TCP from the pose at `q` [m].
+        rotation_error : float
+            The angle of the rotation from the TCP's orientation to the pose's at `q` [rad].
+        """
         t = self.checked_poses(pose, single=True)[0]
         return _core.solve_numeric(self.chain, self.lower, self.upper, t, self.checked_joints(q0, "q0", single=True),
                                    max_iterations, tolerance)

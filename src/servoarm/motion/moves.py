@@ -17,7 +17,19 @@ from ..kinematics.poses import Pose
 
 @dataclass(frozen=True)
 class CartesianLimits:
-    """Path speed [m/s], acceleration [m/s^2], jerk [m/s^3] and orientation speed [rad/s]."""
+    """The Cartesian limits of the planner's LIN, CIRC and path moves (each must be positive).
+
+    Parameters
+    ----------
+    speed : float
+        Path speed of the TCP [m/s].
+    acceleration : float
+        Path acceleration [m/s^2].
+    jerk : float
+        Path jerk [m/s^3].
+    orientation_speed : float
+        Speed of the TCP's reorientation [rad/s].
+    """
 
     speed: float = 0.5
     acceleration: float = 2.0
@@ -27,9 +39,21 @@ class CartesianLimits:
 
 @dataclass(frozen=True)
 class Lin:
-    """A straight TCP line to `to`, orientation by SLERP. speed: path speed [m/s] (default the
-    limit). blend [m]: an approximation radius: the TCP does not stop at `to` but leaves the line
-    this far before it on a smooth curve into the next LIN."""
+    """A straight TCP line to `to`, orientation by SLERP.
+
+    Parameters
+    ----------
+    to : Pose
+        The TCP pose at the end, world frame.
+    speed : float, optional
+        Path speed [m/s], at most the planner's CartesianLimits.speed (None: that limit).
+    dwell : float
+        Time [s] the TCP stays at `to` after the move (0 on a blended move).
+    blend : float
+        Approximation radius [m], 0 or at least 1e-6 m and at most half of either line it
+        joins: the TCP does not stop at `to` but leaves the line this far before it on a
+        smooth curve into the next move, which must be a LIN (0: stop at `to`).
+    """
 
     to: Pose
     speed: Optional[float] = None

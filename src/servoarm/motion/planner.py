@@ -29,10 +29,27 @@ from .warping import slow_where_needed
 class Planner:
     """Plans a sequence of moves for one robot, sampled every T_Ax of its drives (4 ms if none).
 
-    on_joint_limit: "slow" slows a Cartesian move down where it breaks a joint speed,
-    acceleration or jerk limit (its profile warped in time), else, or where the IK cannot follow,
-    the whole move (its profile limits scaled down); "refuse" raises an error that names the
-    joint, the limit and the place on the path.
+    Parameters
+    ----------
+    robot : servoarm.model.robot.Robot
+        The robot; it needs a closed-form IK (`Robot.analytic`). Its dynamics' T_Ax is the
+        sample time (4 ms without dynamics).
+    limits : CartesianLimits
+        The path speed, acceleration, jerk and orientation speed of Cartesian moves.
+    profile : {"ruckig", "trapezoid", "quintic"}
+        The rest-to-rest profile of each move: time-optimal jerk-limited (Ruckig),
+        acceleration-limited, or the smooth jerk-limited quintic.
+    on_joint_limit : {"slow", "refuse"}
+        "slow" slows a Cartesian move down where it breaks a joint speed, acceleration or jerk
+        limit (its profile warped in time), else, or where the IK cannot follow, the whole move
+        (its profile limits scaled down); "refuse" raises an error that names the joint, the
+        limit and the place on the path.
+
+    Raises
+    ------
+    servoarm.io.errors.ServoarmError
+        An unknown `profile` or `on_joint_limit`, a limit that is not positive, or a robot
+        without a closed-form IK.
     """
 
     def __init__(self, robot: Robot, limits: CartesianLimits = CartesianLimits(), profile: str = "ruckig",
@@ -54,7 +71,29 @@ class Planner:
         self.max_step = float(4 * np.max(robot.velocity) * self.T)
 
     def plan(self, moves: Sequence, start) -> Plan:
-        """Plan `moves` from the DH joint vector `start` [rad]."""
+        """Plan a sequence of moves.
+
+        Parameters
+        ----------
+        moves : sequence of Lin, Circ, Ptp, PathMove or JointPath
+            The moves (servoarm.motion.moves), in order; a run of LINs with blend radii
+            becomes one move.
+        start : array_like (6,)
+            DH joint angles [rad] the robot starts from, at rest, inside the joint limits.
+
+        Returns
+        -------
+        servoarm.motion.plan.Plan
+            The setpoints every T_Ax: time [s], TCP poses, DH joints q (N, 6) [rad] and their
+            derivatives, IK branch and status per sample, and events (slow-downs,
+            configuration changes, singularities).
+
+        Raises
+        ------
+        servoarm.io.errors.ServoarmError
+            Invalid moves or start, a pose the IK cannot follow, or (with on_joint_limit
+            "refuse") a broken joint limit.
+        """
         q_now = self.robot.checked_joints(start, "start", single=True)
         if not np.all(self.robot.within_limits(q_now)):
             raise ServoarmError(f"start joints {np.degrees(q_now).round(3).tolist()} deg are outside the joint limits")
