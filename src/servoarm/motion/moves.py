@@ -17,7 +17,19 @@ from ..kinematics.poses import Pose
 
 @dataclass(frozen=True)
 class CartesianLimits:
-    """Path speed [m/s], acceleration [m/s^2], jerk [m/s^3] and orientation speed [rad/s]."""
+    """The Cartesian limits of a plan's path moves.
+
+    Parameters
+    ----------
+    speed : float
+        Path speed of the TCP [m/s].
+    acceleration : float
+        Path acceleration [m/s^2]; on curves half of it is left for the centripetal v^2 kappa.
+    jerk : float
+        Path jerk [m/s^3].
+    orientation_speed : float
+        Speed of the TCP's reorientation [rad/s].
+    """
 
     speed: float = 0.5
     acceleration: float = 2.0
@@ -27,9 +39,20 @@ class CartesianLimits:
 
 @dataclass(frozen=True)
 class Lin:
-    """A straight TCP line to `to`, orientation by SLERP. speed: path speed [m/s] (default the
-    limit). blend [m]: an approximation radius: the TCP does not stop at `to` but leaves the line
-    this far before it on a smooth curve into the next LIN."""
+    """A straight TCP line to `to`, the orientation by SLERP.
+
+    Parameters
+    ----------
+    to : Pose
+        The end pose in the world frame.
+    speed : float, optional
+        Path speed of this move [m/s]; default (None) the limit's.
+    dwell : float
+        Time to stay at the end [s].
+    blend : float
+        An approximation radius [m]: the TCP does not stop at `to` but leaves the line this far
+        before it on a smooth curve into the next LIN (0: it stops).
+    """
 
     to: Pose
     speed: Optional[float] = None

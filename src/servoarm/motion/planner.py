@@ -29,10 +29,19 @@ from .warping import slow_where_needed
 class Planner:
     """Plans a sequence of moves for one robot, sampled every T_Ax of its drives (4 ms if none).
 
-    on_joint_limit: "slow" slows a Cartesian move down where it breaks a joint speed,
-    acceleration or jerk limit (its profile warped in time), else, or where the IK cannot follow,
-    the whole move (its profile limits scaled down); "refuse" raises an error that names the
-    joint, the limit and the place on the path.
+    Parameters
+    ----------
+    robot : servoarm.model.robot.Robot
+        A robot with a closed-form IK; its joint limits (speed, acceleration, jerk) are kept.
+    limits : CartesianLimits
+        The path moves' limits.
+    profile : str
+        "ruckig" (time-optimal, jerk-limited), "trapezoid" (acceleration-limited) or "quintic".
+    on_joint_limit : str
+        "slow" slows a Cartesian move down where it breaks a joint speed, acceleration or jerk
+        limit (its profile warped in time), else, or where the IK cannot follow, the whole move
+        (its profile limits scaled down); "refuse" raises an error that names the joint, the
+        limit and the place on the path.
     """
 
     def __init__(self, robot: Robot, limits: CartesianLimits = CartesianLimits(), profile: str = "ruckig",
@@ -54,7 +63,21 @@ class Planner:
         self.max_step = float(4 * np.max(robot.velocity) * self.T)
 
     def plan(self, moves: Sequence, start) -> Plan:
-        """Plan `moves` from the DH joint vector `start` [rad]."""
+        """Plan `moves` from the DH joint vector `start`.
+
+        Parameters
+        ----------
+        moves : sequence of Lin, Circ, Ptp, PathMove or JointPath
+            The moves in their order; runs of LINs with a blend radius become one curve.
+        start : (6,) array
+            DH joint angles at the start [rad], inside the joint limits.
+
+        Returns
+        -------
+        Plan
+            The setpoints every T_Ax, with the events met (slow-downs, singularities,
+            configuration changes).
+        """
         q_now = self.robot.checked_joints(start, "start", single=True)
         if not np.all(self.robot.within_limits(q_now)):
             raise ServoarmError(f"start joints {np.degrees(q_now).round(3).tolist()} deg are outside the joint limits")
