@@ -1,5 +1,6 @@
 """Jobs: a robot, its controllers, a task and the simulation options in one YAML file, run
-through the whole chain (setpoints -> IK -> cascades -> multi-body model -> FK) and written out.
+through the whole chain (setpoints -> IK -> cascades -> multi-body model -> FK); a run's summary
+and files are servoarm.twin.results'.
 
     format: servoarm-job/1
     robot: comau-nj130                     # bundled name or robot file (relative to the job)
