@@ -17,14 +17,14 @@ from ..kinematics.poses import Pose
 
 @dataclass(frozen=True)
 class CartesianLimits:
-    """The Cartesian limits of the planner's LIN, CIRC and path moves (each must be positive).
+    """The Cartesian limits of a plan's path moves.
 
     Parameters
     ----------
     speed : float
         Path speed of the TCP [m/s].
     acceleration : float
-        Path acceleration [m/s^2].
+        Path acceleration [m/s^2]; on curves half of it is left for the centripetal v^2 kappa.
     jerk : float
         Path jerk [m/s^3].
     orientation_speed : float
@@ -39,20 +39,19 @@ class CartesianLimits:
 
 @dataclass(frozen=True)
 class Lin:
-    """A straight TCP line to `to`, orientation by SLERP.
+    """A straight TCP line to `to`, the orientation by SLERP.
 
     Parameters
     ----------
     to : Pose
-        The TCP pose at the end, world frame.
+        The end pose in the world frame.
     speed : float, optional
-        Path speed [m/s], at most the planner's CartesianLimits.speed (None: that limit).
+        Path speed of this move [m/s]; default (None) the limit's.
     dwell : float
-        Time [s] the TCP stays at `to` after the move (0 on a blended move).
+        Time to stay at the end [s].
     blend : float
-        Approximation radius [m], 0 or at least 1e-6 m and at most half of either line it
-        joins: the TCP does not stop at `to` but leaves the line this far before it on a
-        smooth curve into the next move, which must be a LIN (0: stop at `to`).
+        An approximation radius [m]: the TCP does not stop at `to` but leaves the line this far
+        before it on a smooth curve into the next LIN (0: it stops).
     """
 
     to: Pose

@@ -32,24 +32,16 @@ class Planner:
     Parameters
     ----------
     robot : servoarm.model.robot.Robot
-        The robot; it needs a closed-form IK (`Robot.analytic`). Its dynamics' T_Ax is the
-        sample time (4 ms without dynamics).
+        A robot with a closed-form IK; its joint limits (speed, acceleration, jerk) are kept.
     limits : CartesianLimits
-        The path speed, acceleration, jerk and orientation speed of Cartesian moves.
-    profile : {"ruckig", "trapezoid", "quintic"}
-        The rest-to-rest profile of each move: time-optimal jerk-limited (Ruckig),
-        acceleration-limited, or the smooth jerk-limited quintic.
-    on_joint_limit : {"slow", "refuse"}
+        The path moves' limits.
+    profile : str
+        "ruckig" (time-optimal, jerk-limited), "trapezoid" (acceleration-limited) or "quintic".
+    on_joint_limit : str
         "slow" slows a Cartesian move down where it breaks a joint speed, acceleration or jerk
         limit (its profile warped in time), else, or where the IK cannot follow, the whole move
         (its profile limits scaled down); "refuse" raises an error that names the joint, the
         limit and the place on the path.
-
-    Raises
-    ------
-    servoarm.io.errors.ServoarmError
-        An unknown `profile` or `on_joint_limit`, a limit that is not positive, or a robot
-        without a closed-form IK.
     """
 
     def __init__(self, robot: Robot, limits: CartesianLimits = CartesianLimits(), profile: str = "ruckig",
@@ -71,28 +63,20 @@ class Planner:
         self.max_step = float(4 * np.max(robot.velocity) * self.T)
 
     def plan(self, moves: Sequence, start) -> Plan:
-        """Plan a sequence of moves.
+        """Plan `moves` from the DH joint vector `start`.
 
         Parameters
         ----------
         moves : sequence of Lin, Circ, Ptp, PathMove or JointPath
-            The moves (servoarm.motion.moves), in order; a run of LINs with blend radii
-            becomes one move.
-        start : array_like (6,)
-            DH joint angles [rad] the robot starts from, at rest, inside the joint limits.
+            The moves in their order; runs of LINs with a blend radius become one curve.
+        start : (6,) array
+            DH joint angles at the start [rad], inside the joint limits.
 
         Returns
         -------
-        servoarm.motion.plan.Plan
-            The setpoints every T_Ax: time [s], TCP poses, DH joints q (N, 6) [rad] and their
-            derivatives, IK branch and status per sample, and events (slow-downs,
-            configuration changes, singularities).
-
-        Raises
-        ------
-        servoarm.io.errors.ServoarmError
-            Invalid moves or start, a pose the IK cannot follow, or (with on_joint_limit
-            "refuse") a broken joint limit.
+        Plan
+            The setpoints every T_Ax, with the events met (slow-downs, singularities,
+            configuration changes).
         """
         q_now = self.robot.checked_joints(start, "start", single=True)
         if not np.all(self.robot.within_limits(q_now)):
