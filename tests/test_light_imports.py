@@ -8,6 +8,7 @@ import sys
 import pytest
 
 HEAVY = {"matplotlib", "plotly", "dask"}
+KINEMATICS_ONLY = {"fk", "ik"}  # these load no scipy either
 SCRIPT = """
 import json, runpy, sys
 sys.argv = ["servoarm", *json.loads(sys.argv[1])]
@@ -24,6 +25,7 @@ print(json.dumps(sorted({name.split(".")[0] for name in sys.modules})))
     ["ik", "comau-nj130", "1.37158", "0", "1.62", "0", "1.5708", "0"],
     ["holding", "comau-nj130", "0", "0.3", "0.2", "0", "0", "0"],
     ["show", "comau-nj130"],
+    ["paper", "--json"],  # a whole closed-loop run that writes nothing
 ])
 def test_commands_that_draw_nothing_import_no_plotting(command):
     proc = subprocess.run([sys.executable, "-c", SCRIPT, json.dumps(command)], capture_output=True, text=True,
@@ -32,3 +34,5 @@ def test_commands_that_draw_nothing_import_no_plotting(command):
     imported = set(json.loads(proc.stdout.splitlines()[-1]))
     assert "servoarm" in imported
     assert not imported & HEAVY, sorted(imported & HEAVY)
+    if command[0] in KINEMATICS_ONLY:
+        assert "scipy" not in imported

@@ -1,5 +1,5 @@
 """Robot.fk, Robot.jacobian, Robot.ik and Pose take one C++ call for plain float64 arrays
-(servoarm/_core's fk_single, jacobian_single, ik_single, pose_parts_are_proper) and their
+(servoarm._core's fk_single, jacobian_single, SingleIK, pose_parts_are_proper) and their
 general Python path for anything else: both must give identical results and the same errors."""
 
 import numpy as np
@@ -12,6 +12,15 @@ from servoarm.kinematics.poses import ORTHONORMAL_TOLERANCE, Pose
 
 def random_joints(robot, n, seed):
     return np.random.default_rng(seed).uniform(robot.lower, robot.upper, (n, 6))
+
+
+def analytic_robot_and_joints(robots, name, n, seed):
+    """The bundled robot `name` and n random joint vectors inside its limits; the test is skipped
+    for a robot with only the numerical IK (it has one path and no branches)."""
+    robot = robots[name]
+    if not robot.analytic:
+        pytest.skip("numerical IK: one path, no branches")
+    return robot, random_joints(robot, n, seed)
 
 
 def same_solutions(a, b):
@@ -36,10 +45,7 @@ def test_fk_and_jacobian_of_arrays_equal_the_general_path(robots, name):
 
 @pytest.mark.parametrize("name", BUNDLED)
 def test_ik_of_poses_and_arrays_equals_the_general_path(robots, name):
-    robot = robots[name]
-    if not robot.analytic:
-        pytest.skip("numerical IK: one path")
-    q = random_joints(robot, 100, 3)
+    robot, q = analytic_robot_and_joints(robots, name, 100, 3)
     for k, qk in enumerate(q):
         pose = robot.fk(qk)
         reference = None if k % 2 else q[(k + 1) % len(q)]
@@ -87,3 +93,36 @@ def test_pose_checks_agree_at_the_tolerance():
         else:
             with pytest.raises(ServoarmError, match="orthonormality error"):
                 Pose(np.zeros(3), r)
+
+
+def test_an_ik_result_is_read_only_and_makes_its_solutions_once(robots):
+    robot = robots["comau-nj130"]
+    result = robot.ik(robot.fk(np.array([0.3, 0.4, 0.5, 0.6, -0.7, 0.8])))
+    assert result.solutions is result.solutions and len(result.solutions) == 2
+    for s in result.solutions:
+        assert np.array_equal(s.controller_joints, robot.controller_from_dh(s.joints))
+        assert np.abs(robot.fk(s.joints).matrix - robot.fk(np.array([0.3, 0.4, 0.5, 0.6, -0.7, 0.8])).matrix).max() < 1e-12
+    assert np.array_equal(result.reference, np.zeros(6))
+    with pytest.raises(AttributeError, match="read-only"):
+        result.reach = "beyond_reach"
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_select_and_nearest_give_what_the_solution_objects_give(robots, name):
+    # select and nearest work on the solver's arrays until the solutions are read; the same
+    # answers as from the IKSolution objects.
+    robot, q = analytic_robot_and_joints(robots, name, 60, 5)
+    for k, qk in enumerate(q):
+        reference = q[(k + 7) % len(q)]
+        for include_unusable in (False, True):
+            for flags in ((None, None, None), (-1, None, None), (1, -1, None), (-1, 1, 1), (1, 1, -1)):
+                fresh = robot.ik(robot.fk(qk), reference, include_unusable=include_unusable).select(*flags)
+                a = fresh.nearest()  # before its solutions are read
+                read = robot.ik(robot.fk(qk), reference, include_unusable=include_unusable)
+                read.solutions  # noqa: B018 -- made now: select and nearest then go through the objects
+                read = read.select(*flags)
+                b = read.nearest()
+                same_solutions(fresh, read)
+                assert (a is None) == (b is None)
+                if a is not None:
+                    assert np.array_equal(a.joints, b.joints) and (a.arm, a.elbow, a.flip) == (b.arm, b.elbow, b.flip)

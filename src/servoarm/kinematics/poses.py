@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .. import _core
 from ..io.errors import ServoarmError
@@ -28,7 +27,7 @@ from ..io.errors import ServoarmError
 AngleSet = Literal["paper", "kuka", "zyz"]
 ANGLE_SETS: tuple[str, ...] = ("paper", "kuka", "zyz")
 
-# scipy's intrinsic sequence for each set, and whether the set's values are in reverse order.
+# The intrinsic sequence (scipy's name) of each set, and whether the set's values are in reverse order.
 _SCIPY_SEQUENCE = {"paper": ("ZYX", True), "kuka": ("ZYX", False), "zyz": ("ZYZ", False)}
 
 ORTHONORMAL_TOLERANCE = 1e-6
@@ -77,8 +76,50 @@ def rotation_from_angles(angles, angle_set: AngleSet) -> np.ndarray:
     """Rotation matrices (..., 3, 3) from angles (..., 3) [rad] of the named set."""
     seq, reverse = _sequence(angle_set)
     a = _finite(angles, "angles", (3,))
-    values = a[..., ::-1] if reverse else a
-    return Rotation.from_euler(seq, values.reshape(-1, 3)).as_matrix().reshape(a.shape[:-1] + (3, 3))
+    values = (a[..., ::-1] if reverse else a).reshape(-1, 3)
+    return _matrices_from_quaternions(_quaternions_from_euler(seq, values)).reshape(a.shape[:-1] + (3, 3))
+
+
+def _quaternions_from_euler(seq: str, angles: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) as (x, y, z, w) of intrinsic rotations `seq` (e.g. "ZYX") by angles
+    (N, 3) [rad]: the product of the three elementary ones. The same operations in the same
+    order as scipy's Rotation.from_euler, so the same bits (tests/test_poses.py), without
+    importing scipy.spatial (about 0.3 s, most of a short command's time)."""
+    result = None
+    for k, axis in enumerate(seq):
+        q = np.zeros((len(angles), 4))
+        half = angles[:, k] / 2
+        q[:, "XYZ".index(axis)] = np.sin(half)
+        q[:, 3] = np.cos(half)
+        if result is None:
+            result = q
+            continue
+        p, out = result, np.empty_like(q)
+        out[:, 3] = p[:, 3] * q[:, 3] - (p[:, 0] * q[:, 0] + p[:, 1] * q[:, 1] + p[:, 2] * q[:, 2])
+        cross = (p[:, 1] * q[:, 2] - p[:, 2] * q[:, 1], p[:, 2] * q[:, 0] - p[:, 0] * q[:, 2],
+                 p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0])
+        for i in range(3):
+            out[:, i] = p[:, 3] * q[:, i] + q[:, 3] * p[:, i] + cross[i]
+        result = out
+    return result
+
+
+def _matrices_from_quaternions(xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) as (x, y, z, w), as scipy's as_matrix."""
+    x, y, z, w = xyzw.T
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    m = np.empty((len(xyzw), 3, 3))
+    m[:, 0, 0] = x2 - y2 - z2 + w2
+    m[:, 1, 0] = 2 * (xy + zw)
+    m[:, 2, 0] = 2 * (xz - yw)
+    m[:, 0, 1] = 2 * (xy - zw)
+    m[:, 1, 1] = -x2 + y2 - z2 + w2
+    m[:, 2, 1] = 2 * (yz + xw)
+    m[:, 0, 2] = 2 * (xz + yw)
+    m[:, 1, 2] = 2 * (yz - xw)
+    m[:, 2, 2] = -x2 - y2 + z2 + w2
+    return m
 
 
 def _rot_z(angle: np.ndarray) -> np.ndarray:
@@ -119,6 +160,8 @@ def angles_from_rotation(rotation, angle_set: AngleSet) -> np.ndarray:
 
 def quaternion_from_rotation(rotation) -> np.ndarray:
     """Unit quaternions (..., 4) as (w, x, y, z) with w >= 0."""
+    from scipy.spatial.transform import Rotation  # here: scipy.spatial takes about 0.3 s to import
+
     r = check_rotation(rotation)
     xyzw = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat(canonical=True)
     return np.roll(xyzw, 1, axis=-1).reshape(r.shape[:-2] + (4,))
@@ -130,6 +173,8 @@ def rotation_from_quaternion(quaternion) -> np.ndarray:
     norm = np.linalg.norm(q, axis=-1)
     if np.any(norm < 1e-12):
         raise ServoarmError("quaternion: has zero length")
+    from scipy.spatial.transform import Rotation
+
     xyzw = np.roll(q.reshape(-1, 4), -1, axis=-1)
     return Rotation.from_quat(xyzw).as_matrix().reshape(q.shape[:-1] + (3, 3))
 
@@ -161,7 +206,21 @@ def xyzabc_from_matrices(transforms, angle_set: AngleSet) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Pose:
-    """A frame in space: position [m] and rotation matrix, both in the parent (world) frame."""
+    """A frame in space: position [m] and rotation matrix, both in the parent (world) frame.
+
+    Parameters
+    ----------
+    position : array_like (3,)
+        The frame's origin [m].
+    rotation : array_like (3, 3)
+        The rotation matrix whose columns are the frame's axes; it must be orthonormal within
+        ORTHONORMAL_TOLERANCE with determinant +1.
+
+    Raises
+    ------
+    servoarm.io.errors.ServoarmError
+        A value is not finite, a shape is wrong, or `rotation` is no rotation matrix.
+    """
 
     position: np.ndarray
     rotation: np.ndarray
@@ -185,7 +244,21 @@ class Pose:
 
     @classmethod
     def from_xyzabc(cls, values, angle_set: AngleSet) -> Pose:
-        """From [x, y, z (m), three angles (rad) of the named set]."""
+        """The pose of a position and three angles.
+
+        Parameters
+        ----------
+        values : array_like (6,)
+            [x, y, z] [m], then the three angles [rad] of `angle_set`, in that set's order.
+        angle_set : {"paper", "kuka", "zyz"}
+            The angle set (see the module docstring): "paper" (A, B, C) with
+            R = Rz(C) Ry(B) Rx(A), "kuka" (A, B, C) with R = Rz(A) Ry(B) Rx(C), "zyz" (a, b, c)
+            with R = Rz(a) Ry(b) Rz(c).
+
+        Returns
+        -------
+        Pose
+        """
         v = _finite(values, "pose", (6,))
         if v.shape != (6,):
             raise ServoarmError(f"pose: shape {v.shape} is not (6,): [x, y, z, three angles] expected")
@@ -194,6 +267,18 @@ class Pose:
 
     @classmethod
     def from_matrix(cls, transform) -> Pose:
+        """The pose of a homogeneous transform.
+
+        Parameters
+        ----------
+        transform : array_like (4, 4)
+            Rotation in the upper left (3, 3), position [m] in the last column; the last row
+            must be [0, 0, 0, 1].
+
+        Returns
+        -------
+        Pose
+        """
         t = _finite(transform, "transform", (4, 4))
         if not np.allclose(t[3], [0.0, 0.0, 0.0, 1.0]):
             raise ServoarmError(f"transform: last row {t[3].tolist()} must be [0, 0, 0, 1]")
@@ -201,36 +286,108 @@ class Pose:
 
     @classmethod
     def from_quaternion(cls, position, quaternion_wxyz) -> Pose:
+        """The pose of a position and a quaternion.
+
+        Parameters
+        ----------
+        position : array_like (3,)
+            The origin [m].
+        quaternion_wxyz : array_like (4,)
+            The rotation as (w, x, y, z), scalar first; any non-zero length (it is normalised).
+
+        Returns
+        -------
+        Pose
+        """
         return cls(position, rotation_from_quaternion(quaternion_wxyz))
 
     @property
     def matrix(self) -> np.ndarray:
-        """The 4x4 homogeneous transform."""
+        """The homogeneous transform.
+
+        Returns
+        -------
+        numpy.ndarray (4, 4)
+            Rotation in the upper left (3, 3), position [m] in the last column, last row
+            [0, 0, 0, 1] (a new array on every call).
+        """
         t = np.eye(4)
         t[:3, :3] = self.rotation
         t[:3, 3] = self.position
         return t
 
     def angles(self, angle_set: AngleSet) -> np.ndarray:
-        """Three angles [rad] of the named set."""
+        """The rotation as three angles of the named set.
+
+        Parameters
+        ----------
+        angle_set : {"paper", "kuka", "zyz"}
+            "paper" (A, B, C) with R = Rz(C) Ry(B) Rx(A), "kuka" (A, B, C) with
+            R = Rz(A) Ry(B) Rx(C), "zyz" (a, b, c) with R = Rz(a) Ry(b) Rz(c).
+
+        Returns
+        -------
+        numpy.ndarray (3,)
+            The angles [rad] in the set's order, each in [-pi, pi] (the middle one of "paper"
+            and "kuka" in [-pi/2, pi/2], of "zyz" in [0, pi]). At gimbal lock the angle applied
+            first (the rightmost factor) is 0.
+        """
         return angles_from_rotation(self.rotation, angle_set)
 
     def xyzabc(self, angle_set: AngleSet) -> np.ndarray:
-        """[x, y, z (m), three angles (rad) of the named set]."""
+        """The pose as position and three angles (the inverse of `from_xyzabc`).
+
+        Parameters
+        ----------
+        angle_set : {"paper", "kuka", "zyz"}
+            The angle set, as in `angles`.
+
+        Returns
+        -------
+        numpy.ndarray (6,)
+            [x, y, z] [m], then the three angles [rad] of `angle_set`.
+        """
         return np.concatenate([self.position, self.angles(angle_set)])
 
     def quaternion(self) -> np.ndarray:
-        """(w, x, y, z) with w >= 0."""
+        """The rotation as a unit quaternion.
+
+        Returns
+        -------
+        numpy.ndarray (4,)
+            (w, x, y, z), scalar first, with w >= 0.
+        """
         return quaternion_from_rotation(self.rotation)
 
     def __matmul__(self, other: Pose) -> Pose:
         return Pose(self.rotation @ other.position + self.position, self.rotation @ other.rotation)
 
     def inverse(self) -> Pose:
+        """The inverse transform: the parent frame seen from this one.
+
+        Returns
+        -------
+        Pose
+            Position -R^T p [m] and rotation R^T, so that ``pose @ pose.inverse()`` is the
+            identity.
+        """
         return Pose(-self.rotation.T @ self.position, self.rotation.T)
 
     def distance(self, other: Pose) -> tuple[float, float]:
-        """(position distance [m], rotation angle [rad]) between two poses."""
+        """How far another pose is from this one.
+
+        Parameters
+        ----------
+        other : Pose
+            The other pose, in the same parent frame.
+
+        Returns
+        -------
+        position_distance : float
+            The distance between the origins [m].
+        rotation_angle : float
+            The angle of the rotation from this orientation to the other's, in [0, pi] [rad].
+        """
         return (float(np.linalg.norm(other.position - self.position)),
                 float(rotation_angle(self.rotation, other.rotation)))
 

@@ -1,5 +1,6 @@
 """Jobs: a robot, its controllers, a task and the simulation options in one YAML file, run
-through the whole chain (setpoints -> IK -> cascades -> multi-body model -> FK) and written out.
+through the whole chain (setpoints -> IK -> cascades -> multi-body model -> FK); a run's summary
+and files are servoarm.twin.results'.
 
     format: servoarm-job/1
     robot: comau-nj130                     # bundled name or robot file (relative to the job)
@@ -34,7 +35,7 @@ from .results import ControllerSummary, LoadDeviation, ProcessWrenchEffect, RunS
 from ..drives.tuning import AxisTuning, tune_robot
 
 if TYPE_CHECKING:
-    from ..motion.setpoints import Plan
+    from ..motion.plan import Plan
 
 FORMAT = "servoarm-job/1"
 _DEFAULT = SimulationOptions()
@@ -171,7 +172,7 @@ class Job:
 
     def plan(self):
         """The task's setpoints every T_Ax (a servoarm.setpoints.Plan)."""
-        from ..motion.setpoints import Planner
+        from ..motion.planner import Planner
         spec = self.task.spec
         return Planner(self.robot, self.task.limits, spec.profile, spec.on_joint_limit).plan(self.task.moves,
                                                                                              self.task.start)
@@ -258,7 +259,7 @@ def run_job(job: Job, progress=None) -> RunResult:
 
 
 def run_plan(job: Job, plan, progress=None, wrench=None) -> RunResult:
-    """Simulate and analyse `plan` (a servoarm.motion.setpoints.Plan of job's robot) with the
+    """Simulate and analyse `plan` (a servoarm.motion.plan.Plan of job's robot) with the
     job's robot, controllers and options, as run_job does with the job's own plan; wrench: a
     process wrench (N, 6) on the plan's grid (servoarm.drives.simulate.simulate) instead of the
     task's own."""
