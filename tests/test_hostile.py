@@ -216,8 +216,12 @@ def test_ctrl_c_during_a_run_prints_one_line_and_exits_130(tmp_path):
     from conftest import SCRIPT
     job = job_folder(tmp_path)
     job.write_text(job.read_text().replace("settle_time: 0.01", "settle_time: 600"))
+    # A Ctrl-C reaches the run as from a terminal: SIGINT at its default in the child, whatever an
+    # earlier test in this process did with it (an ignored SIGINT is inherited, and Python then
+    # installs no KeyboardInterrupt handler).
     proc = subprocess.Popen([SCRIPT, "run", str(job), "--out", str(tmp_path / "out")], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
     while not (tmp_path / "out").exists() and time.monotonic() < deadline:  # the run has begun
         time.sleep(0.2)
