@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 BUILD_REQUIRES = $(shell python3 -c "import tomllib; print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml','rb'))['build-system']['requires']))")
 
-.PHONY: tools lint install browser paper test docs sanitize bench clean
+.PHONY: tools lint format install browser paper test docs sanitize bench clean
 
 $(PY):
 	python3 -m venv $(VENV)
@@ -15,16 +15,18 @@ LINTERS = 'ruff>=0.15,<0.18' 'clang-format>=19,<24'
 tools: $(PY)
 	$(PY) -m pip install --quiet $(BUILD_REQUIRES) ninja cmake $(LINTERS)
 
-# ruff's checks (pyproject.toml, [tool.ruff]) over the whole tree; the formatting (ruff format,
-# clang-format by .clang-format) of the files listed here, which are formatted. The rest of the
-# tree is formatted in one go later (then these lists give way to the whole tree); until then
-# nobody formats files that others are editing, so there is no `make format`.
-FORMATTED_PY := src/servoarm/__init__.py tests/test_layout.py
-FORMATTED_CPP := cpp/src/atan2_pair.hpp examples/cpp/01_closed_loop.cpp
+# ruff's checks and formatting (pyproject.toml, [tool.ruff]) and clang-format's (.clang-format)
+# over the whole tree; `make format` applies both formatters.
+CPP_SOURCES := $(wildcard cpp/include/servoarm/*.hpp cpp/src/*.cpp cpp/src/*.hpp cpp/bindings/*.cpp \
+                          cpp/bindings/*.hpp cpp/tests/*.cpp examples/cpp/*.cpp bench/*.cpp)
 lint: tools
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/ruff format --check $(FORMATTED_PY)
-	$(VENV)/bin/clang-format --dry-run --Werror $(FORMATTED_CPP)
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/clang-format --dry-run --Werror $(CPP_SOURCES)
+
+format: tools
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/clang-format -i $(CPP_SOURCES)
 
 # Without build isolation, so that the C++ build (cached in build/) is incremental and the
 # build requirements are not downloaded again on every install.

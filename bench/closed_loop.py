@@ -40,8 +40,9 @@ class Job:
         """servoarm.drives.simulate of the job, with `changes` to its SimulationOptions."""
         from servoarm.drives.simulate import simulate
 
-        return simulate(self.robot, self.tuning, self.q, replace(self.options, **changes), v_targets=self.v,
-                        a_targets=self.a)
+        return simulate(
+            self.robot, self.tuning, self.q, replace(self.options, **changes), v_targets=self.v, a_targets=self.a
+        )
 
     def simulated_s(self) -> float:
         return (len(self.q) - 1) * self.robot.dynamics.sample_times.position + self.options.settle_time
@@ -52,8 +53,9 @@ class Job:
     def cut(self, seconds: float, settle_time: float) -> Job:
         """The first `seconds` of the targets, then `settle_time` [s]."""
         n = int(round(seconds / self.robot.dynamics.sample_times.position)) + 1
-        return replace(self, q=self.q[:n], v=self.v[:n], a=self.a[:n],
-                       options=replace(self.options, settle_time=settle_time))
+        return replace(
+            self, q=self.q[:n], v=self.v[:n], a=self.a[:n], options=replace(self.options, settle_time=settle_time)
+        )
 
 
 def paper_job(robot) -> Job:
@@ -116,14 +118,23 @@ def servoarm_vs_peers(job: Job, names: list[str], repeats: int, rounds: int) -> 
     cascade = job.for_peers()
     found = {name: peers.build_peer(peers.PLANTS[name], job.robot) for name in names}
     plants = {name: plant for name, plant in found.items() if not isinstance(plant, dict)}
-    out = {"simulated_s": job.simulated_s(), "steps": cascade.ticks(), "targets": len(job.q),
-           "servoarm": {"wall": [], "tcp_to_reference_m": tcp_gap(job.robot, mine, reference), "substeps": 1},
-           "peers": {name: plant for name, plant in found.items() if isinstance(plant, dict)}}
+    out = {
+        "simulated_s": job.simulated_s(),
+        "steps": cascade.ticks(),
+        "targets": len(job.q),
+        "servoarm": {"wall": [], "tcp_to_reference_m": tcp_gap(job.robot, mine, reference), "substeps": 1},
+        "peers": {name: plant for name, plant in found.items() if isinstance(plant, dict)},
+    }
     for name, plant in plants.items():
         substeps, q = accurate_substeps(plant, cascade, job.robot, reference)
-        out["peers"][name] = {"name": plant.name, "version": plant_version(name), "substeps": substeps, "wall": [],
-                              "tcp_to_servoarm_m": tcp_gap(job.robot, q, mine),
-                              "tcp_to_reference_m": tcp_gap(job.robot, q, reference)}
+        out["peers"][name] = {
+            "name": plant.name,
+            "version": plant_version(name),
+            "substeps": substeps,
+            "wall": [],
+            "tcp_to_servoarm_m": tcp_gap(job.robot, q, mine),
+            "tcp_to_reference_m": tcp_gap(job.robot, q, reference),
+        }
     dyn = job.robot.dynamics.workspace()
     q_mid, v_mid = job.q[len(job.q) // 2], job.v[len(job.v) // 2]
     out.update(aba_us=[], fd_motor_us=[], python_aba_us=[])
@@ -162,6 +173,7 @@ def python_aba_us(robot, q: np.ndarray, v: np.ndarray, calls: int) -> float:
 
 def plant_version(name: str) -> str:
     from importlib.metadata import version
+
     return version({"pinocchio": "pin", "mujoco": "mujoco", "rtb": "roboticstoolbox-python"}[name])
 
 
@@ -172,8 +184,15 @@ def scaling(job: Job, lengths: list[float], log_rates: list[int], log_length: fl
     long_jobs = [back_and_forth(job, seconds) for seconds in lengths]
     log_job = back_and_forth(job, log_length)
     length_rows = [{"simulated_s": seconds, "wall": []} for seconds in lengths]
-    log_rows = [{"log_every": every, "period_s": every * job.robot.dynamics.sample_times.speed,
-                 "rows": len(log_job.run(log_every=every).t), "wall": []} for every in log_rates]
+    log_rows = [
+        {
+            "log_every": every,
+            "period_s": every * job.robot.dynamics.sample_times.speed,
+            "rows": len(log_job.run(log_every=every).t),
+            "wall": [],
+        }
+        for every in log_rates
+    ]
     for _ in range(repeats):
         for row, long_job in zip(length_rows, long_jobs):
             row["wall"] += timed(long_job.run, 1)[0]
@@ -187,8 +206,12 @@ def peak_memory(seconds: float, log_every: int) -> dict:
     `seconds` [s] with log_every, the peak during it, and the size of its log."""
     import subprocess
 
-    out = subprocess.run([sys.executable, __file__, "--memory", repr(seconds), str(log_every)], check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run(
+        [sys.executable, __file__, "--memory", repr(seconds), str(log_every)],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
     return json.loads(out)
 
 
@@ -215,8 +238,19 @@ def _memory_probe(seconds: float, log_every: int) -> None:
     result = job.run(log_every=log_every)
     after = resident_bytes("VmHWM")
     log_bytes = sum(v.nbytes for v in vars(result).values() if isinstance(v, np.ndarray))
-    print(json.dumps({"simulated_s": seconds, "log_every": log_every, "rows": len(result.t), "resident_before": before,
-                      "peak_during": after, "log_bytes": log_bytes, "targets_bytes": 3 * job.q.nbytes}))
+    print(
+        json.dumps(
+            {
+                "simulated_s": seconds,
+                "log_every": log_every,
+                "rows": len(result.t),
+                "resident_before": before,
+                "peak_during": after,
+                "log_bytes": log_bytes,
+                "targets_bytes": 3 * job.q.nbytes,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

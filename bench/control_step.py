@@ -56,9 +56,13 @@ def measure(robot, rounds: int, seconds: float | None = None) -> dict:
         substeps[name], _ = closed_loop.accurate_substeps(plant, cascade, robot, reference)
     dyn = robot.dynamics.workspace()
     q, v, tau = job.q[len(job.q) // 2], job.v[len(job.v) // 2], np.ones(6)
-    out = {"steps": steps, "simulated_s": job.simulated_s(), "substeps": substeps,
-           "names": {name: f"{plant.name} {closed_loop.plant_version(name)}" for name, plant in plants.items()},
-           **{key: [] for key in ("step", "step_sparse", "fd", "fd_motor", "python_aba", "pinocchio", "mujoco")}}
+    out = {
+        "steps": steps,
+        "simulated_s": job.simulated_s(),
+        "substeps": substeps,
+        "names": {name: f"{plant.name} {closed_loop.plant_version(name)}" for name, plant in plants.items()},
+        **{key: [] for key in ("step", "step_sparse", "fd", "fd_motor", "python_aba", "pinocchio", "mujoco")},
+    }
     job.run()  # warm-up
     for _ in range(rounds):
         wall = closed_loop.timed(job.run, 1)[0][0]
@@ -77,11 +81,14 @@ def section(m: dict, load: tuple[float, float]) -> list[str]:
     step = float(np.median(m["step"]))
     peer_substeps = ", ".join(f"{m['names'][key]}: {n}" for key, n in m["substeps"].items())
     lines = [
-        MARK_BEGIN, "## One control step (issue 14, item 1)", "",
+        MARK_BEGIN,
+        "## One control step (issue 14, item 1)",
+        "",
         f"- machine: {machine()}; date: {datetime.datetime.now():%Y-%m-%d %H:%M}; load average (1 min) at the "
         f"start and the end: {load[0]:.2f}, {load[1]:.2f} (absolute times vary with the load of "
         "the machine; the ratios are taken within each round)",
-        "- command: `.venv/bin/python bench/control_step.py --write` (bench/control_step.py; also part of `make bench`)", "",
+        "- command: `.venv/bin/python bench/control_step.py --write` (bench/control_step.py; also part of `make bench`)",
+        "",
         f"The paper's P1 -> P2 job as `servoarm paper` runs it (comau-nj130, {m['simulated_s']:g} s simulated, "
         f"{m['steps']:,} control steps of T_Ai = 125 us, semi-implicit Euler, one forward dynamics per step), "
         f"{len(m['step'])} interleaved rounds; median [min, max]. servoarm's forward dynamics is its own ABA of the "
@@ -95,19 +102,27 @@ def section(m: dict, load: tuple[float, float]) -> list[str]:
         f"| one control step, log every T_Ax (log_every = {SPARSE_LOG}) | {span(m['step_sparse'], digits=2)} | "
         f"{step / np.median(m['step_sparse']):.2f} |",
     ]
-    for key, name in (("fd", "link-side forward dynamics (C++, `_core.time_forward_dynamics`)"),
-                      ("fd_motor", "motor-side forward dynamics: with the rotors and the gear friction (C++)"),
-                      ("python_aba", "one `pinocchio.aba` from Python (the least a Python loop pays per step)")):
+    for key, name in (
+        ("fd", "link-side forward dynamics (C++, `_core.time_forward_dynamics`)"),
+        ("fd_motor", "motor-side forward dynamics: with the rotors and the gear friction (C++)"),
+        ("python_aba", "one `pinocchio.aba` from Python (the least a Python loop pays per step)"),
+    ):
         lines.append(f"| {name} | {span(m[key], digits=2)} | {step / np.median(m[key]):.2f} |")
     lines += ["", "| closed loop, the same job | wall per run / servoarm's, same round |", "|---|---|"]
     for key in ("pinocchio", "mujoco"):
         lines.append(f"| {m['names'][key]} (Python loop) | {span(m[key], digits=1)} |")
-    lines += ["", "Aims:", "",
-              f"- one control step with the default log: {verdict(step, AIM_STEP_US, at_least=False)} us; "
-              f"fastest round {min(m['step']):.2f} us",
-              *(f"- closed loop faster than {m['names'][key]}: {verdict(float(np.median(m[key])), AIM_PEERS)}"
-                for key in ("pinocchio", "mujoco")),
-              MARK_END]
+    lines += [
+        "",
+        "Aims:",
+        "",
+        f"- one control step with the default log: {verdict(step, AIM_STEP_US, at_least=False)} us; "
+        f"fastest round {min(m['step']):.2f} us",
+        *(
+            f"- closed loop faster than {m['names'][key]}: {verdict(float(np.median(m[key])), AIM_PEERS)}"
+            for key in ("pinocchio", "mujoco")
+        ),
+        MARK_END,
+    ]
     return lines
 
 

@@ -40,8 +40,9 @@ AIM_REAL_TIME, AIM_STEP_RATIO = 40.0, 2.0
 # ESTIMATE for the NJ130: joint stiffness [Nm/rad] of the order of 100-kg-class robots (the KR300's
 # published 4-8e6 on axes 1-3, softer wrists) and damping [Nm s/rad] of about half the critical
 # damping of each joint's motor-link pair.
-NJ130_SPRINGS = [{"stiffness": c, "damping": d} for c, d in
-                 zip([5e6, 5e6, 3e6, 2e4, 2e4, 2e4], [2e4, 1.6e4, 8e3, 80.0, 70.0, 28.0])]
+NJ130_SPRINGS = [
+    {"stiffness": c, "damping": d} for c, d in zip([5e6, 5e6, 3e6, 2e4, 2e4, 2e4], [2e4, 1.6e4, 8e3, 80.0, 70.0, 28.0])
+]
 KR300_HOME = np.radians([0.0, -90.0, 90.0, 0.0, 0.0, 0.0])  # its start pose in DH angles (data/kuka-kr300)
 
 
@@ -66,8 +67,11 @@ def kr300_swing(robot, seconds: float):
     t = np.arange(0.0, seconds + 1e-12, robot.dynamics.sample_times.position)[:, None]
     w = 2 * np.pi / seconds
     amplitude = 0.15 * np.ones(6)
-    return (KR300_HOME + amplitude * (1 - np.cos(w * t)), amplitude * w * np.sin(w * t),
-            amplitude * w ** 2 * np.cos(w * t))
+    return (
+        KR300_HOME + amplitude * (1 - np.cos(w * t)),
+        amplitude * w * np.sin(w * t),
+        amplitude * w**2 * np.cos(w * t),
+    )
 
 
 def workloads(short: bool) -> dict:
@@ -88,11 +92,24 @@ def workloads(short: bool) -> dict:
     kr300_rigid = with_drives(kr300, [None] * 6)
     q, v, a = kr300_swing(kr300, 1.0 if short else 4.0)
     return {
-        "comau-nj130, paper job": (with_drives(nj130, NJ130_SPRINGS), nj130, job.controllers, plan.q[:n], plan.qd[:n],
-                                   plan.qdd[:n], nj130_options),
-        "kuka-kr300-r2500-ultra, swing": (kr300, kr300_rigid, tune_robot(kr300_rigid, "consistent"), q, v, a,
-                                          SimulationOptions(velocity_feedforward=1.0, torque_feedforward=1.0,
-                                                            settle_time=0.5)),
+        "comau-nj130, paper job": (
+            with_drives(nj130, NJ130_SPRINGS),
+            nj130,
+            job.controllers,
+            plan.q[:n],
+            plan.qd[:n],
+            plan.qdd[:n],
+            nj130_options,
+        ),
+        "kuka-kr300-r2500-ultra, swing": (
+            kr300,
+            kr300_rigid,
+            tune_robot(kr300_rigid, "consistent"),
+            q,
+            v,
+            a,
+            SimulationOptions(velocity_feedforward=1.0, torque_feedforward=1.0, settle_time=0.5),
+        ),
     }
 
 
@@ -119,6 +136,7 @@ def measure(repeats: int, short: bool) -> dict:
 
     out = {}
     for name, (elastic, rigid, controllers, q, v, a, options) in workloads(short).items():
+
         def run(robot, opts):
             return simulate(robot, controllers, q, opts, v_targets=v, a_targets=a)
 
@@ -128,9 +146,13 @@ def measure(repeats: int, short: bool) -> dict:
         runs = {"elastic": lambda: run(elastic, options), "rigid": lambda: run(rigid, rigid_options)}
         m = {}
         for side, result in (("elastic", elastic_result), ("rigid", rigid_result)):
-            m[side] = {"wall": [], "substeps": result.substeps, "steps": len(result.t) - 1,
-                       "simulated_s": float(result.t[-1]),
-                       "max_following_error": float(np.abs(result.following_error).max())}
+            m[side] = {
+                "wall": [],
+                "substeps": result.substeps,
+                "steps": len(result.t) - 1,
+                "simulated_s": float(result.t[-1]),
+                "max_following_error": float(np.abs(result.following_error).max()),
+            }
         m["elastic"]["max_deflection"] = np.abs(elastic_result.motor_angle - elastic_result.q).max(axis=0).tolist()
         for _ in range(repeats):
             for side, fn in runs.items():
@@ -170,22 +192,30 @@ def section(measured: dict, load: tuple) -> list[str]:
         ratios = [e / r for e, r in zip(step_us["elastic"], step_us["rigid"])]
         for side in ("elastic", "rigid"):
             x = m[side]
-            lines.append(f"| {name} ({x['simulated_s']:.2f} s) | {side} | {x['substeps']} | {span(x['wall'], digits=4)} | "
-                         f"{span(real_time[side], digits=1)} | {span(step_us[side], digits=2)} | "
-                         f"{span(ratios, digits=2) if side == 'elastic' else ''} |")
+            lines.append(
+                f"| {name} ({x['simulated_s']:.2f} s) | {side} | {x['substeps']} | {span(x['wall'], digits=4)} | "
+                f"{span(real_time[side], digits=1)} | {span(step_us[side], digits=2)} | "
+                f"{span(ratios, digits=2) if side == 'elastic' else ''} |"
+            )
         e = m["elastic"]
-        notes.append(f"- {name}: largest deflection theta - q per axis [urad] "
-                     f"{', '.join(f'{1e6 * x:.1f}' for x in e['max_deflection'])}; largest following error "
-                     f"elastic {e['max_following_error'] * 1e3:.3f} mrad, rigid "
-                     f"{m['rigid']['max_following_error'] * 1e3:.3f} mrad")
+        notes.append(
+            f"- {name}: largest deflection theta - q per axis [urad] "
+            f"{', '.join(f'{1e6 * x:.1f}' for x in e['max_deflection'])}; largest following error "
+            f"elastic {e['max_following_error'] * 1e3:.3f} mrad, rigid "
+            f"{m['rigid']['max_following_error'] * 1e3:.3f} mrad"
+        )
         if name.startswith("comau-nj130"):
-            verdicts += [f"- elastic closed loop faster than real time (comau-nj130): "
-                         f"{verdict(statistics.median(real_time['elastic']), AIM_REAL_TIME, True)}",
-                         f"- elastic control step over the rigid one (comau-nj130): "
-                         f"{verdict(statistics.median(ratios), AIM_STEP_RATIO, False)}"]
+            verdicts += [
+                f"- elastic closed loop faster than real time (comau-nj130): "
+                f"{verdict(statistics.median(real_time['elastic']), AIM_REAL_TIME, True)}",
+                f"- elastic control step over the rigid one (comau-nj130): "
+                f"{verdict(statistics.median(ratios), AIM_STEP_RATIO, False)}",
+            ]
         else:
-            verdicts.append(f"- {name.split(',')[0]} (no aim): elastic "
-                            f"{statistics.median(real_time['elastic']):.1f} times faster than real time")
+            verdicts.append(
+                f"- {name.split(',')[0]} (no aim): elastic "
+                f"{statistics.median(real_time['elastic']):.1f} times faster than real time"
+            )
     return [*lines, "", *notes, "", "Aims:", "", *verdicts]
 
 

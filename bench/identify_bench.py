@@ -38,11 +38,18 @@ def main(argv=None) -> int:
             identify(robot, data, columns, method=method)
             times.append(time.perf_counter() - t0)
         rows.append((method, statistics.median(times), min(times), max(times)))
-    lines = ["# Identification speed (issue 16)", "", f"Machine: {machine()}.", "",
-             "The KR300's recordings A and B together (2 x 2501 samples at 4 ms, 91 parameters, 65 base "
-             "parameters): column map, filtering, differentiation, regressor, base parameters, estimate. "
-             f"Median of {args.repeats} runs [min, max].", "",
-             "| method | time [s] (aim: at most 5) |", "|---|---|"]
+    lines = [
+        "# Identification speed (issue 16)",
+        "",
+        f"Machine: {machine()}.",
+        "",
+        "The KR300's recordings A and B together (2 x 2501 samples at 4 ms, 91 parameters, 65 base "
+        "parameters): column map, filtering, differentiation, regressor, base parameters, estimate. "
+        f"Median of {args.repeats} runs [min, max].",
+        "",
+        "| method | time [s] (aim: at most 5) |",
+        "|---|---|",
+    ]
     lines += [f"| {m} | {med:.2f} [{lo:.2f}, {hi:.2f}] |" for m, med, lo, hi in rows]
     text = "\n".join(lines) + "\n"
     print(text)

@@ -46,8 +46,12 @@ def failures(robot, answers: list, targets: np.ndarray) -> dict:
     the joint limits."""
     none = np.array([a is None for a in answers])
     off, outside = misses(robot, np.array([np.zeros(6) if a is None else a for a in answers]), targets)
-    return {"no_answer": int(none.sum()), "off_pose": int(np.sum(~none & off)),
-            "outside_limits": int(np.sum(~none & outside)), "n": len(targets)}
+    return {
+        "no_answer": int(none.sum()),
+        "off_pose": int(np.sum(~none & off)),
+        "outside_limits": int(np.sum(~none & outside)),
+        "n": len(targets),
+    }
 
 
 def solve_part(solver, targets: np.ndarray, seeds: np.ndarray, part: np.ndarray, record: dict) -> None:
@@ -82,8 +86,11 @@ def ik_comparison(robot, n: int, parts: int, solvers: list[str]) -> dict:
     targets, seeds = poses_and_seeds(robot, n)
     made = {name: peers.build_peer(ik_peers.SOLVERS[name], robot) for name in solvers}
     ready = {name: s for name, s in made.items() if not isinstance(s, dict)}
-    records = {(name, kind): {"answers": [], "per_pose": [], "rate": []}
-               for name in [*ready, "servoarm_batch"] for kind in seeds}
+    records = {
+        (name, kind): {"answers": [], "per_pose": [], "rate": []}
+        for name in [*ready, "servoarm_batch"]
+        for kind in seeds
+    }
     for part in np.array_split(np.arange(n), parts):
         for name, solver in ready.items():
             for kind, seed in seeds.items():
@@ -92,8 +99,13 @@ def ik_comparison(robot, n: int, parts: int, solvers: list[str]) -> dict:
             solve_batch(robot, targets, seed, records[("servoarm_batch", kind)])
     rows = [s for s in made.values() if isinstance(s, dict)]
     for (name, kind), r in records.items():
-        row = {"name": ready[name].name if name in ready else "servoarm (Robot.ik_batch, nearest)", "key": name,
-               "seed": kind, "rate": r["rate"], **failures(robot, r["answers"], targets)}
+        row = {
+            "name": ready[name].name if name in ready else "servoarm (Robot.ik_batch, nearest)",
+            "key": name,
+            "seed": kind,
+            "rate": r["rate"],
+            **failures(robot, r["answers"], targets),
+        }
         if r["per_pose"]:
             row["median_s"] = float(np.median(r["per_pose"]))
         rows.append(row)

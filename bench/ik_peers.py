@@ -78,12 +78,14 @@ class IkpyIK(Solver):
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / f"{robot.name}.urdf"
             export_urdf(robot, path)
-            self.chain = ikpy.chain.Chain.from_urdf_file(str(path), base_elements=["base_link"],
-                                                         active_links_mask=[False] + [True] * 6 + [False, False])
+            self.chain = ikpy.chain.Chain.from_urdf_file(
+                str(path), base_elements=["base_link"], active_links_mask=[False] + [True] * 6 + [False, False]
+            )
 
     def call(self, target, seed):
-        q = self.chain.inverse_kinematics_frame(target, initial_position=np.r_[0.0, seed, 0.0, 0.0],
-                                                orientation_mode="all")
+        q = self.chain.inverse_kinematics_frame(
+            target, initial_position=np.r_[0.0, seed, 0.0, 0.0], orientation_mode="all"
+        )
         return np.array(q[1:7], float)
 
 
@@ -134,8 +136,17 @@ class OpwIK(Solver):
         from py_opw_kinematics import _internal as opw
 
         # comau-nj130 as the OPW set of comau-nj130-data.md 2.2 (c3 = d4 of Table 3), as bench/run.py.
-        model = opw.KinematicModel(a1=0.4, a2=-0.21, b=0.0, c1=0.55, c2=0.86, c3=0.7615773, c4=0.21,
-                                   offsets=(0, 0, 0, 0, 0, 0), flip_axes=(True, False, True, True, False, True))
+        model = opw.KinematicModel(
+            a1=0.4,
+            a2=-0.21,
+            b=0.0,
+            c1=0.55,
+            c2=0.86,
+            c3=0.7615773,
+            c4=0.21,
+            offsets=(0, 0, 0, 0, 0, 0),
+            flip_axes=(True, False, True, True, False, True),
+        )
         self.peer, self.robot = opw.Robot(model, degrees=False), robot
 
     def call(self, target, seed):

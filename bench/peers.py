@@ -68,11 +68,21 @@ class CascadeJob:
         assert options.current_model == "equivalent" and options.integrator == "euler"
         times = robot.dynamics.sample_times
         speed_lead, torque_lead = feedforward_leads(times, tuning, options.fine_interpolation)
-        return cls(np.asarray(q, float), np.asarray(v, float), np.asarray(a, float), times.current, times.speed,
-                   times.position, axis_cascades(robot, tuning, options.current_model),
-                   speed_lead if options.speed_feedforward_lead is None else options.speed_feedforward_lead,
-                   torque_lead if options.torque_feedforward_lead is None else options.torque_feedforward_lead,
-                   options.velocity_feedforward, options.torque_feedforward, options.fine_interpolation, options.settle_time)
+        return cls(
+            np.asarray(q, float),
+            np.asarray(v, float),
+            np.asarray(a, float),
+            times.current,
+            times.speed,
+            times.position,
+            axis_cascades(robot, tuning, options.current_model),
+            speed_lead if options.speed_feedforward_lead is None else options.speed_feedforward_lead,
+            torque_lead if options.torque_feedforward_lead is None else options.torque_feedforward_lead,
+            options.velocity_feedforward,
+            options.torque_feedforward,
+            options.fine_interpolation,
+            options.settle_time,
+        )
 
     def ticks(self) -> int:
         """Control steps (T_Ai) of the whole job."""
@@ -90,16 +100,17 @@ class GearedPlant(ABC):
     def __init__(self, robot):
         drives = robot.dynamics.spec.drives
         self.gear = np.array([d.gear_ratio for d in drives], float)
-        self.armature = self.gear ** 2 * np.array([d.rotor_inertia for d in drives], float)
+        self.armature = self.gear**2 * np.array([d.rotor_inertia for d in drives], float)
         f = [d.friction for d in drives]
-        self.viscous, self.coulomb, self.stribeck = (np.array([getattr(x, n) for x in f], float)
-                                                     for n in ("viscous", "coulomb", "stribeck"))
+        self.viscous, self.coulomb, self.stribeck = (
+            np.array([getattr(x, n) for x in f], float) for n in ("viscous", "coulomb", "stribeck")
+        )
         self.stribeck_speed = np.array([x.stribeck_speed for x in f], float)
         self.smoothing_speed = np.array([x.smoothing_speed for x in f], float)
 
     def friction(self, w: np.ndarray) -> np.ndarray:
         """Gear friction [Nm, motor side] at motor speeds w [rad/s]."""
-        breakaway = self.coulomb + self.stribeck * np.exp(-(w / self.stribeck_speed) ** 2)
+        breakaway = self.coulomb + self.stribeck * np.exp(-((w / self.stribeck_speed) ** 2))
         return self.viscous * w + breakaway * np.tanh(w / self.smoothing_speed)
 
     def joint_torque(self, tau_motor: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -216,9 +227,22 @@ class RTBPlant(GearedPlant):
 
         super().__init__(robot)
         dyn = robot.dynamics
-        links = [rtb.RevoluteDH(a=a, d=d, alpha=alpha, offset=offset, m=body.mass, r=body.com, I=body.inertia,
-                                Jm=drive.rotor_inertia, G=drive.gear_ratio, B=0.0, Tc=[0.0, 0.0])
-                 for (a, d, alpha, offset), body, drive in zip(robot.dh, dyn.links, dyn.spec.drives)]
+        links = [
+            rtb.RevoluteDH(
+                a=a,
+                d=d,
+                alpha=alpha,
+                offset=offset,
+                m=body.mass,
+                r=body.com,
+                I=body.inertia,
+                Jm=drive.rotor_inertia,
+                G=drive.gear_ratio,
+                B=0.0,
+                Tc=[0.0, 0.0],
+            )
+            for (a, d, alpha, offset), body, drive in zip(robot.dh, dyn.links, dyn.spec.drives)
+        ]
         self.robot = rtb.DHRobot(links, base=SE3(robot.base), tool=SE3(robot.tool), gravity=dyn.gravity)
 
     def joint_torque_inverse(self, q, v, a):
@@ -276,8 +300,11 @@ def run_cascade(plant: GearedPlant, job: CascadeJob, substeps: int = 1, log_ever
     `substeps` steps per T_Ai, the mechanics by the plant's Euler step. Returns the joint angles
     (rows, 6) [rad] at every log_every-th speed sample, from t = 0."""
     gear, K_m, T_Ei = plant.gear, per_axis(job.axes, "current", "K_m"), per_axis(job.axes, "current", "T_Ei")
-    K_v, k_v, speed_limit = per_axis(job.axes, "position", "K_v"), job.velocity_feedforward, per_axis(
-        job.axes, "position", "speed_limit")
+    K_v, k_v, speed_limit = (
+        per_axis(job.axes, "position", "K_v"),
+        job.velocity_feedforward,
+        per_axis(job.axes, "position", "speed_limit"),
+    )
     speed_limit = np.where(speed_limit > 0, speed_limit, np.inf)
     per_speed = round(job.T_An / job.T_Ai)
     per_position = per_speed * round(job.T_Ax / job.T_An)
@@ -310,10 +337,14 @@ def run_cascade(plant: GearedPlant, job: CascadeJob, substeps: int = 1, log_ever
                 if feedforward:
                     ahead = index + torque_lead
                     q_ff, v_ff, a_ff = (target_at(x, ahead) for x in (job.q, job.v, job.a))
-                    ff_pending = job.torque_feedforward * (plant.motor_torque(q_ff, v_ff, a_ff)
-                                                           - plant.motor_torque(q_ff, np.zeros(6), np.zeros(6)))
-            speed_ref = (speed_from + phase / per_position * (speed_active - speed_from) if job.fine_interpolation
-                         else speed_active)
+                    ff_pending = job.torque_feedforward * (
+                        plant.motor_torque(q_ff, v_ff, a_ff) - plant.motor_torque(q_ff, np.zeros(6), np.zeros(6))
+                    )
+            speed_ref = (
+                speed_from + phase / per_position * (speed_active - speed_from)
+                if job.fine_interpolation
+                else speed_active
+            )
             if (k // per_speed) % log_every == 0:
                 log.append(np.array(plant.q))
             torque_active = torque_pending  # the speed controllers' output of one T_An ago

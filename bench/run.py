@@ -42,7 +42,9 @@ def machine() -> str:
         cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
     except (OSError, StopIteration):
         pass
-    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
+    return (
+        f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
+    )
 
 
 def summary(values: list[float]) -> dict:
@@ -61,13 +63,30 @@ def time_repeats(fn, repeats: int) -> list[float]:
 def cpp_benchmark(robot, n: int, repeats: int) -> dict:
     """Build and run bench_kinematics.cpp (Release, same flags as the module) on `robot`."""
     build = ROOT / "build" / "bench"
-    subprocess.run(["cmake", "-S", str(ROOT), "-B", str(build), "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release",
-                    "-DSERVOARM_BUILD_BENCH=ON", f"-DPython_EXECUTABLE={sys.executable}"],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [
+            "cmake",
+            "-S",
+            str(ROOT),
+            "-B",
+            str(build),
+            "-G",
+            "Ninja",
+            "-DCMAKE_BUILD_TYPE=Release",
+            "-DSERVOARM_BUILD_BENCH=ON",
+            f"-DPython_EXECUTABLE={sys.executable}",
+        ],
+        check=True,
+        capture_output=True,
+    )
     subprocess.run(["cmake", "--build", str(build), "--target", "bench_kinematics"], check=True, capture_output=True)
     values = np.concatenate([robot.dh.ravel(), robot.tool.ravel(), robot.lower, robot.upper])
-    out = subprocess.run([str(build / "bench_kinematics"), str(n), str(repeats), *map(repr, values.tolist())],
-                         check=True, capture_output=True, text=True).stdout
+    out = subprocess.run(
+        [str(build / "bench_kinematics"), str(n), str(repeats), *map(repr, values.tolist())],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
     data = json.loads(out)
     return {"fk_ns": summary(data["fk_ns"]), "ik8_ns": summary(data["ik8_ns"])}
 
@@ -76,6 +95,7 @@ def pose_error(fk_batch, q: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """The larger of position error [m] and rotation angle [rad] of FK(q) (N, 8, 6) against
     targets (N, 4, 4), per branch."""
     from servoarm.kinematics.poses import rotation_angle
+
     t = fk_batch(q.reshape(-1, 6)).reshape(q.shape[0], q.shape[1], 4, 4)
     position = np.linalg.norm(t[..., :3, 3] - targets[:, None, :3, 3], axis=-1)
     return np.maximum(position, rotation_angle(targets[:, None, :3, :3], t[..., :3, :3]))
@@ -103,16 +123,24 @@ def python_benchmarks(robot, n: int, repeats: int) -> dict:
         results["peer"] = None
         return results
     # comau-nj130 as the OPW set of comau-nj130-data.md 2.2 (c3 = d4 of Table 3), radians and metres.
-    model = opw.KinematicModel(a1=0.4, a2=-0.21, b=0.0, c1=0.55, c2=0.86, c3=0.7615773, c4=0.21,
-                               offsets=(0, 0, 0, 0, 0, 0), flip_axes=(True, False, True, True, False, True))
+    model = opw.KinematicModel(
+        a1=0.4,
+        a2=-0.21,
+        b=0.0,
+        c1=0.55,
+        c2=0.86,
+        c3=0.7615773,
+        c4=0.21,
+        offsets=(0, 0, 0, 0, 0, 0),
+        flip_axes=(True, False, True, True, False, True),
+    )
     peer = opw.Robot(model, degrees=False)
     flat = np.ascontiguousarray(poses.reshape(n, 16))
     peer_q = peer.reach(flat, threads=1)[0]
     peer_times = time_repeats(lambda: peer.reach(flat, threads=1), repeats)
     results["peer"] = "py-opw-kinematics " + _version("py-opw-kinematics")
     q_controller = np.ascontiguousarray(robot.controller_from_dh(q))
-    results["peer_fk_batch"] = summary([n / t for t in time_repeats(lambda: peer.batch_forward(q_controller),
-                                                                    repeats)])
+    results["peer_fk_batch"] = summary([n / t for t in time_repeats(lambda: peer.batch_forward(q_controller), repeats)])
     results["peer_ik_batch"] = summary([n / t for t in peer_times])
     # The peer's joints are controller angles of the OPW model: map them to DH and check them.
     finite = np.all(np.isfinite(peer_q), axis=2)
@@ -159,8 +187,10 @@ def ik_round_trips(n: int) -> list[dict]:
             dq = np.abs((batch.q - q[:, None] + np.pi) % (2 * np.pi) - np.pi).max(axis=2)
             missed += int(np.sum(np.where(batch.usable, dq, np.inf).min(axis=1) > 1e-8))
             back = robot.fk_batch(batch.q.reshape(-1, 6)).reshape(-1, 8, 4, 4)
-            err = np.maximum(np.linalg.norm(back[..., :3, 3] - t[:, None, :3, 3], axis=-1),
-                             rotation_angle(t[:, None, :3, :3], back[..., :3, :3]))
+            err = np.maximum(
+                np.linalg.norm(back[..., :3, 3] - t[:, None, :3, 3], axis=-1),
+                rotation_angle(t[:, None, :3, :3], back[..., :3, :3]),
+            )
             wrong += int(np.sum(err[(batch.status & _core.BRANCH_UNREACHABLE) == 0] > 1e-9))
         rows.append({"robot": name, "n": n, "not_recovered": missed, "wrong_pose": wrong})
     return rows
@@ -168,6 +198,7 @@ def ik_round_trips(n: int) -> list[dict]:
 
 def _version(dist: str) -> str:
     from importlib.metadata import PackageNotFoundError, version
+
     try:
         return version(dist)
     except PackageNotFoundError:
@@ -178,8 +209,9 @@ def fmt(s: dict, scale: float = 1.0, digits: int = 0) -> str:
     return f"{s['median'] * scale:,.{digits}f} [{s['min'] * scale:,.{digits}f}, {s['max'] * scale:,.{digits}f}]"
 
 
-def report(cpp: dict, py: dict, compare: dict, plan: dict, trips: list, n: int, repeats: int,
-           command: str, load: tuple) -> str:
+def report(
+    cpp: dict, py: dict, compare: dict, plan: dict, trips: list, n: int, repeats: int, command: str, load: tuple
+) -> str:
     import elastic
     import sections
 
@@ -203,27 +235,42 @@ def report(cpp: dict, py: dict, compare: dict, plan: dict, trips: list, n: int, 
     ]
     if py.get("peer"):
         ratio = py["servoarm_fk_batch"]["median"] / py["peer_fk_batch"]["median"]
-        lines.append(f"| FK, Python batch [poses/s] | {fmt(py['servoarm_fk_batch'])} | {fmt(py['peer_fk_batch'])} | "
-                     f"{ratio:.2f} |")
+        lines.append(
+            f"| FK, Python batch [poses/s] | {fmt(py['servoarm_fk_batch'])} | {fmt(py['peer_fk_batch'])} | "
+            f"{ratio:.2f} |"
+        )
         ratio = py["servoarm_ik_batch"]["median"] / py["peer_ik_batch"]["median"]
-        lines.append(f"| IK, all 8 branches, Python batch [poses/s] (aim: at least 500,000) | "
-                     f"{fmt(py['servoarm_ik_batch'])} | {fmt(py['peer_ik_batch'])} | {ratio:.2f} |")
+        lines.append(
+            f"| IK, all 8 branches, Python batch [poses/s] (aim: at least 500,000) | "
+            f"{fmt(py['servoarm_ik_batch'])} | {fmt(py['peer_ik_batch'])} | {ratio:.2f} |"
+        )
     else:
         lines.append(f"| FK, Python batch [poses/s] | {fmt(py['servoarm_fk_batch'])} | not installed | |")
-        lines.append(f"| IK, all 8 branches, Python batch [poses/s] (aim: at least 500,000) | "
-                     f"{fmt(py['servoarm_ik_batch'])} | not installed | |")
+        lines.append(
+            f"| IK, all 8 branches, Python batch [poses/s] (aim: at least 500,000) | "
+            f"{fmt(py['servoarm_ik_batch'])} | not installed | |"
+        )
     lines += [
         "",
         f"Answers checked: servoarm returned {py['servoarm_branches']:,} branches that reach the pose, "
         f"{py['servoarm_failures']} of them off by more than {POSE_TOL_M:g} m or rad.",
     ]
     if py.get("peer"):
-        lines.append(f"Peer: {py['peer']} (Rust, `Robot.reach`, all 8 branches, threads=1), "
-                     f"{py['peer_branches']:,} finite branches, {py['peer_failures']} of them off by more than "
-                     f"{POSE_TOL_M:g} m or rad.")
-    lines += ["", *sections.closed_loop_section(compare["loop"]), "", *sections.ik_section(compare["ik"]), "",
-              *sections.scaling_section(compare["scaling"], compare["memory"]), "",
-              *elastic.section(compare["elastic"], load)]
+        lines.append(
+            f"Peer: {py['peer']} (Rust, `Robot.reach`, all 8 branches, threads=1), "
+            f"{py['peer_branches']:,} finite branches, {py['peer_failures']} of them off by more than "
+            f"{POSE_TOL_M:g} m or rad."
+        )
+    lines += [
+        "",
+        *sections.closed_loop_section(compare["loop"]),
+        "",
+        *sections.ik_section(compare["ik"]),
+        "",
+        *sections.scaling_section(compare["scaling"], compare["memory"]),
+        "",
+        *elastic.section(compare["elastic"], load),
+    ]
     lines += [
         "",
         "## Setpoints (issue 5)",
@@ -252,23 +299,35 @@ def report(cpp: dict, py: dict, compare: dict, plan: dict, trips: list, n: int, 
 class Sizes:
     """How much each part measures: a full run, or the smoke run's few seconds."""
 
-    n: int                # random joint vectors of the kinematics benchmark
-    repeats: int          # of each servoarm figure
-    loop_rounds: int      # of the closed-loop timing, each with one run of every peer
-    loop_seconds: float   # of the paper job's targets (None: all of it, with its settling)
-    ik_poses: int         # of the IK comparison
-    ik_parts: int         # parts of the IK poses, timed apart
-    lengths: tuple        # [s] of the scaling runs
-    log_rates: tuple      # log_every values
-    log_seconds: float    # [s] of the log-rate runs
-    memory: tuple         # (seconds, log_every) of each peak-memory run
+    n: int  # random joint vectors of the kinematics benchmark
+    repeats: int  # of each servoarm figure
+    loop_rounds: int  # of the closed-loop timing, each with one run of every peer
+    loop_seconds: float  # of the paper job's targets (None: all of it, with its settling)
+    ik_poses: int  # of the IK comparison
+    ik_parts: int  # parts of the IK poses, timed apart
+    lengths: tuple  # [s] of the scaling runs
+    log_rates: tuple  # log_every values
+    log_seconds: float  # [s] of the log-rate runs
+    memory: tuple  # (seconds, log_every) of each peak-memory run
     plan_seconds: float
     round_trips: int
 
 
 SMOKE = Sizes(2_000, 3, 1, 0.25, 40, 2, (0.25, 0.5, 1.0), (1, 32), 0.5, ((5.0, 32),), 1.0, 2_000)
-FULL = Sizes(200_000, 15, 5, None, 2_000, 5, (3.75, 7.5, 15.0, 30.0, 60.0), (1, 4, 32, 320), 15.0,
-             ((60.0, 32), (60.0, 1)), 10.0, 1_000_000)
+FULL = Sizes(
+    200_000,
+    15,
+    5,
+    None,
+    2_000,
+    5,
+    (3.75, 7.5, 15.0, 30.0, 60.0),
+    (1, 4, 32, 320),
+    15.0,
+    ((60.0, 32), (60.0, 1)),
+    10.0,
+    1_000_000,
+)
 LOOP_PEERS = ["pinocchio", "mujoco", "rtb"]
 IK_SOLVERS = ["servoarm", "opw", "pinocchio", "rtb", "ikpy"]
 
@@ -284,8 +343,9 @@ def comparisons(robot, size: Sizes) -> dict:
     loop_job = job if size.loop_seconds is None else job.cut(size.loop_seconds, 0.0)
     loop = closed_loop.servoarm_vs_peers(loop_job, LOOP_PEERS, size.repeats, size.loop_rounds)
     ik = ik_compare.ik_comparison(robot, size.ik_poses, size.ik_parts, IK_SOLVERS)
-    scaling = closed_loop.scaling(job, list(size.lengths), list(size.log_rates), size.log_seconds,
-                                  max(3, size.repeats // 3))
+    scaling = closed_loop.scaling(
+        job, list(size.lengths), list(size.log_rates), size.log_seconds, max(3, size.repeats // 3)
+    )
     memory = [closed_loop.peak_memory(seconds, every) for seconds, every in size.memory]
     elastic_loop = elastic.measure(size.repeats, short=size.loop_seconds is not None)
     return {"loop": loop, "ik": ik, "scaling": scaling, "memory": memory, "elastic": elastic_loop}
@@ -300,12 +360,14 @@ def write_atomically(path: Path, text: str) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true", help="tiny sizes: checks that the suite runs")
-    parser.add_argument("--output", type=Path, help="where to write the report (default bench/RESULTS.md, "
-                                                    "none with --smoke)")
+    parser.add_argument(
+        "--output", type=Path, help="where to write the report (default bench/RESULTS.md, none with --smoke)"
+    )
     parser.add_argument("--json", type=Path, help="also write the measurements of issue 8 as JSON here")
     args = parser.parse_args()
     size = SMOKE if args.smoke else FULL
     from servoarm.model.robot import Robot
+
     robot = Robot.load("comau-nj130")
     load_start = os.getloadavg()[0]
     cpp = cpp_benchmark(robot, size.n, size.repeats)

@@ -66,10 +66,12 @@ def closed_loop_section(loop: dict) -> list[str]:
             lines.append(f"| {peer['name']} | {peer['missing']} | | | | | |")
             continue
         ratios[key] = statistics.median(peer["wall"]) / s_wall
-        lines.append(f"| {peer['name']} {peer['version']} | {peer['substeps']} | {span(peer['wall'], digits=3)} | "
-                     f"{span([loop['simulated_s'] / w for w in peer['wall']], digits=2)} | "
-                     f"{peer['tcp_to_reference_m'] * 1e6:.3f} | {peer['tcp_to_servoarm_m'] * 1e6:.2g} | "
-                     f"{ratios[key]:.1f} |")
+        lines.append(
+            f"| {peer['name']} {peer['version']} | {peer['substeps']} | {span(peer['wall'], digits=3)} | "
+            f"{span([loop['simulated_s'] / w for w in peer['wall']], digits=2)} | "
+            f"{peer['tcp_to_reference_m'] * 1e6:.3f} | {peer['tcp_to_servoarm_m'] * 1e6:.2g} | "
+            f"{ratios[key]:.1f} |"
+        )
     aba = statistics.median(loop["aba_us"])
     step = statistics.median(step_us)
 
@@ -98,25 +100,35 @@ def closed_loop_section(loop: dict) -> list[str]:
     ]
     for key, aim in (("pinocchio", AIM_PINOCCHIO), ("mujoco", AIM_MUJOCO)):
         name = loop["peers"].get(key, {}).get("name", key)
-        lines.append(f"- closed loop faster than {name}: "
-                     + (verdict(ratios[key], aim) if key in ratios else "not measured (not installed)"))
-    lines.append(f"- one control step [us] (issue 14): {verdict(step, AIM_STEP_US, at_least=False)}; "
-                 f"fastest run: {min(step_us):.2f}")
+        lines.append(
+            f"- closed loop faster than {name}: "
+            + (verdict(ratios[key], aim) if key in ratios else "not measured (not installed)")
+        )
+    lines.append(
+        f"- one control step [us] (issue 14): {verdict(step, AIM_STEP_US, at_least=False)}; "
+        f"fastest run: {min(step_us):.2f}"
+    )
     if "rtb" in ratios:
         lines.append(f"- Robotics Toolbox for Python (no aim): servoarm faster by {ratios['rtb']:.1f}")
     if "pinocchio" in ratios:
         per_step = statistics.median(loop["peers"]["pinocchio"]["wall"]) / loop["steps"] * 1e6
         python_aba = statistics.median(loop["python_aba_us"])
-        lines += ["", f"Why: the Pinocchio peer's Python loop costs {per_step:.1f} us per control step, of which "
-                      f"{python_aba:.1f} us are the `pinocchio.aba` call itself (Pinocchio's bindings add little to "
-                      f"the C++ call) and the rest is the cascade and the Euler step in numpy. A servoarm step costs "
-                      f"{step:.2f} us ({step / aba:.2f} of its link-side forward dynamics, {aba:.2f} us); "
-                      f"{AIM_PINOCCHIO:g} times would need a servoarm step of {per_step / AIM_PINOCCHIO:.2f} us."]
-    lines += ["", "Robotics Toolbox for Python 1.5.0 installs from wheels on Python 3.11 and runs here (DHRobot.accel: "
-                  "Walker-Orin method 1 on its C `rne`, seven RNEA calls per step). It is not in the `test` extra: it "
-                  "pulls in about 20 packages, among them rtb-data (147 MB of meshes), GitPython and ROS tooling "
-                  "(rospkg, catkin-pkg, xacro); the full run uses it when it is installed "
-                  "(`pip install roboticstoolbox-python`), the smoke run reports it as not installed otherwise."]
+        lines += [
+            "",
+            f"Why: the Pinocchio peer's Python loop costs {per_step:.1f} us per control step, of which "
+            f"{python_aba:.1f} us are the `pinocchio.aba` call itself (Pinocchio's bindings add little to "
+            f"the C++ call) and the rest is the cascade and the Euler step in numpy. A servoarm step costs "
+            f"{step:.2f} us ({step / aba:.2f} of its link-side forward dynamics, {aba:.2f} us); "
+            f"{AIM_PINOCCHIO:g} times would need a servoarm step of {per_step / AIM_PINOCCHIO:.2f} us.",
+        ]
+    lines += [
+        "",
+        "Robotics Toolbox for Python 1.5.0 installs from wheels on Python 3.11 and runs here (DHRobot.accel: "
+        "Walker-Orin method 1 on its C `rne`, seven RNEA calls per step). It is not in the `test` extra: it "
+        "pulls in about 20 packages, among them rtb-data (147 MB of meshes), GitPython and ROS tooling "
+        "(rospkg, catkin-pkg, xacro); the full run uses it when it is installed "
+        "(`pip install roboticstoolbox-python`), the smoke run reports it as not installed otherwise.",
+    ]
     return lines
 
 
@@ -147,21 +159,35 @@ def ik_section(ik: dict) -> list[str]:
         rate = stats(r["rate"])["median"]
         per_pose = f"{r['median_s'] * 1e6:,.1f}" if "median_s" in r else f"{1e6 / rate:,.2f} (batch)"
         fails = r["no_answer"] + r["off_pose"] + r["outside_limits"]
-        ratios = ("", "") if r["key"].startswith("servoarm") else (f"{r['median_s'] / servoarm[r['seed']]:.1f}",
-                                                                    f"{r['median_s'] / batch[r['seed']]:.0f}")
-        lines.append(f"| {r['name']} | {r['seed']} | {span(r['rate'])} | {per_pose} | {r['no_answer']} | "
-                     f"{r['off_pose']} | {r['outside_limits']} | {fails / r['n']:.1%} | {ratios[0]} | {ratios[1]} |")
-    lines += ["", "Notes: RTB's `ik_LM` is called with `tool=np.eye(4)`: with its default (the robot's tool) it "
-                  "applies the DHRobot's tool twice (its ETS already ends with it), so for the NJ130's TCP (DH frame 6 "
-                  "turned by 180 deg about z) it returns theta6 off by pi with success=True. ikpy reports no failure; "
-                  "its far-seed misses are local minima off the pose. The Pinocchio loop has no joint limits: from "
-                  "far seeds it often reaches the pose on a branch outside the NJ130's range."]
+        ratios = (
+            ("", "")
+            if r["key"].startswith("servoarm")
+            else (f"{r['median_s'] / servoarm[r['seed']]:.1f}", f"{r['median_s'] / batch[r['seed']]:.0f}")
+        )
+        lines.append(
+            f"| {r['name']} | {r['seed']} | {span(r['rate'])} | {per_pose} | {r['no_answer']} | "
+            f"{r['off_pose']} | {r['outside_limits']} | {fails / r['n']:.1%} | {ratios[0]} | {ratios[1]} |"
+        )
+    lines += [
+        "",
+        "Notes: RTB's `ik_LM` is called with `tool=np.eye(4)`: with its default (the robot's tool) it "
+        "applies the DHRobot's tool twice (its ETS already ends with it), so for the NJ130's TCP (DH frame 6 "
+        "turned by 180 deg about z) it returns theta6 off by pi with success=True. ikpy reports no failure; "
+        "its far-seed misses are local minima off the pose. The Pinocchio loop has no joint limits: from "
+        "far seeds it often reaches the pose on a branch outside the NJ130's range.",
+    ]
     numeric = [r for r in rows if r["key"] in ("rtb", "ikpy", "pinocchio")]
     lines += ["", f"Aim: IK at least {AIM_IK:g} times faster than the numeric solvers (RTB, ikpy, Pinocchio DLS):", ""]
     for form, best in (("one pose per call (Robot.ik)", servoarm), ("batch (Robot.ik_batch)", batch)):
         worst = min((r["median_s"] / best[r["seed"]], r["name"], r["seed"]) for r in numeric) if numeric else None
-        lines.append(f"- {form}: " + ("no numeric solver installed" if worst is None else
-                                      f"{verdict(worst[0], AIM_IK)} against the fastest, {worst[1]} ({worst[2]} seed)"))
+        lines.append(
+            f"- {form}: "
+            + (
+                "no numeric solver installed"
+                if worst is None
+                else f"{verdict(worst[0], AIM_IK)} against the fastest, {worst[1]} ({worst[2]} seed)"
+            )
+        )
     return lines
 
 
@@ -181,8 +207,11 @@ def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
         "",
         "| simulated [s] | wall [s] | wall per simulated second [ms] |",
         "|---|---|---|",
-        *(f"| {r['simulated_s']:g} | {span(r['wall'], digits=4)} | "
-          f"{span([w / r['simulated_s'] for w in r['wall']], scale=1e3, digits=2)} |" for r in scale["length"]),
+        *(
+            f"| {r['simulated_s']:g} | {span(r['wall'], digits=4)} | "
+            f"{span([w / r['simulated_s'] for w in r['wall']], scale=1e3, digits=2)} |"
+            for r in scale["length"]
+        ),
         "",
         f"Least-squares line through the medians: wall = {slope * 1e3:.3f} ms per simulated s "
         f"{intercept * 1e3:+.2f} ms, the medians within {off.max():.1%} of it. The cost per simulated second varies "
@@ -197,8 +226,10 @@ def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
     ]
     sparsest = statistics.median(scale["log"][-1]["wall"])
     for r in scale["log"]:
-        lines.append(f"| {r['log_every']} | {r['period_s'] * 1e3:g} | {r['rows']:,} | {span(r['wall'], digits=4)} | "
-                     f"{statistics.median(r['wall']) / sparsest:.2f} |")
+        lines.append(
+            f"| {r['log_every']} | {r['period_s'] * 1e3:g} | {r['rows']:,} | {span(r['wall'], digits=4)} | "
+            f"{statistics.median(r['wall']) / sparsest:.2f} |"
+        )
     lines += [
         "",
         "Peak memory of one run, each in a fresh process after a short warm-up run: the resident set before "
@@ -210,7 +241,9 @@ def scaling_section(scale: dict, memory: list[dict]) -> list[str]:
     ]
     for m in memory:
         growth = m["peak_during"] - m["resident_before"]
-        lines.append(f"| {m['simulated_s']:g} | {m['log_every']} | {m['rows']:,} | {m['log_bytes'] / 1e6:.1f} | "
-                     f"{m['resident_before'] / 1e6:.1f} | {m['peak_during'] / 1e6:.1f} | "
-                     f"{growth / m['log_bytes']:.2f} |")
+        lines.append(
+            f"| {m['simulated_s']:g} | {m['log_every']} | {m['rows']:,} | {m['log_bytes'] / 1e6:.1f} | "
+            f"{m['resident_before'] / 1e6:.1f} | {m['peak_during'] / 1e6:.1f} | "
+            f"{growth / m['log_bytes']:.2f} |"
+        )
     return lines

@@ -35,8 +35,17 @@ def opw_peer():
     from py_opw_kinematics import _internal as opw
 
     # comau-nj130 as the OPW set of comau-nj130-data.md 2.2, as bench/run.py and bench/ik_peers.py.
-    model = opw.KinematicModel(a1=0.4, a2=-0.21, b=0.0, c1=0.55, c2=0.86, c3=0.7615773, c4=0.21,
-                               offsets=(0, 0, 0, 0, 0, 0), flip_axes=(True, False, True, True, False, True))
+    model = opw.KinematicModel(
+        a1=0.4,
+        a2=-0.21,
+        b=0.0,
+        c1=0.55,
+        c2=0.86,
+        c3=0.7615773,
+        c4=0.21,
+        offsets=(0, 0, 0, 0, 0, 0),
+        flip_axes=(True, False, True, True, False, True),
+    )
     return opw.Robot(model, degrees=False)
 
 
@@ -65,8 +74,14 @@ def single_calls(robot, rounds: int = ROUNDS, calls_per_round: int = CALLS) -> d
             times[name].append(timeit.timeit(call, number=calls_per_round) / calls_per_round * 1e6)
     peer_name = next(iter(calls))
     ratios = {name: [t / p for t, p in zip(times[name], times[peer_name])] for name in calls}
-    return {"times": times, "ratios": ratios, "peer": peer_name, "rounds": rounds, "calls": calls_per_round,
-            "usable": len(robot.ik(pose).solutions)}
+    return {
+        "times": times,
+        "ratios": ratios,
+        "peer": peer_name,
+        "rounds": rounds,
+        "calls": calls_per_round,
+        "usable": len(robot.ik(pose).solutions),
+    }
 
 
 def kinematics_per_pose(robot, poses: int = POSES, rounds: int = ROUNDS // 3) -> dict:
@@ -87,30 +102,43 @@ def kinematics_per_pose(robot, poses: int = POSES, rounds: int = ROUNDS // 3) ->
 
 
 def section(calls: dict, kin: dict, load: tuple[float, float]) -> list[str]:
-    lines = [MARK_BEGIN, "## Single calls and kinematics per pose (issue 14)", "",
-             f"- machine: {machine()}; date: {datetime.datetime.now():%Y-%m-%d %H:%M}; load average (1 min) at "
-             f"the start and the end: {load[0]:.2f}, {load[1]:.2f}. The machine is shared by up to 9 agents at "
-             "once: absolute times vary by several times between runs, so read the ratios, each measured "
-             "within one round of interleaved calls.",
-             "- command: `.venv/bin/python bench/speed.py --write` (also part of `make bench`)", "",
-             f"Single calls from Python, comau-nj130, one joint vector / its TCP pose ({calls['usable']} usable IK "
-             f"solutions), {calls['rounds']} rounds of {calls['calls']:,} calls each; median [min, max]. Aim: at most the peer's bare "
-             "call (ratio <= 1), with servoarm's checks of every input (done in C++ for plain float64 arrays, "
-             "tests/test_single_calls.py); `Robot.ik` makes its IKSolution objects when `solutions` is first read (`select` and `nearest` work on the arrays and make only the one returned).", "",
-             "| call | per call [us] | / the peer's call, same round |", "|---|---|---|"]
+    lines = [
+        MARK_BEGIN,
+        "## Single calls and kinematics per pose (issue 14)",
+        "",
+        f"- machine: {machine()}; date: {datetime.datetime.now():%Y-%m-%d %H:%M}; load average (1 min) at "
+        f"the start and the end: {load[0]:.2f}, {load[1]:.2f}. The machine is shared by up to 9 agents at "
+        "once: absolute times vary by several times between runs, so read the ratios, each measured "
+        "within one round of interleaved calls.",
+        "- command: `.venv/bin/python bench/speed.py --write` (also part of `make bench`)",
+        "",
+        f"Single calls from Python, comau-nj130, one joint vector / its TCP pose ({calls['usable']} usable IK "
+        f"solutions), {calls['rounds']} rounds of {calls['calls']:,} calls each; median [min, max]. Aim: at most the peer's bare "
+        "call (ratio <= 1), with servoarm's checks of every input (done in C++ for plain float64 arrays, "
+        "tests/test_single_calls.py); `Robot.ik` makes its IKSolution objects when `solutions` is first read (`select` and `nearest` work on the arrays and make only the one returned).",
+        "",
+        "| call | per call [us] | / the peer's call, same round |",
+        "|---|---|---|",
+    ]
     for name, t in calls["times"].items():
         lines.append(f"| {name} | {span(t, digits=2)} | {span(calls['ratios'][name], digits=2)} |")
     ik_ratio = [a / b for a, b in zip(kin["ik"], kin["peer_ik"])]
     fk_ratio = [a / b for a, b in zip(kin["fk"], kin["peer_fk"])]
-    lines += ["", f"Kinematics per pose, {kin['poses']:,} random poses inside the limits, {len(kin['ik'])} interleaved "
-              "rounds: servoarm's C++ loop (bench/bench_kinematics.cpp, Release, no -march flags) and "
-              "py-opw-kinematics' batch form (Rust, `reach` / `batch_forward`, threads=1, including its "
-              "Python call once per batch).", "",
-              "| measure | servoarm C++ [ns] | py-opw-kinematics batch [ns] | servoarm / peer |", "|---|---|---|---|",
-              f"| IK, all 8 branches, per pose | {span(kin['ik'], digits=1)} | {span(kin['peer_ik'], digits=1)} | "
-              f"{span(ik_ratio, digits=2)} |",
-              f"| FK per pose | {span(kin['fk'], digits=1)} | {span(kin['peer_fk'], digits=1)} | "
-              f"{span(fk_ratio, digits=2)} |", MARK_END]
+    lines += [
+        "",
+        f"Kinematics per pose, {kin['poses']:,} random poses inside the limits, {len(kin['ik'])} interleaved "
+        "rounds: servoarm's C++ loop (bench/bench_kinematics.cpp, Release, no -march flags) and "
+        "py-opw-kinematics' batch form (Rust, `reach` / `batch_forward`, threads=1, including its "
+        "Python call once per batch).",
+        "",
+        "| measure | servoarm C++ [ns] | py-opw-kinematics batch [ns] | servoarm / peer |",
+        "|---|---|---|---|",
+        f"| IK, all 8 branches, per pose | {span(kin['ik'], digits=1)} | {span(kin['peer_ik'], digits=1)} | "
+        f"{span(ik_ratio, digits=2)} |",
+        f"| FK per pose | {span(kin['fk'], digits=1)} | {span(kin['peer_fk'], digits=1)} | "
+        f"{span(fk_ratio, digits=2)} |",
+        MARK_END,
+    ]
     return lines
 
 
@@ -121,7 +149,7 @@ def write_section(lines: list[str], begin: str = MARK_BEGIN, end: str = MARK_END
     text = path.read_text()
     block = "\n".join(lines)
     if begin in text:
-        text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]
+        text = text[: text.index(begin)] + block + text[text.index(end) + len(end) :]
     else:
         text = text.rstrip("\n") + "\n\n" + block + "\n"
     tmp = path.with_name(path.name + ".tmp")

@@ -36,15 +36,23 @@ def make_sweep(folder: Path, runs: int) -> Path:
     speeds = [250, 400, 500, 650]
     gains = [10 + 70 * i / max(1, runs // len(speeds) - 1) for i in range(max(1, runs // len(speeds)))]
     path = folder / "bench-sweep.yaml"
-    path.write_text(yaml.safe_dump({"format": "servoarm-sweep/1", "name": "bench", "job": JOB,
-                                    "vary": [{"grid": {"controller.axes.0.K_v": gains,
-                                                       "task.limits.path_speed": speeds}}]}))
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "format": "servoarm-sweep/1",
+                "name": "bench",
+                "job": JOB,
+                "vary": [{"grid": {"controller.axes.0.K_v": gains, "task.limits.path_speed": speeds}}],
+            }
+        )
+    )
     return path
 
 
 def serial(sweep) -> tuple[float, float]:
     """Wall and CPU time [s] of the sweep's runs one after the other in this process."""
     from servoarm.studies.sweep_runner import run_one
+
     wall, cpu = time.perf_counter(), time.process_time()
     records = [run_one(sweep.job(run), str(sweep.folder), sweep.source) for run in sweep.runs]
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
@@ -61,6 +69,7 @@ def on_cluster(sweep, client, folder: Path) -> tuple[float, float]:
     """Wall time [s] of run_sweep on the client's cluster, and the CPU time [s] that every
     process of it spent meanwhile (workers, and this one: scheduler and client)."""
     from servoarm.studies.sweep import run_sweep
+
     workers, mine, wall = client.run(_cpu_seconds), time.process_time(), time.perf_counter()
     outcome = run_sweep(sweep, folder, client.scheduler.address, show_progress=False)
     wall, mine = time.perf_counter() - wall, time.process_time() - mine
@@ -80,6 +89,7 @@ def wait_until_quiet(limit: float, most_s: float = 600) -> float:
 def cold_start(sweep, workers: int, folder: Path) -> float:
     """The whole run_sweep with its own new local cluster, as `servoarm sweep` makes it."""
     from servoarm.studies.sweep import run_sweep
+
     start = time.perf_counter()
     run_sweep(sweep, folder, workers=workers, show_progress=False)
     return time.perf_counter() - start
@@ -101,9 +111,15 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=48)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--output", type=Path, help="default bench/RESULTS-sweep.md (with --smoke: none, nothing is written)")
-    parser.add_argument("--quiet-below", type=float, metavar="LOAD",
-                        help="before each repeat, wait (at most --max-wait s) for a 1-minute load average below LOAD")
+    parser.add_argument(
+        "--output", type=Path, help="default bench/RESULTS-sweep.md (with --smoke: none, nothing is written)"
+    )
+    parser.add_argument(
+        "--quiet-below",
+        type=float,
+        metavar="LOAD",
+        help="before each repeat, wait (at most --max-wait s) for a 1-minute load average below LOAD",
+    )
     parser.add_argument("--max-wait", type=float, default=600, metavar="S")
     parser.add_argument("--smoke", action="store_true", help="8 runs, 1 repeat (checks that it works)")
     args = parser.parse_args()
@@ -114,10 +130,13 @@ def main() -> int:
     from servoarm.io.files import write_text_atomically
     from servoarm.studies.sweep import read_sweep
     from servoarm.studies.sweep_runner import dask_client, run_one
+
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         sweep = read_sweep(make_sweep(tmp, args.runs))
-        run_one(sweep.job(sweep.runs[0]), str(sweep.folder), sweep.source)  # imports and caches, as a worker's first run
+        run_one(
+            sweep.job(sweep.runs[0]), str(sweep.folder), sweep.source
+        )  # imports and caches, as a worker's first run
         load_before = os.getloadavg()
         cold = cold_start(sweep, args.workers, tmp / "cold")
         serial_s, serial_cpu, parallel_s, parallel_cpu, loads = [], [], [], [], []
@@ -131,9 +150,12 @@ def main() -> int:
                 serial_s.append(wall), serial_cpu.append(cpu)
                 wall, cpu = on_cluster(sweep, client, tmp / f"run{i}")
                 parallel_s.append(wall), parallel_cpu.append(cpu)
-                print(f"repeat {i + 1} (load {loads[-1]:.2f}): serial {serial_s[-1]:.2f} s, {args.workers} workers "
-                      f"{parallel_s[-1]:.2f} s, efficiency {serial_s[-1] / (args.workers * parallel_s[-1]):.1%}, "
-                      f"CPU {serial_cpu[-1] / parallel_cpu[-1]:.1%}", file=sys.stderr)
+                print(
+                    f"repeat {i + 1} (load {loads[-1]:.2f}): serial {serial_s[-1]:.2f} s, {args.workers} workers "
+                    f"{parallel_s[-1]:.2f} s, efficiency {serial_s[-1] / (args.workers * parallel_s[-1]):.1%}, "
+                    f"CPU {serial_cpu[-1] / parallel_cpu[-1]:.1%}",
+                    file=sys.stderr,
+                )
         load_after = os.getloadavg()
     efficiency = [s / (args.workers * p) for s, p in zip(serial_s, parallel_s)]
     cpu_efficiency = [s / p for s, p in zip(serial_cpu, parallel_cpu)]
@@ -147,8 +169,8 @@ def main() -> int:
 - workload: {len(sweep.runs)} runs of the issue's LIN job (comau-nj130, 0.3 m at 250-650 mm/s, K_v of axis 1
   from 10 to 80 1/s, 1.0-1.7 s simulated at 125 us with fine interpolation), {args.repeats} repeats, serial and
   cluster alternating; median [min, max]
-- load average before / after (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in load_before)} / \
-{' '.join(f'{x:.2f}' for x in load_after)}
+- load average before / after (1, 5, 15 min): {" ".join(f"{x:.2f}" for x in load_before)} / \
+{" ".join(f"{x:.2f}" for x in load_after)}
 
 | measure | value |
 |---|---|
@@ -157,7 +179,7 @@ def main() -> int:
 | on a {args.workers}-worker local cluster, up and warm [s] | {summary(parallel_s)} |
 | parallel efficiency = serial / ({args.workers} x cluster) (aim: 85 % or better) | {summary([e * 100 for e in efficiency], 1)} % |
 | CPU time: serial / all processes of the cluster meanwhile (what the sweep costs beyond the runs) | {summary([e * 100 for e in cpu_efficiency], 1)} % |
-| 1-minute load average at each repeat's start | {' '.join(f'{x:.2f}' for x in loads)} |
+| 1-minute load average at each repeat's start | {" ".join(f"{x:.2f}" for x in loads)} |
 | the same runs with a new local cluster, as the command starts one (once) [s] | {cold:.3f} |
 
 The cluster time includes the scheduler, the client and the writing of one Parquet file per run,

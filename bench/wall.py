@@ -33,8 +33,11 @@ SERVOARM = Path(sys.executable).with_name("servoarm")
 # (what, arguments after `servoarm`, aim [s]); {out} is a fresh folder per run.
 COMMANDS = (
     ("`servoarm fk comau-nj130 0 0 0 0 0 0`", ["fk", "comau-nj130", "0", "0", "0", "0", "0", "0"], 0.3),
-    ("`servoarm run examples/jobs/lin-circ.yaml --out DIR`",
-     ["run", str(ROOT / "examples" / "jobs" / "lin-circ.yaml"), "--out", "{out}", "--quiet"], 1.5),
+    (
+        "`servoarm run examples/jobs/lin-circ.yaml --out DIR`",
+        ["run", str(ROOT / "examples" / "jobs" / "lin-circ.yaml"), "--out", "{out}", "--quiet"],
+        1.5,
+    ),
     ("`servoarm paper --out DIR`", ["paper", "--out", "{out}"], 10.0),
 )
 
@@ -55,8 +58,9 @@ def wall_times(rounds: int) -> tuple[dict[str, list[float]], dict[str, list[floa
             for k, (name, args, _) in enumerate(COMMANDS):
                 out = Path(scratch) / f"{k}-{r}"
                 start, start_cpu = time.perf_counter(), cpu_of_children()
-                subprocess.run([str(SERVOARM), *(a.format(out=out) for a in args)], check=True,
-                               stdout=subprocess.DEVNULL, cwd=ROOT)
+                subprocess.run(
+                    [str(SERVOARM), *(a.format(out=out) for a in args)], check=True, stdout=subprocess.DEVNULL, cwd=ROOT
+                )
                 times[name].append(time.perf_counter() - start)
                 cpu[name].append(cpu_of_children() - start_cpu)
             loads.append(os.getloadavg()[0])
@@ -64,20 +68,29 @@ def wall_times(rounds: int) -> tuple[dict[str, list[float]], dict[str, list[floa
 
 
 def section(times: dict[str, list[float]], cpu: dict[str, list[float]], loads: list[float], rounds: int) -> list[str]:
-    lines = [MARK_BEGIN, "## Whole commands, wall time (issue 14)", "",
-             f"- machine: {machine()}; date: {datetime.datetime.now():%Y-%m-%d %H:%M}; load average (1 min) over "
-             f"the rounds: median {statistics.median(loads):.2f} [{min(loads):.2f}, {max(loads):.2f}] on "
-             f"{os.cpu_count()} cores. The machine is shared with other agents that build and test at the same "
-             "time: a load above the core count stretches every wall time here.",
-             "- command: `.venv/bin/python bench/wall.py --write`", "",
-             f"Each command a fresh process of the installed console script, end to end (interpreter, imports, work, "
-             f"files); {rounds} rounds, one run of each command per round; median [min, max]. CPU: user and system "
-             "time of the process (less stretched by the other agents than the wall time, which waits for a core).", "",
-             "| command | wall [s] | CPU [s] | aim, wall [s] | median wall within the aim |", "|---|---|---|---|---|"]
+    lines = [
+        MARK_BEGIN,
+        "## Whole commands, wall time (issue 14)",
+        "",
+        f"- machine: {machine()}; date: {datetime.datetime.now():%Y-%m-%d %H:%M}; load average (1 min) over "
+        f"the rounds: median {statistics.median(loads):.2f} [{min(loads):.2f}, {max(loads):.2f}] on "
+        f"{os.cpu_count()} cores. The machine is shared with other agents that build and test at the same "
+        "time: a load above the core count stretches every wall time here.",
+        "- command: `.venv/bin/python bench/wall.py --write`",
+        "",
+        f"Each command a fresh process of the installed console script, end to end (interpreter, imports, work, "
+        f"files); {rounds} rounds, one run of each command per round; median [min, max]. CPU: user and system "
+        "time of the process (less stretched by the other agents than the wall time, which waits for a core).",
+        "",
+        "| command | wall [s] | CPU [s] | aim, wall [s] | median wall within the aim |",
+        "|---|---|---|---|---|",
+    ]
     for name, _, aim in COMMANDS:
         t = times[name]
-        lines.append(f"| {name} | {span(t, digits=2)} | {span(cpu[name], digits=2)} | {aim:g} | "
-                     f"{'yes' if statistics.median(t) <= aim else 'no'} |")
+        lines.append(
+            f"| {name} | {span(t, digits=2)} | {span(cpu[name], digits=2)} | {aim:g} | "
+            f"{'yes' if statistics.median(t) <= aim else 'no'} |"
+        )
     lines.append(MARK_END)
     return lines
 

@@ -28,8 +28,15 @@ extensions = [
     "sphinx_gallery.gen_gallery",
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = ["_build", "tutorials/*.py", "tutorials/README.txt", "generated/tutorials/*.ipynb",
-                    "generated/tutorials/*.py", "generated/tutorials/*.zip", "generated/tutorials/*.json"]
+exclude_patterns = [
+    "_build",
+    "tutorials/*.py",
+    "tutorials/README.txt",
+    "generated/tutorials/*.ipynb",
+    "generated/tutorials/*.py",
+    "generated/tutorials/*.zip",
+    "generated/tutorials/*.json",
+]
 myst_heading_anchors = 3
 suppress_warnings = ["myst.header"]
 

@@ -46,8 +46,9 @@ def write_if_changed(path: Path, text: str) -> None:
 def modules_of(subpackage: str) -> list[str]:
     """The public modules of ``servoarm.<subpackage>``, in name order."""
     package = importlib.import_module(f"servoarm.{subpackage}")
-    return sorted(f"servoarm.{subpackage}.{m.name}" for m in pkgutil.iter_modules(package.__path__)
-                  if not m.name.startswith("_"))
+    return sorted(
+        f"servoarm.{subpackage}.{m.name}" for m in pkgutil.iter_modules(package.__path__) if not m.name.startswith("_")
+    )
 
 
 def api_page(subpackage: str, title: str) -> str:
@@ -59,11 +60,17 @@ def api_page(subpackage: str, title: str) -> str:
 
 
 def api_index() -> str:
-    lines = ["# API reference", "",
-             "Every public name of servoarm's Python API, with its parameters, units and shapes, from",
-             "the docstrings. The subpackages follow the block diagram (io ← kinematics ← model ← motion",
-             "← drives ← twin ← studies ← cli): each imports only from those before it.", "",
-             "```{toctree}", ":maxdepth: 2", ""]
+    lines = [
+        "# API reference",
+        "",
+        "Every public name of servoarm's Python API, with its parameters, units and shapes, from",
+        "the docstrings. The subpackages follow the block diagram (io ← kinematics ← model ← motion",
+        "← drives ← twin ← studies ← cli): each imports only from those before it.",
+        "",
+        "```{toctree}",
+        ":maxdepth: 2",
+        "",
+    ]
     lines += [f"api/{name}" for name in SUBPACKAGES]
     lines += ["```", ""]
     return "\n".join(lines)
@@ -90,6 +97,7 @@ def type_name(annotation) -> str:
 def nested_models(annotation) -> list[type]:
     """The pydantic models inside a field's type, for the tables that follow."""
     from pydantic import BaseModel
+
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return [annotation]
     return [m for a in typing.get_args(annotation) for m in nested_models(a)]
@@ -98,8 +106,14 @@ def nested_models(annotation) -> list[type]:
 def constraints(field) -> str:
     parts = []
     for item in field.metadata:
-        for name, sign in (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤"), ("min_length", "length ≥"),
-                           ("max_length", "length ≤")):
+        for name, sign in (
+            ("gt", ">"),
+            ("ge", "≥"),
+            ("lt", "<"),
+            ("le", "≤"),
+            ("min_length", "length ≥"),
+            ("max_length", "length ≤"),
+        ):
             value = getattr(item, name, None)
             if value is not None:
                 parts.append(f"{sign} {value}")
@@ -109,6 +123,7 @@ def constraints(field) -> str:
 def schema_tables(model: type) -> list[str]:
     """One table per model reachable from ``model``: field, type, required or default, constraints."""
     from pydantic_core import PydanticUndefined
+
     seen, order, queue = set(), [], [model]
     while queue:
         m = queue.pop(0)
@@ -127,19 +142,26 @@ def schema_tables(model: type) -> list[str]:
         lines += ["| field | type | default | allowed |", "|---|---|---|---|"]
         for name, field in m.model_fields.items():
             key = field.alias or name
-            default = "required" if field.is_required() else (
-                "" if field.default is PydanticUndefined else f"`{field.default!r}`")
+            default = (
+                "required"
+                if field.is_required()
+                else ("" if field.default is PydanticUndefined else f"`{field.default!r}`")
+            )
             lines.append(f"| `{key}` | {type_name(field.annotation)} | {default} | {constraints(field)} |")
         lines.append("")
     return lines
 
 
 def schemas_page() -> str:
-    lines = ["# File schemas", "",
-             "Generated from the pydantic models that validate each file kind, so that this page is what",
-             "servoarm accepts. Units are SI and radians unless the file's `units` block says otherwise.",
-             "The guides ([robot files](../robot-files.md), [task files](../task-files.md),",
-             "[job files](../job-files.md), [sweep files](../sweep-files.md)) explain the fields with examples.", ""]
+    lines = [
+        "# File schemas",
+        "",
+        "Generated from the pydantic models that validate each file kind, so that this page is what",
+        "servoarm accepts. Units are SI and radians unless the file's `units` block says otherwise.",
+        "The guides ([robot files](../robot-files.md), [task files](../task-files.md),",
+        "[job files](../job-files.md), [sweep files](../sweep-files.md)) explain the fields with examples.",
+        "",
+    ]
     for title, module, name, fmt in SCHEMAS:
         model = getattr(importlib.import_module(module), name)
         lines += [f"## {title} (`format: {fmt}`)", ""] + schema_tables(model)
@@ -148,9 +170,18 @@ def schemas_page() -> str:
 
 def cli_page() -> str:
     from servoarm.cli.main import build_parser
+
     parser = build_parser()
-    lines = ["# Command line", "", "The help of every `servoarm` command, as the command prints it.", "",
-             "```text", parser.format_help().rstrip(), "```", ""]
+    lines = [
+        "# Command line",
+        "",
+        "The help of every `servoarm` command, as the command prints it.",
+        "",
+        "```text",
+        parser.format_help().rstrip(),
+        "```",
+        "",
+    ]
     actions = [a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction"]
     for name, sub in actions[0].choices.items():
         lines += [f"## `servoarm {name}`", "", "```text", sub.format_help().rstrip(), "```", ""]

@@ -22,5 +22,7 @@ q, v = s[:, None] * move, ds[:, None] * move
 
 for vff in (0.0, 1.0):
     result = simulate(robot, None, q, v_targets=v, options=SimulationOptions(velocity_feedforward=vff))
-    print(f"velocity feedforward {vff:g}: largest following error per axis [mrad]",
-          (np.abs(result.following_error).max(axis=0) * 1e3).round(4))
+    print(
+        f"velocity feedforward {vff:g}: largest following error per axis [mrad]",
+        (np.abs(result.following_error).max(axis=0) * 1e3).round(4),
+    )

@@ -15,13 +15,17 @@ COLUMNS = Path(__file__).parent / "columns" / "kuka-kr300.yaml"
 
 robot = Robot.load("kuka-kr300-r2500-ultra")
 fit = identify(robot, [DATA / "trajectory-A.csv"], COLUMNS, validate=[DATA / "trajectory-B.csv"])
-print(f"{len(fit.base.independent)} base parameters of {len(fit.model.parameters)}, condition number "
-      f"{fit.estimate.condition_number:.4g}")
+print(
+    f"{len(fit.base.independent)} base parameters of {len(fit.model.parameters)}, condition number "
+    f"{fit.estimate.condition_number:.4g}"
+)
 names = [p.name for p in fit.model.parameters]
 for name in ("payload.m", "axis2.viscous", "balancer.scale"):
     k = names.index(name)
-    print(f"  {name}: {fit.estimate.theta[k]:.5g} ± {fit.estimate.theta_sigma[k]:.2g} "
-          f"{fit.model.parameters[k].unit} (robot file: {fit.model.prior[k]:.5g})")
+    print(
+        f"  {name}: {fit.estimate.theta[k]:.5g} ± {fit.estimate.theta_sigma[k]:.2g} "
+        f"{fit.model.parameters[k].unit} (robot file: {fit.model.prior[k]:.5g})"
+    )
 validation = fit.validation[0]
 ours = metrics(validation.torque_raw, fit.predict(validation), validation.moving)
 published = metrics(validation.torque_raw, fit.predict(validation, fit.model.prior), validation.moving)

@@ -30,6 +30,10 @@ for motors in ("locked", "free"):
 
 # 3. A 1 kN process force pushing the tool back along its axis, and the robot's own weight.
 d = deflection(robot, pose, [0, 0, -1000, 0, 0, 0], frame="tool")
-print("TCP deflection under 1 kN [mm]", np.round(d.tcp_deflection[:3] * 1e3, 3),
-      " under gravity [mm]", np.round(d.gravity_tcp_deflection[:3] * 1e3, 3))
+print(
+    "TCP deflection under 1 kN [mm]",
+    np.round(d.tcp_deflection[:3] * 1e3, 3),
+    " under gravity [mm]",
+    np.round(d.gravity_tcp_deflection[:3] * 1e3, 3),
+)
 print("Cartesian stiffness along world z [N/mm]", round(d.cartesian_stiffness[2, 2] / 1e3, 1))

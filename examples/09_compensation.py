@@ -8,12 +8,18 @@ from servoarm.studies.compensation import compensate, write_compensation
 from servoarm.twin.job import read_job, run_job
 
 job = read_job(Path(__file__).parent / "jobs" / "circ-no-feedforward.yaml")
-result = compensate(job, method="both", iterations=3,
-                    progress=lambda n, e: print(f"  iteration {n}: largest distance {e['max_distance_mm']:.5f} mm"))
+result = compensate(
+    job,
+    method="both",
+    iterations=3,
+    progress=lambda n, e: print(f"  iteration {n}: largest distance {e['max_distance_mm']:.5f} mm"),
+)
 s = result.summary()
-print(f"{job.name}: {s['before']['max_distance_mm']:.4f} mm before, {s['after']['max_distance_mm']:.5f} mm after "
-      f"({s['reduction']['max_distance']:.0f} times less); lead {s['learning_filter']['lead_samples'][0]} samples, "
-      f"Q at {s['learning_filter']['cutoff_hz'][0]:g} Hz")
+print(
+    f"{job.name}: {s['before']['max_distance_mm']:.4f} mm before, {s['after']['max_distance_mm']:.5f} mm after "
+    f"({s['reduction']['max_distance']:.0f} times less); lead {s['learning_filter']['lead_samples'][0]} samples, "
+    f"Q at {s['learning_filter']['cutoff_hz'][0]:g} Hz"
+)
 
 with tempfile.TemporaryDirectory() as folder:
     write_compensation(result, folder, with_robustness=False)

@@ -28,17 +28,24 @@ def wrap(angle):
 def pose_errors(t_a, t_b):
     """(position error [m], rotation angle [rad]) between stacks of 4x4 transforms."""
     from servoarm.kinematics.poses import rotation_angle
-    return (np.linalg.norm(t_a[..., :3, 3] - t_b[..., :3, 3], axis=-1),
-            rotation_angle(t_a[..., :3, :3], t_b[..., :3, :3]))
+
+    return (
+        np.linalg.norm(t_a[..., :3, 3] - t_b[..., :3, 3], axis=-1),
+        rotation_angle(t_a[..., :3, :3], t_b[..., :3, :3]),
+    )
 
 
 def make_robot(kinematics: dict, lower=(-np.pi,) * 6, upper=(np.pi,) * 6, **extra) -> Robot:
     """A robot from a kinematics block (SI units) with the given DH position limits [rad]."""
     from servoarm.model.robotfile import RobotSpec
-    joints = [{"name": f"J{i + 1}", "position_dh": [lower[i], upper[i]], "velocity": 1.0, "acceleration": 1.0}
-              for i in range(6)]
-    spec = RobotSpec.model_validate({"format": "servoarm-robot/1", "name": "test", "kinematics": kinematics,
-                                     "joints": joints, **extra})
+
+    joints = [
+        {"name": f"J{i + 1}", "position_dh": [lower[i], upper[i]], "velocity": 1.0, "acceleration": 1.0}
+        for i in range(6)
+    ]
+    spec = RobotSpec.model_validate(
+        {"format": "servoarm-robot/1", "name": "test", "kinematics": kinematics, "joints": joints, **extra}
+    )
     return Robot(spec, "<test>")
 
 

@@ -15,8 +15,15 @@ from conftest import servoarm_cli
 from servoarm.io.columnmap import load_recording
 from servoarm.io.errors import ServoarmError
 from servoarm.model.robot import Robot
-from servoarm.studies.calibration import (CalibrationOptions, MeasuredPoses, calibrate, deflected_joints,
-                                          error_stats, measured_poses, position_errors)
+from servoarm.studies.calibration import (
+    CalibrationOptions,
+    MeasuredPoses,
+    calibrate,
+    deflected_joints,
+    error_stats,
+    measured_poses,
+    position_errors,
+)
 from servoarm.studies.calibration_output import calibrated_robot
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -52,6 +59,7 @@ def synthetic(robot, truth_dh, frame, target, n, noise, seed):
     tool = np.eye(4)
     tool[:3, 3] = target
     from servoarm import _core
+
     t = _core.DHChain(truth_dh, frame, tool).tcp_batch(q)
     return MeasuredPoses("synthetic", q, t[:, :3, 3] + rng.normal(0, noise, (n, 3)))
 
@@ -66,8 +74,8 @@ def test_known_errors_are_recovered_and_unseen_parameters_named(ur10):
     cal = calibrate(ur10, [data])
     before = error_stats(position_errors(cal.model, cal.nominal.x, 0))
     after = error_stats(position_errors(cal.model, cal.calibrated.x, 0))
-    assert before["mean_mm"] > 0.3            # the errors matter
-    assert after["rms_mm"] < 0.03             # noise of 0.01 mm per coordinate: RMS 0.017 mm
+    assert before["mean_mm"] > 0.3  # the errors matter
+    assert after["rms_mm"] < 0.03  # noise of 0.01 mm per coordinate: RMS 0.017 mm
     fixed = cal.calibrated.fixed
     # Along the parallel axes 2-4 only d2 + d3 + d4 is seen; d1 and theta1 act like the frame.
     assert {"d1", "theta1", "d3", "d4"} <= set(fixed)
@@ -86,11 +94,11 @@ def test_region_split_of_series_b(ur10, series_b):
     east = goal[:, 0] >= 0
     cal = calibrate(ur10, [data.subset(east)], CalibrationOptions(compliance=True))
     v = cal.validate(data.subset(~east))
-    assert v["before"]["mean_mm"] > 0.9     # nominal UR DH, frames fitted: about 1.1 mm there
+    assert v["before"]["mean_mm"] > 0.9  # nominal UR DH, frames fitted: about 1.1 mm there
     assert v["after"]["mean_mm"] <= AIM_MM
     assert v["after"]["mean_mm"] < 0.5 * v["before"]["mean_mm"]
     # Gravity deflection: the base joints' stiffness comes out near 1e5 Nm/rad.
-    c = cal.calibrated.x[cal.model.index("compliance2"):cal.model.index("compliance2") + 2]
+    c = cal.calibrated.x[cal.model.index("compliance2") : cal.model.index("compliance2") + 2]
     assert np.all((c > 2e-6) & (c < 3e-5))
 
 
@@ -119,7 +127,10 @@ def test_calibrated_robot_file_gives_the_measured_point(ur10, series_b):
     assert np.abs(fk - predicted).max() < 5e-6
     rigid = calibrate(ur10, [data])
     rigid_robot, _ = calibrated_robot(rigid, {}, "ur10-rigid")
-    assert np.abs(rigid_robot.fk_batch(data.q)[:, :3, 3] - rigid.model.predict(rigid.calibrated.x, 0)[:, :3, 3]).max() < 1e-12
+    assert (
+        np.abs(rigid_robot.fk_batch(data.q)[:, :3, 3] - rigid.model.predict(rigid.calibrated.x, 0)[:, :3, 3]).max()
+        < 1e-12
+    )
     err = np.linalg.norm(fk - data.position, axis=1)
     assert err.mean() < 0.4e-3
     # Its IK recovers the measured joints from the poses the file predicts.
@@ -136,8 +147,20 @@ def test_cli_writes_robot_summary_and_report(tmp_path):
     validation = tmp_path / "b-rest.csv"
     validation.write_text("".join([lines[0]] + lines[301:601]))
     out = tmp_path / "out"
-    proc = servoarm_cli("calibrate", "ur10", subset, "--columns", COLUMNS, "--out", out,
-                        "--validate", validation, "--fix", "theta6", "--quiet")
+    proc = servoarm_cli(
+        "calibrate",
+        "ur10",
+        subset,
+        "--columns",
+        COLUMNS,
+        "--out",
+        out,
+        "--validate",
+        validation,
+        "--fix",
+        "theta6",
+        "--quiet",
+    )
     assert proc.returncode == 0, proc.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["fitted"][0]["after"]["mean_mm"] < s["fitted"][0]["before"]["mean_mm"]
@@ -161,7 +184,9 @@ def test_bad_input_gets_one_clear_message(ur10, series_b, tmp_path):
     with pytest.raises(ServoarmError, match=r"^15 poses for \d+ free parameters: give at least \d+ poses, or fix"):
         calibrate(ur10, [data.subset(slice(0, None, 100))])
     flat = MeasuredPoses("flat.csv", data.q[:200], data.position[:200] * [1, 1, 0])
-    with pytest.raises(ServoarmError, match=r"flat.csv: the 200 measured positions lie within 0 mm \(RMS\) of one plane"):
+    with pytest.raises(
+        ServoarmError, match=r"flat.csv: the 200 measured positions lie within 0 mm \(RMS\) of one plane"
+    ):
         calibrate(ur10, [flat])
     bad = data.position[:200].copy()
     bad[17, 1] = np.nan
@@ -172,14 +197,17 @@ def test_bad_input_gets_one_clear_message(ur10, series_b, tmp_path):
     with pytest.raises(ServoarmError, match="has no 'dynamics' block"):
         calibrate(Robot.load("kuka-kr6-r700-sixx"), [data.subset(slice(0, 200))], CalibrationOptions(compliance=True))
     with pytest.raises(ServoarmError, match="needs measured orientations"):
-        calibrate(ur10, [MeasuredPoses("pos.csv", data.q[:200], data.position[:200])], CalibrationOptions(full_pose=True))
+        calibrate(
+            ur10, [MeasuredPoses("pos.csv", data.q[:200], data.position[:200])], CalibrationOptions(full_pose=True)
+        )
     # A file without a column that the map names: the column map's reader says which.
     with open(SERIES_B) as f:
         header, *rows = list(csv.reader(f))[:50]
     keep = [i for i, h in enumerate(header) if h != "z_m"]
     write_csv(tmp_path / "no-z.csv", [[r[i] for i in keep] for r in rows], [header[i] for i in keep])
-    proc = servoarm_cli("calibrate", "ur10", tmp_path / "no-z.csv", "--columns", COLUMNS, "--out",
-                        tmp_path / "o", "--quiet")
+    proc = servoarm_cli(
+        "calibrate", "ur10", tmp_path / "no-z.csv", "--columns", COLUMNS, "--out", tmp_path / "o", "--quiet"
+    )
     assert proc.returncode == 2 and "z_m" in proc.stderr and proc.stderr.count("\n") == 1
 
 
@@ -194,6 +222,6 @@ def test_full_pose_fit_reduces_position_and_orientation_errors(ur10, series_b):
 
     (p0, r0), (p1, r1) = errors(cal.nominal.x), errors(cal.calibrated.x)
     assert p1 < 0.6 * p0 and p1 < 0.45e-3
-    assert r1 < r0 and r1 < 1.5e-3   # the probe's orientation agrees to about 1 mrad (README: 0.08 deg)
+    assert r1 < r0 and r1 < 1.5e-3  # the probe's orientation agrees to about 1 mrad (README: 0.08 deg)
     # With the target's orientation fitted, all of row 6 acts like the target frame.
     assert {"a6", "d6", "alpha6", "theta6"} <= set(cal.calibrated.fixed)

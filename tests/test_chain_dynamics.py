@@ -69,26 +69,56 @@ def random_body(rng, mass_range):
     turn, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     i = turn @ np.diag([second[1] + second[2], second[0] + second[2], second[0] + second[1]]) @ turn.T
     inertia = {"ixx": i[0, 0], "iyy": i[1, 1], "izz": i[2, 2], "ixy": i[0, 1], "ixz": i[0, 2], "iyz": i[1, 2]}
-    return {"mass": mass, "com": rng.uniform(-0.3, 0.3, 3).tolist(), "inertia": {k: float(x) for k, x in inertia.items()}}
+    return {
+        "mass": mass,
+        "com": rng.uniform(-0.3, 0.3, 3).tolist(),
+        "inertia": {k: float(x) for k, x in inertia.items()},
+    }
 
 
 def random_robot(rng, k: int) -> Robot:
     """A robot file with random DH rows, links (0.5 to 200 kg), drives (gear ratios of either sign,
     rotor inertias, friction), a payload on every other one, random gravity."""
-    dh = [{"a": float(rng.uniform(-1, 1)), "d": float(rng.uniform(-1, 1)), "alpha": float(rng.uniform(-np.pi, np.pi)),
-           "theta_offset": float(rng.uniform(-np.pi, np.pi))} for _ in range(6)]
-    drives = [{"gear_ratio": float(rng.choice([-1, 1]) * rng.uniform(20, 200)),
-               "rotor_inertia": float(np.exp(rng.uniform(np.log(1e-5), np.log(1e-2)))), "torque_constant": 1,
-               "max_current": 1, "max_torque": 1, "max_speed": 1,
-               "friction": {"viscous": float(rng.uniform(0, 0.01)), "coulomb": float(rng.uniform(0, 0.5)),
-                            "smoothing_speed": float(rng.uniform(0.01, 1))}} for _ in range(6)]
+    dh = [
+        {
+            "a": float(rng.uniform(-1, 1)),
+            "d": float(rng.uniform(-1, 1)),
+            "alpha": float(rng.uniform(-np.pi, np.pi)),
+            "theta_offset": float(rng.uniform(-np.pi, np.pi)),
+        }
+        for _ in range(6)
+    ]
+    drives = [
+        {
+            "gear_ratio": float(rng.choice([-1, 1]) * rng.uniform(20, 200)),
+            "rotor_inertia": float(np.exp(rng.uniform(np.log(1e-5), np.log(1e-2)))),
+            "torque_constant": 1,
+            "max_current": 1,
+            "max_torque": 1,
+            "max_speed": 1,
+            "friction": {
+                "viscous": float(rng.uniform(0, 0.01)),
+                "coulomb": float(rng.uniform(0, 0.5)),
+                "smoothing_speed": float(rng.uniform(0.01, 1)),
+            },
+        }
+        for _ in range(6)
+    ]
     gravity = 9.81 * rng.normal(size=3)
-    spec = {"format": "servoarm-robot/1", "name": f"random-{k}", "units": {"length": "m", "angle": "rad"},
-            "kinematics": {"dh": dh},
-            "joints": [{"name": f"J{j + 1}", "position_dh": [-3.0, 3.0], "velocity": 1, "acceleration": 1}
-                       for j in range(6)],
-            "dynamics": {"gravity": (gravity / np.linalg.norm(gravity) * 9.81).tolist(),
-                         "links": [random_body(rng, (0.5, 200.0)) for _ in range(6)], "drives": drives}}
+    spec = {
+        "format": "servoarm-robot/1",
+        "name": f"random-{k}",
+        "units": {"length": "m", "angle": "rad"},
+        "kinematics": {"dh": dh},
+        "joints": [
+            {"name": f"J{j + 1}", "position_dh": [-3.0, 3.0], "velocity": 1, "acceleration": 1} for j in range(6)
+        ],
+        "dynamics": {
+            "gravity": (gravity / np.linalg.norm(gravity) * 9.81).tolist(),
+            "links": [random_body(rng, (0.5, 200.0)) for _ in range(6)],
+            "drives": drives,
+        },
+    }
     if k % 2:
         spec["dynamics"]["payload"] = random_body(rng, (1.0, 100.0))
     return Robot(parse_robot_spec(yaml.safe_dump(spec), f"random-{k}.yaml"))

@@ -48,41 +48,62 @@ def test_ik_json(capsys):
 
 def test_ik_all_and_angle_sets(capsys):
     # P1 in KUKA's angles: R = Ry(pi/2) is (A, B, C) = (0, pi/2, 0) in both sets.
-    code, out, _ = run(capsys, "ik", "comau-nj130", "1.3975", "0", "1.3469", "0", "90", "0", "--deg",
-                       "--angles", "kuka", "--all", "--json")
+    code, out, _ = run(
+        capsys,
+        "ik",
+        "comau-nj130",
+        "1.3975",
+        "0",
+        "1.3469",
+        "0",
+        "90",
+        "0",
+        "--deg",
+        "--angles",
+        "kuka",
+        "--all",
+        "--json",
+    )
     data = json.loads(out)
     assert code == 0 and len(data["solutions"]) == 8 and data["angle_set"] == "kuka"
 
 
 def test_ik_of_an_unreachable_pose_exits_1(capsys):
     code, out, err = run(capsys, "ik", "comau-nj130", "9", "0", "1", "0", "0", "0", "--json")
-    assert code == 1 and json.loads(out) == {"robot": "comau-nj130", "angle_set": "paper",
-                                              "reach": "beyond_reach", "solutions": []}
+    assert code == 1 and json.loads(out) == {
+        "robot": "comau-nj130",
+        "angle_set": "paper",
+        "reach": "beyond_reach",
+        "solutions": [],
+    }
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["fk", "no-such-robot", "0", "0", "0", "0", "0", "0"], "neither a bundled robot"),
-    (["fk", "/nonexistent/robot.yaml", "0", "0", "0", "0", "0", "0"], "cannot read robot file"),
-    (["fk", "comau-nj130", "0", "0", "0", "0", "0", "nan"], "non-finite"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["fk", "no-such-robot", "0", "0", "0", "0", "0", "0"], "neither a bundled robot"),
+        (["fk", "/nonexistent/robot.yaml", "0", "0", "0", "0", "0", "0"], "cannot read robot file"),
+        (["fk", "comau-nj130", "0", "0", "0", "0", "0", "nan"], "non-finite"),
+    ],
+)
 def test_user_errors_exit_2_with_one_message(capsys, argv, needle):
     code, _, err = run(capsys, *argv)
     assert code == 2 and needle in err and "Traceback" not in err
 
 
-
-
 def test_the_console_script_and_bad_arguments():
-    proc = subprocess.run([SCRIPT, "ik", "comau-nj130", "1", "2", "3", "--angles", "euler"],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [SCRIPT, "ik", "comau-nj130", "1", "2", "3", "--angles", "euler"], capture_output=True, text=True
+    )
     assert proc.returncode == 2 and "invalid choice: 'euler'" in proc.stderr and "Traceback" not in proc.stderr
     proc = subprocess.run([SCRIPT, "paper"], capture_output=True, text=True)
     assert proc.returncode == 0 and "FK(0)" in proc.stdout and "IK(P0)" in proc.stdout
 
 
 def test_ik_nearest(capsys):
-    code, out, _ = run(capsys, "ik", "comau-nj130", *map(str, P1), "--json", "--nearest",
-                       "--reference", "0", "0", "0", "3", "0", "3")
+    code, out, _ = run(
+        capsys, "ik", "comau-nj130", *map(str, P1), "--json", "--nearest", "--reference", "0", "0", "0", "3", "0", "3"
+    )
     sols = json.loads(out)["solutions"]
     assert code == 0 and len(sols) == 1 and sols[0]["flip"] == -1  # theta4, theta6 = 180 deg are nearer to 3 rad
 
@@ -93,7 +114,9 @@ def test_paper_json(capsys):
     assert code == 0
     assert np.allclose(data["fk_zero"][:3], P0[:3], atol=1e-5)
     assert np.abs(data["ik_p0"]).max() < 1e-9
-    assert len(data["controller"]["axes"]) == 6 and data["controller"]["axes"][0]["K_P"] == pytest.approx(6.3934, abs=5e-5)
+    assert len(data["controller"]["axes"]) == 6 and data["controller"]["axes"][0]["K_P"] == pytest.approx(
+        6.3934, abs=5e-5
+    )
     assert np.allclose(data["holding_torque_p0"], [0, -6, -5.741, 0, -1.572, 0], rtol=0.01, atol=1e-9)
     dev = data["trajectory"]["max_deviation_mm"]
     # With feedforward the axes follow to micrometres; the paper's own model showed 0.3 mm.
@@ -130,6 +153,7 @@ def test_export_urdf(capsys, tmp_path):
 
 def yaml_links(text):
     import yaml
+
     return yaml.safe_load(text)["links"]
 
 
@@ -145,6 +169,7 @@ def test_tune_and_axis_cli(capsys, tmp_path):
 def test_every_command_prints_its_help():
     """--help of every command works (the docs site shows each one) and names its arguments."""
     from servoarm.cli.main import build_parser
+
     parser = build_parser()
     commands = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction").choices
     for name, sub in commands.items():

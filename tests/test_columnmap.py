@@ -76,8 +76,9 @@ def _csv(tmp_path, columns: dict, name="data.csv"):
     return path
 
 
-AXES = "axes:\n" + "".join(f"  - {{axis: {i}, angle: {{motor: q{i}}}, torque: {{column: tau{i}, side: joint}}}}\n"
-                           for i in range(1, 7))
+AXES = "axes:\n" + "".join(
+    f"  - {{axis: {i}, angle: {{motor: q{i}}}, torque: {{column: tau{i}, side: joint}}}}\n" for i in range(1, 7)
+)
 
 
 def _good_data(tmp_path, n=5, **changes):
@@ -90,8 +91,11 @@ def _good_data(tmp_path, n=5, **changes):
 
 
 def test_sign_offset_and_units_map_data_angles_to_dh(tmp_path):
-    path = _map("time: {column: t, unit: ms}\nunits: {angle: deg, torque: kNm}\n"
-                "to_dh: {sign: [-1, 1, 1, 1, 1, 1], offset: [10, 0, 0, 0, 0, 0], offset_unit: deg}\n" + AXES, tmp_path)
+    path = _map(
+        "time: {column: t, unit: ms}\nunits: {angle: deg, torque: kNm}\n"
+        "to_dh: {sign: [-1, 1, 1, 1, 1, 1], offset: [10, 0, 0, 0, 0, 0], offset_unit: deg}\n" + AXES,
+        tmp_path,
+    )
     rec = load_recording(_good_data(tmp_path), path)
     assert np.allclose(rec.time, np.arange(5) * 1e-5)
     q = rec.joint_angles()
@@ -111,22 +115,26 @@ def test_motor_shaft_angles_are_divided_by_the_gear_ratio(tmp_path):
     assert np.allclose(rec.joint_angles()[-1, 5], 0.6 / 50)
 
 
-@pytest.mark.parametrize("text, message", [
-    ("time: t\naxes:\n  - {axis: 1, angle: {motor: q1}}\n", "give each of the axes 1 to 6 once"),
-    ("time: t\nunits: {angle: grad}\n" + AXES, "angle unit 'grad' is not one of"),
-    ("time: t\n" + AXES.replace("{column: tau1, side: joint}", "tau1"), "'torque' needs its side"),
-    ("time: t\n" + AXES.replace("side: joint}}\n", "side: gearbox}}\n", 1), "side"),
-    ("time: t\n" + AXES.replace("angle: {motor: q1}", "angle: {}"), "give the 'motor' or the 'link' column"),
-    ("time: t\nfoo: 1\n" + AXES, "field 'foo' is not allowed"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("time: t\naxes:\n  - {axis: 1, angle: {motor: q1}}\n", "give each of the axes 1 to 6 once"),
+        ("time: t\nunits: {angle: grad}\n" + AXES, "angle unit 'grad' is not one of"),
+        ("time: t\n" + AXES.replace("{column: tau1, side: joint}", "tau1"), "'torque' needs its side"),
+        ("time: t\n" + AXES.replace("side: joint}}\n", "side: gearbox}}\n", 1), "side"),
+        ("time: t\n" + AXES.replace("angle: {motor: q1}", "angle: {}"), "give the 'motor' or the 'link' column"),
+        ("time: t\nfoo: 1\n" + AXES, "field 'foo' is not allowed"),
+    ],
+)
 def test_bad_maps_get_one_clear_message(tmp_path, text, message):
     with pytest.raises(ServoarmError, match=message):
         read_column_map(_map(text, tmp_path))
 
 
 def test_a_column_unit_that_is_not_allowed_names_the_column(tmp_path):
-    path = _map("time: t\n" + AXES.replace("{column: tau2, side: joint}", "{column: tau2, unit: lbft, side: joint}"),
-                tmp_path)
+    path = _map(
+        "time: t\n" + AXES.replace("{column: tau2, side: joint}", "{column: tau2, unit: lbft, side: joint}"), tmp_path
+    )
     with pytest.raises(ServoarmError, match=r"axis 2 torque: unit 'lbft' of column 'tau2' is not one of"):
         load_recording(_good_data(tmp_path), path)
 

@@ -76,7 +76,10 @@ def test_a_path_offset_shows_in_space(result, tmp_path):
     t = cols["t_s"][::40]
     p = np.stack([cols[f"{n}_actual_m"][::40] for n in "xyz"], axis=1) + [0.0, 0.0, 0.002]
     write_csv(tmp_path / "m.csv", ["t_s", "x_m", "y_m", "z_m"], np.column_stack([t, p]))
-    assert servoarm_cli("compare", folder, tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0").returncode == 0
+    assert (
+        servoarm_cli("compare", folder, tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0").returncode
+        == 0
+    )
     s = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     # Along the first line (in y) the offset is normal to the path: 2 mm in z, in space and in time.
     assert s["spatial"]["tcp_position_mm"]["max"]["z"] == pytest.approx(2.0, abs=1e-3)
@@ -90,8 +93,9 @@ def test_controller_joints_and_torques_at_equal_times(result, tmp_path, nj130):
     q = np.stack([cols[f"q{j}_rad"][k] for j in range(1, 7)], axis=1)
     torque = np.stack([cols[f"motor_torque{j}_Nm"][k] for j in range(1, 7)], axis=1) + [0, 0.5, 0, 0, 0, 0]
     header = ["t_s", *(f"controller_q{j}_deg" for j in range(1, 7)), *(f"motor_torque{j}_Nm" for j in range(1, 7))]
-    write_csv(tmp_path / "m.csv", header, np.column_stack([cols["t_s"][k], np.degrees(nj130.controller_from_dh(q)),
-                                                           torque]))
+    write_csv(
+        tmp_path / "m.csv", header, np.column_stack([cols["t_s"][k], np.degrees(nj130.controller_from_dh(q)), torque])
+    )
     proc = servoarm_cli("compare", folder, tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0")
     s = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert proc.returncode == 0 and s["time_alignment"] == "given"
@@ -100,16 +104,21 @@ def test_controller_joints_and_torques_at_equal_times(result, tmp_path, nj130):
     assert "spatial" not in s
 
 
-@pytest.mark.parametrize("text, message", [
-    ("x_mm,y_mm,z_mm\n1,2,3\n", "the column t_s (time) is required"),
-    ("t_s,x_mm,y_mm\n0,1,2\n1,1,2\n", "the position (x, y, z) columns are incomplete: z missing"),
-    ("t_s,x_inch,y_mm,z_mm\n0,1,2,3\n", "column 2 'x_inch' is not one of t_s, x_m|x_mm"),
-    ("t_s,x_mm,y_mm,z_mm\n0,1,2,3\n0,1,2,3\n", "the times in t_s must increase"),
-    ("t_s,x_mm,y_mm,z_mm\n0,1,2,3\n1,nan,2,3\n", "m.csv:3: column 'x_mm' holds nan, not a finite number"),
-    ("t_s,x_mm,y_mm,z_mm\n0,1,2,3\n1,1,2\n", "m.csv:3: 3 values, 4 expected"),
-    ("t_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad\n100,0,0,0,0,0,0\n101,0,0,0,0,0,0\n",
-     "does not overlap the simulated run"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("x_mm,y_mm,z_mm\n1,2,3\n", "the column t_s (time) is required"),
+        ("t_s,x_mm,y_mm\n0,1,2\n1,1,2\n", "the position (x, y, z) columns are incomplete: z missing"),
+        ("t_s,x_inch,y_mm,z_mm\n0,1,2,3\n", "column 2 'x_inch' is not one of t_s, x_m|x_mm"),
+        ("t_s,x_mm,y_mm,z_mm\n0,1,2,3\n0,1,2,3\n", "the times in t_s must increase"),
+        ("t_s,x_mm,y_mm,z_mm\n0,1,2,3\n1,nan,2,3\n", "m.csv:3: column 'x_mm' holds nan, not a finite number"),
+        ("t_s,x_mm,y_mm,z_mm\n0,1,2,3\n1,1,2\n", "m.csv:3: 3 values, 4 expected"),
+        (
+            "t_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad\n100,0,0,0,0,0,0\n101,0,0,0,0,0,0\n",
+            "does not overlap the simulated run",
+        ),
+    ],
+)
 def test_bad_measurements_get_one_clear_message(result, tmp_path, text, message):
     (tmp_path / "m.csv").write_text(text)
     proc = servoarm_cli("compare", result[0], tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "0")
@@ -125,6 +134,7 @@ def test_a_folder_that_is_no_result(tmp_path):
 def test_a_measurement_from_python_is_checked(result):
     from servoarm.twin.compare import Measurement, compare, read_result
     from servoarm.io.errors import ServoarmError
+
     sim = read_result(result[0])
     with pytest.raises(ServoarmError, match="measurement: position has shape"):
         compare(sim, Measurement(np.array([0.0, 1.0]), position=np.array([[0, 0, np.nan], [0, 0, 0]])))
@@ -134,6 +144,7 @@ def test_a_measurement_from_python_is_checked(result):
 
 def test_the_nearest_point_on_a_path_with_a_dwell_is_exact():
     from servoarm.twin.compare import nearest_on_path
+
     # A long segment, then many samples bunched at its end (a dwell): a point beside the long
     # segment is nearest to it, though all its nearest vertices lie in the bunch.
     path = np.vstack([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], np.array([1.0, 0.0, 0.0]) + np.zeros((50, 3))])
@@ -166,13 +177,18 @@ def test_the_nearest_point_where_the_robot_stands_still_needs_bounded_memory():
     # 50 um of noise. Every measured point had all resting samples as candidates (7e8 pairs).
     import tracemalloc
     from servoarm.twin.compare import nearest_on_path
+
     rng = np.random.default_rng(3)
     s = np.linspace(0, 1, 200) ** 2 * (3 - 2 * np.linspace(0, 1, 200))
     move = np.array([1.3, 0.0, 1.4]) + s[:, None] * [0.0, 0.3, 0.0]
     rest = move[-1] + np.vstack([rng.normal(size=(12_000, 3)) * 1e-10, np.zeros((12_000, 3))])
     path = np.vstack([move, rest])
-    points = np.vstack([move[-1] + rng.normal(size=(30_000, 3)) * 5e-5,
-                        move[rng.integers(0, 200, 2_000)] + rng.normal(size=(2_000, 3)) * 1e-4])
+    points = np.vstack(
+        [
+            move[-1] + rng.normal(size=(30_000, 3)) * 5e-5,
+            move[rng.integers(0, 200, 2_000)] + rng.normal(size=(2_000, 3)) * 1e-4,
+        ]
+    )
     tracemalloc.start()
     found = nearest_on_path(points, path)
     peak = tracemalloc.get_traced_memory()[1]
@@ -193,13 +209,18 @@ def test_line_numbers_count_blank_lines(result, tmp_path):
 def test_a_second_run_at_half_the_speed(result, tmp_path):
     # An independent "measurement": the same task run again at 0.25 m/s instead of 0.5 m/s.
     folder, _ = result
-    (tmp_path / "slow.yaml").write_text(JOB.replace("angle_set: paper", "angle_set: paper\n  limits: {path_speed: 250}"))
+    (tmp_path / "slow.yaml").write_text(
+        JOB.replace("angle_set: paper", "angle_set: paper\n  limits: {path_speed: 250}")
+    )
     assert servoarm_cli("run", tmp_path / "slow.yaml", "--out", tmp_path / "slow", "--quiet").returncode == 0
     slow = pq.read_table(tmp_path / "slow" / "timeseries.parquet").to_pydict()
     k = slice(None, None, 80)  # 100 Hz
     header = ["t_s", "x_m", "y_m", "z_m", "a_rad", "b_rad", "c_rad"]
-    values = [slow["t_s"][k], *(slow[f"{n}_actual_m"][k] for n in "xyz"),
-              *(slow[f"{n}_actual_paper_rad"][k] for n in "abc")]
+    values = [
+        slow["t_s"][k],
+        *(slow[f"{n}_actual_m"][k] for n in "xyz"),
+        *(slow[f"{n}_actual_paper_rad"][k] for n in "abc"),
+    ]
     write_csv(tmp_path / "m.csv", header, np.column_stack(values))
     s = compare(folder, tmp_path, tmp_path / "m.csv")
     assert s["equal_times"]["tcp_position_mm"]["max_distance"] > 50  # half the speed: far behind

@@ -109,8 +109,7 @@ def test_circ_learning_from_zero_and_on_a_perturbed_payload(tmp_path):
 
 
 def test_learning_filter_bound_and_divergence():
-    job = paper_job(Robot.load("comau-nj130"), velocity_feedforward=0.0, torque_feedforward=0.0,
-                    settle_time=0.1)
+    job = paper_job(Robot.load("comau-nj130"), velocity_feedforward=0.0, torque_feedforward=0.0, settle_time=0.1)
     f, bounds = comp.design_learning_filter(job.robot, job.controllers, job.options, job.task.start)
     assert all(max(b) < comp.MAX_BOUND for b in bounds.values()) and f.cutoff == (30.0,) * 6
     T = f.T
@@ -231,9 +230,11 @@ def test_elastic_kr300_under_a_process_wrench_checked_by_servoarm_run(kr300_moto
     # 1 kN pushing down on the TCP the whole time, from the task file.
     job_file = kr300_motor.folder / "job.yaml"
     loaded = tmp_path / "loaded.yaml"
-    loaded.write_text(job_file.read_text().replace("robot: kr300-motor-encoders.yaml",
-                                                   f"robot: {job_file.parent / 'kr300-motor-encoders.yaml'}")
-                      .replace("  moves:", "  wrench: {frame: world, constant: [0, 0, -1000, 0, 0, 0]}\n  moves:"))
+    loaded.write_text(
+        job_file.read_text()
+        .replace("robot: kr300-motor-encoders.yaml", f"robot: {job_file.parent / 'kr300-motor-encoders.yaml'}")
+        .replace("  moves:", "  wrench: {frame: world, constant: [0, 0, -1000, 0, 0, 0]}\n  moves:")
+    )
     job = read_job(loaded)
     result = comp.compensate(job, "both", iterations=2)
     comp.write_compensation(result, tmp_path / "out", with_robustness=False)
@@ -250,6 +251,6 @@ def test_elastic_kr300_under_a_process_wrench_checked_by_servoarm_run(kr300_moto
     assert comp.deviation(unloaded).max_distance_mm > 5 * s["after"]["max_distance_mm"]
     # Learning alone finds it too: below a tenth within two iterations (13.9 -> 0.34 mm), and a
     # wrench given through Python replaces the task's.
-    learned = comp.compensate(kr300_motor, "learning", iterations=2, wrench=result.wrench[:len(job.plan().q)])
+    learned = comp.compensate(kr300_motor, "learning", iterations=2, wrench=result.wrench[: len(job.plan().q)])
     assert learned.iterations[0]["max_distance_mm"] == pytest.approx(s["before"]["max_distance_mm"], rel=1e-9)
     assert learned.summary()["reduction"]["max_distance"] > 10

@@ -50,8 +50,12 @@ def test_every_internal_link_and_anchor_resolves(site):
             target = (page.parent / unquote(parts.path)).resolve() if parts.path else page
             if not target.exists():
                 broken.append(f"{page.relative_to(site)} -> {link}")
-            elif parts.fragment and target.suffix == ".html" and target in pages \
-                    and parts.fragment not in pages[target].ids:
+            elif (
+                parts.fragment
+                and target.suffix == ".html"
+                and target in pages
+                and parts.fragment not in pages[target].ids
+            ):
                 broken.append(f"{page.relative_to(site)} -> {link} (no such anchor)")
     assert broken == []
 
@@ -70,12 +74,14 @@ def test_the_api_reference_and_schemas_are_generated_from_the_package(site):
     assert 'id="servoarm.model.robot.Robot"' in model and 'id="servoarm.model.robot.Robot.ik"' in model
     schemas = (site / "generated" / "schemas.html").read_text()
     from servoarm.model.robotfile import RobotSpec
+
     for field in RobotSpec.model_fields:
-        assert f"<code class=\"docutils literal notranslate\"><span class=\"pre\">{field}</span></code>" in schemas
+        assert f'<code class="docutils literal notranslate"><span class="pre">{field}</span></code>' in schemas
 
 
 def test_the_site_opens_from_disk_and_its_search_works_offline(site):
     from playwright.sync_api import sync_playwright
+
     chromium = shutil.which("chromium")
     assert chromium, "Debian's chromium is needed (make test installs it)"
     errors, requests = [], []

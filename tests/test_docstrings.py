@@ -9,8 +9,12 @@ from numpydoc.validate import validate
 
 import servoarm
 
-CHECKS = {"GL08": "no docstring", "PR01": "a parameter not documented", "PR02": "an unknown parameter documented",
-          "RT01": "no Returns section"}
+CHECKS = {
+    "GL08": "no docstring",
+    "PR01": "a parameter not documented",
+    "PR02": "an unknown parameter documented",
+    "RT01": "no Returns section",
+}
 
 
 def public_api() -> list[str]:
@@ -19,9 +23,12 @@ def public_api() -> list[str]:
         obj = getattr(servoarm, name)
         names.append(f"{obj.__module__}.{name}")
         if inspect.isclass(obj):
-            names += [f"{obj.__module__}.{name}.{member}" for member, value in vars(obj).items()
-                      if not member.startswith("_")
-                      and (inspect.isfunction(value) or isinstance(value, (property, classmethod, staticmethod)))]
+            names += [
+                f"{obj.__module__}.{name}.{member}"
+                for member, value in vars(obj).items()
+                if not member.startswith("_")
+                and (inspect.isfunction(value) or isinstance(value, (property, classmethod, staticmethod)))
+            ]
     return names
 
 

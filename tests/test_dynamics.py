@@ -17,7 +17,7 @@ from servoarm.model.robotfile import parse_robot_spec
 from servoarm.model.urdf import export_urdf, link_bodies_from_urdf
 
 DATA = Path(__file__).parent / "data"
-TABLE4_SIMULATION = np.array([0, -6, -5.741, 0, -1.572, 0])   # motor side, Nm, at P0
+TABLE4_SIMULATION = np.array([0, -6, -5.741, 0, -1.572, 0])  # motor side, Nm, at P0
 TABLE4_ROBOT = np.array([0.1, -5.89, -5.94, 0, -1.52, 0.02])
 
 
@@ -38,8 +38,12 @@ def test_axis_1_inertia_is_the_one_table_2_implies(nj130):
 
 def _balanced_robot():
     spec = yaml.safe_load((DATA / "puma560.yaml").read_text())
-    spec["dynamics"]["balancer"] = {"point_on_link1": [0.0, -0.3, 0.0], "point_on_link2": [-0.2, 0.05, 0.0],
-                                    "stiffness": 2000.0, "free_length": 0.1}
+    spec["dynamics"]["balancer"] = {
+        "point_on_link1": [0.0, -0.3, 0.0],
+        "point_on_link2": [-0.2, 0.05, 0.0],
+        "stiffness": 2000.0,
+        "free_length": 0.1,
+    }
     return Robot(parse_robot_spec(yaml.safe_dump(spec), "puma-balanced"))
 
 
@@ -116,13 +120,17 @@ def test_puma_560_against_robotics_toolbox(puma):
         got = g * dyn.motor_torque(qn, o if vel else z, o if acc else z)
         assert np.abs(got - tau).max() < 1e-4
     # test_inertia: the mass matrix with the motor inertias G^2 Jm on the diagonal.
-    inertia = np.array([[3.6594, -0.4044, 0.1006, -0.0025, 0.0000, -0.0000],
-                        [-0.4044, 4.4137, 0.3509, 0.0000, 0.0024, 0.0000],
-                        [0.1006, 0.3509, 0.9378, 0.0000, 0.0015, 0.0000],
-                        [-0.0025, 0.0000, 0.0000, 0.1925, 0.0000, 0.0000],
-                        [0.0000, 0.0024, 0.0015, 0.0000, 0.1713, 0.0000],
-                        [-0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.1941]])
-    m = dyn.mass_matrix(qn) + np.diag(g ** 2 * dyn.drive.rotor_inertia)
+    inertia = np.array(
+        [
+            [3.6594, -0.4044, 0.1006, -0.0025, 0.0000, -0.0000],
+            [-0.4044, 4.4137, 0.3509, 0.0000, 0.0024, 0.0000],
+            [0.1006, 0.3509, 0.9378, 0.0000, 0.0015, 0.0000],
+            [-0.0025, 0.0000, 0.0000, 0.1925, 0.0000, 0.0000],
+            [0.0000, 0.0024, 0.0015, 0.0000, 0.1713, 0.0000],
+            [-0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.1941],
+        ]
+    )
+    m = dyn.mass_matrix(qn) + np.diag(g**2 * dyn.drive.rotor_inertia)
     assert np.abs(m - inertia).max() < 1e-4
     # Without gravity (t4 of test_rne).
     spec = yaml.safe_load((DATA / "puma560.yaml").read_text())
@@ -186,7 +194,7 @@ def test_stribeck_friction():
     for w in (0.05, 1.0, 2.0, 10.0):  # motor speeds [rad/s]
         v = np.r_[w / g, 0, 0, 0, 0, 0]
         friction = (dyn.motor_torque(q, v, zero) - dyn.motor_torque(q, -v, zero))[0] / 2
-        expected = 1.48e-3 * w + (0.395 + 0.2 * np.exp(-(w / 2.0) ** 2)) * np.tanh(w / 0.01)
+        expected = 1.48e-3 * w + (0.395 + 0.2 * np.exp(-((w / 2.0) ** 2))) * np.tanh(w / 0.01)
         assert friction == pytest.approx(expected, rel=1e-9)
 
 
@@ -229,12 +237,15 @@ def test_urdf_import_checks_the_kinematics(robots, nj130, tmp_path):
         link_bodies_from_urdf(nj130, tmp_path / "bad.urdf")
 
 
-@pytest.mark.parametrize("edit,needle", [
-    (lambda d: d["links"][0].update(mass=-1), "dynamics.links[0].mass"),
-    (lambda d: d["links"][1]["inertia"].update(ixy=50.0), "must not be negative"),
-    (lambda d: d["drives"][2].update(gear_ratio=0), "dynamics.drives[2].gear_ratio"),
-    (lambda d: d["drives"][3].update(torque_constant=0), "dynamics.drives[3].torque_constant"),
-])
+@pytest.mark.parametrize(
+    "edit,needle",
+    [
+        (lambda d: d["links"][0].update(mass=-1), "dynamics.links[0].mass"),
+        (lambda d: d["links"][1]["inertia"].update(ixy=50.0), "must not be negative"),
+        (lambda d: d["drives"][2].update(gear_ratio=0), "dynamics.drives[2].gear_ratio"),
+        (lambda d: d["drives"][3].update(torque_constant=0), "dynamics.drives[3].torque_constant"),
+    ],
+)
 def test_bad_dynamic_data_is_refused(edit, needle):
     spec = yaml.safe_load((DATA / "puma560.yaml").read_text())
     edit(spec["dynamics"])
@@ -250,6 +261,7 @@ def test_robot_without_dynamics_says_so(robots):
 
 def test_urdf_export_opens_in_mujoco_with_the_same_dynamics(nj130, tmp_path):
     import mujoco
+
     path = tmp_path / "nj130.urdf"
     export_urdf(nj130, path)
     model = mujoco.MjModel.from_xml_path(str(path))
@@ -265,21 +277,40 @@ def test_urdf_export_opens_in_mujoco_with_the_same_dynamics(nj130, tmp_path):
         assert np.abs(m - nj130.dynamics.mass_matrix(q)).max() < 1e-9
 
 
-bodies = st.fixed_dictionaries({
-    "mass": st.floats(0.1, 200.0),
-    "com": st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3),
-    "inertia": st.tuples(st.floats(0.01, 5.0), st.floats(0.01, 5.0), st.floats(0.01, 5.0)).map(
-        lambda m: {"ixx": m[1] + m[2], "iyy": m[0] + m[2], "izz": m[0] + m[1]}),  # physical moments
-})
+bodies = st.fixed_dictionaries(
+    {
+        "mass": st.floats(0.1, 200.0),
+        "com": st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3),
+        "inertia": st.tuples(st.floats(0.01, 5.0), st.floats(0.01, 5.0), st.floats(0.01, 5.0)).map(
+            lambda m: {"ixx": m[1] + m[2], "iyy": m[0] + m[2], "izz": m[0] + m[1]}
+        ),  # physical moments
+    }
+)
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(bodies, min_size=6, max_size=6), st.lists(st.floats(10.0, 300.0), min_size=6, max_size=6),
-       st.floats(-0.3, 0.3), st.floats(0.2, 1.2), st.floats(0.2, 1.2))
+@given(
+    st.lists(bodies, min_size=6, max_size=6),
+    st.lists(st.floats(10.0, 300.0), min_size=6, max_size=6),
+    st.floats(-0.3, 0.3),
+    st.floats(0.2, 1.2),
+    st.floats(0.2, 1.2),
+)
 def test_aba_and_rnea_agree_on_random_robots(links, gears, b, c2, c3):
     spec = yaml.safe_load((DATA / "puma560.yaml").read_text())
-    spec["kinematics"] = {"opw": {"opw_kinematics_geometric_parameters":
-                                  {"a1": 0.2, "a2": -0.1, "b": b, "c1": 0.5, "c2": c2, "c3": c3, "c4": 0.1}}}
+    spec["kinematics"] = {
+        "opw": {
+            "opw_kinematics_geometric_parameters": {
+                "a1": 0.2,
+                "a2": -0.1,
+                "b": b,
+                "c1": 0.5,
+                "c2": c2,
+                "c3": c3,
+                "c4": 0.1,
+            }
+        }
+    }
     spec["dynamics"]["links"] = links
     for drive, g in zip(spec["dynamics"]["drives"], gears):
         drive.update(gear_ratio=g, rotor_inertia=1e-4)

@@ -51,16 +51,22 @@ def test_the_block_gives_per_axis_values(nj130):
     assert e.feedback[0] == "link" and e.any_elastic
 
 
-@pytest.mark.parametrize("block,feedback,needles", [
-    ({"stiffness": 0.0}, "motor", ["dynamics.drives[1].elasticity.stiffness", "= 0.0", "greater than 0"]),
-    ({"stiffness": -5e5}, "motor", ["dynamics.drives[1].elasticity.stiffness", "= -500000.0", "greater than 0"]),
-    ({"stiffness": 1e6, "backlash": -1e-5}, "motor",
-     ["dynamics.drives[1].elasticity.backlash", "= -1e-05", "greater than or equal to 0"]),
-    ({"stiffness": 1e6, "damping": -1.0}, "motor", ["dynamics.drives[1].elasticity.damping", "= -1.0"]),
-    (None, "link", ["dynamics.drives[1]", "feedback 'link' needs an 'elasticity' block"]),
-    (None, "secondary", ["dynamics.drives[1].feedback", "'secondary'", "'motor' or 'link'"]),
-    ({"stiffness": 1e6, "hardness": 2}, "motor", ["dynamics.drives[1].elasticity.hardness", "not allowed"]),
-])
+@pytest.mark.parametrize(
+    "block,feedback,needles",
+    [
+        ({"stiffness": 0.0}, "motor", ["dynamics.drives[1].elasticity.stiffness", "= 0.0", "greater than 0"]),
+        ({"stiffness": -5e5}, "motor", ["dynamics.drives[1].elasticity.stiffness", "= -500000.0", "greater than 0"]),
+        (
+            {"stiffness": 1e6, "backlash": -1e-5},
+            "motor",
+            ["dynamics.drives[1].elasticity.backlash", "= -1e-05", "greater than or equal to 0"],
+        ),
+        ({"stiffness": 1e6, "damping": -1.0}, "motor", ["dynamics.drives[1].elasticity.damping", "= -1.0"]),
+        (None, "link", ["dynamics.drives[1]", "feedback 'link' needs an 'elasticity' block"]),
+        (None, "secondary", ["dynamics.drives[1].feedback", "'secondary'", "'motor' or 'link'"]),
+        ({"stiffness": 1e6, "hardness": 2}, "motor", ["dynamics.drives[1].elasticity.hardness", "not allowed"]),
+    ],
+)
 def test_bad_elasticity_is_refused_with_the_field(nj130, block, feedback, needles):
     with pytest.raises(ServoarmError) as info:
         variant(nj130, [None, block, None, None, None, None], ["motor", feedback, "motor", "motor", "motor", "motor"])
@@ -76,6 +82,7 @@ def test_an_elastic_joint_needs_a_rotor(nj130):
 
 
 # -- the simulator --------------------------------------------------------------------------
+
 
 def uncontrolled(robot: Robot) -> list:
     """Controllers that give no torque at all (zero gains), so the motors turn freely."""
@@ -107,7 +114,7 @@ def total_energy(robot: Robot, r) -> np.ndarray:
     """Links (kinetic, gravity, balancer), rotors G^2 J_rotor omega^2 / 2 and springs [J] per log row."""
     dyn = robot.dynamics
     links = np.array([sum(dyn.energy(q, v)) for q, v in zip(r.q, r.v)])
-    rotors = 0.5 * np.sum(dyn.drive.gear_ratio ** 2 * dyn.drive.rotor_inertia * r.motor_velocity ** 2, axis=1)
+    rotors = 0.5 * np.sum(dyn.drive.gear_ratio**2 * dyn.drive.rotor_inertia * r.motor_velocity**2, axis=1)
     return links + rotors + spring_energy(robot, r.motor_angle - r.q)
 
 
@@ -119,7 +126,7 @@ def springs(robot: Robot, q, stiffness=None, hz=None, zeta=0.0) -> list[dict]:
     each joint's own two-mass frequency `hz` at q (link inertia 1 / (M^-1)_ii, rotor G^2 J_rotor),
     with the damping of ratio `zeta` for that two-mass."""
     dyn = robot.dynamics
-    reduced = 1 / (np.diag(np.linalg.inv(dyn.mass_matrix(q))) + 1 / (dyn.drive.gear_ratio ** 2 * dyn.drive.rotor_inertia))
+    reduced = 1 / (np.diag(np.linalg.inv(dyn.mass_matrix(q))) + 1 / (dyn.drive.gear_ratio**2 * dyn.drive.rotor_inertia))
     c = np.asarray(stiffness, float) if stiffness is not None else reduced * (2 * np.pi * hz) ** 2
     return [{"stiffness": float(k), "damping": float(2 * zeta * np.sqrt(k * m))} for k, m in zip(c, reduced)]
 
@@ -131,8 +138,12 @@ def test_an_undamped_uncontrolled_elastic_robot_keeps_its_energy(nj130):
     blocks = [{"stiffness": c, "backlash": 3e-4 if j < 3 else 0.0} for j, c in enumerate(NJ130_STIFFNESS)]
     robot = variant(nj130, blocks, frictionless=True)
     start = [0.3, 0.2, 0.1, 0.5, -0.6, 0.2]
-    r = simulate(robot, uncontrolled(robot), held(robot, start, 10.0),
-                 SimulationOptions(integrator="rk4", start_from_holding=False, log_every=8))
+    r = simulate(
+        robot,
+        uncontrolled(robot),
+        held(robot, start, 10.0),
+        SimulationOptions(integrator="rk4", start_from_holding=False, log_every=8),
+    )
     energy = total_energy(robot, r)
     exchanged = np.ptp([robot.dynamics.energy(q, v)[1] for q, v in zip(r.q, r.v)])  # gravity's share [J]
     assert np.abs(r.q - r.q[0]).max() > 1.0 and exchanged > 1e3  # it really fell,
@@ -169,7 +180,7 @@ def modal_frequency(robot: Robot, q) -> float:
     M = [[M(q) + G^2 J_rotor on the rigid axes, 0], [0, G^2 J_rotor]] and K the spring c."""
     dyn = robot.dynamics
     (j,) = np.flatnonzero(dyn.elasticity.elastic)
-    rotor = dyn.drive.gear_ratio ** 2 * dyn.drive.rotor_inertia
+    rotor = dyn.drive.gear_ratio**2 * dyn.drive.rotor_inertia
     mass = np.zeros((7, 7))
     mass[:6, :6] = dyn.mass_matrix(q) + np.diag(np.where(dyn.elasticity.elastic, 0.0, rotor))
     mass[6, 6] = rotor[j]
@@ -195,8 +206,12 @@ def test_one_elastic_axis_rings_at_its_modal_frequency(nj130, integrator):
     robot = variant(nj130, [None, {"stiffness": 2e6}, None, None, None, None], gravity=[0, 0, 0], frictionless=True)
     start = np.array([0.0, 0.3, -0.2, 0.0, 0.5, 0.0])
     x0 = 1e-4
-    r = simulate(robot, uncontrolled(robot), held(robot, start, 1.0),
-                 SimulationOptions(integrator=integrator, initial_deflection=(0, x0, 0, 0, 0, 0)))
+    r = simulate(
+        robot,
+        uncontrolled(robot),
+        held(robot, start, 1.0),
+        SimulationOptions(integrator=integrator, initial_deflection=(0, x0, 0, 0, 0, 0)),
+    )
     expected = modal_frequency(robot, r.q[0])
     h = robot.dynamics.sample_times.current / r.substeps
     error = (h * expected) ** 2 / 24 if integrator == "euler" else (h * expected) ** 4 / 120
@@ -274,13 +289,16 @@ def test_too_stiff_a_joint_is_refused_with_its_axis(nj130):
     assert r.substeps > 64
 
 
-@pytest.mark.parametrize("kwargs,needle", [
-    ({"wrench": np.zeros((3, 6))}, "wrench: shape (3, 6) is not (26, 6)"),
-    ({"wrench": np.full((26, 6), np.nan)}, "wrench: has a non-finite value"),
-    ({"motor_torque_feedforward": np.zeros((26, 5))}, "motor_torque_feedforward: shape (26, 5)"),
-    ({"options": SimulationOptions(initial_deflection=(0, 1))}, "initial_deflection = (0, 1): must be 6"),
-    ({"options": SimulationOptions(substeps=4, max_substeps=2)}, "max_substeps = 2: must be >= substeps = 4"),
-])
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"wrench": np.zeros((3, 6))}, "wrench: shape (3, 6) is not (26, 6)"),
+        ({"wrench": np.full((26, 6), np.nan)}, "wrench: has a non-finite value"),
+        ({"motor_torque_feedforward": np.zeros((26, 5))}, "motor_torque_feedforward: shape (26, 5)"),
+        ({"options": SimulationOptions(initial_deflection=(0, 1))}, "initial_deflection = (0, 1): must be 6"),
+        ({"options": SimulationOptions(substeps=4, max_substeps=2)}, "max_substeps = 2: must be >= substeps = 4"),
+    ],
+)
 def test_bad_process_inputs_are_refused(nj130, kwargs, needle):
     with pytest.raises(ServoarmError) as info:
         simulate(nj130, None, held(nj130, np.zeros(6), 0.1), **kwargs)
@@ -337,8 +355,9 @@ def test_the_spring_carries_a_link_side_friction(nj130, side):
     data = nj130.spec.model_dump(exclude_none=True)
     data["dynamics"]["gravity"] = [0.0, 0.0, 0.0]
     drive = data["dynamics"]["drives"][0]
-    drive.update(elasticity={"stiffness": 5e6, "damping": 2e4}, friction={"viscous": 0.05, "coulomb": 0.3},
-                 friction_side=side)
+    drive.update(
+        elasticity={"stiffness": 5e6, "damping": 2e4}, friction={"viscous": 0.05, "coulomb": 0.3}, friction_side=side
+    )
     robot = Robot(validate_mapping(RobotSpec, data, "elastic.yaml"), "elastic.yaml")
     assert robot.dynamics.elasticity.friction_side[0] == side
     t = np.arange(0.0, 2.0 + 1e-9, robot.dynamics.sample_times.position)

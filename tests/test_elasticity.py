@@ -13,7 +13,7 @@ from servoarm.model.robot import Robot
 from conftest import servoarm_cli
 
 HOME = np.radians([0, -90, 90, 0, 0, 0])
-POSE = np.radians([20, -80, 100, 30, 40, -10])   # away from every singularity
+POSE = np.radians([20, -80, 100, 30, 40, -10])  # away from every singularity
 
 
 @pytest.fixture(scope="module")
@@ -41,14 +41,14 @@ def test_one_elastic_joint_with_free_motors_is_a_two_mass_oscillator():
     m = modes(robot, POSE, "free")
     # The rest of the robot moves freely (rigid joints carry their rotors): the link side's
     # effective inertia is 1 / (M^-1)_22; the motor side's is the rotor, G^2 J_m.
-    rotor = dyn.drive.gear_ratio ** 2 * dyn.drive.rotor_inertia
+    rotor = dyn.drive.gear_ratio**2 * dyn.drive.rotor_inertia
     mass = dyn.mass_matrix(POSE) + np.diag(np.where(np.arange(6) == 1, 0.0, rotor))
     link = 1 / np.linalg.inv(mass)[1, 1]
     c = dyn.elasticity.stiffness[1]
     assert m.rigid_body_modes == 6
     assert m.frequencies_hz == pytest.approx([np.sqrt(c * (1 / link + 1 / rotor[1])) / (2 * np.pi)], rel=1e-9)
     shape = m.mode_shapes[0]
-    assert shape[7] == pytest.approx(-link / rotor[1] * shape[1], rel=1e-9)   # momentum balance of the pair
+    assert shape[7] == pytest.approx(-link / rotor[1] * shape[1], rel=1e-9)  # momentum balance of the pair
 
 
 def test_kr300_modes_solve_the_eigenproblem_and_are_ordered(kr300):
@@ -77,6 +77,7 @@ def test_lowest_frequency_map(kr300):
 
 def test_point_mass_payload_leaves_no_frequency(kr300):
     from servoarm.model.dynamics import BodyInertia
+
     payload = kr300.dynamics.payload
     with pytest.raises(ServoarmError, match="mass matrix .* is singular"):
         modes(kr300.with_payload(BodyInertia.point_mass(payload.mass, payload.com)), POSE)
@@ -89,7 +90,7 @@ def test_deflection_under_a_vertical_force_at_home(kr300):
     c = kr300.dynamics.elasticity.stiffness
     assert d.joint_deflection[1] == pytest.approx(1240 / c[1], rel=1e-9)
     assert d.joint_deflection[4] == pytest.approx(240 / c[4], rel=1e-9)
-    assert d.tcp_deflection[2] < 0   # the TCP goes down
+    assert d.tcp_deflection[2] < 0  # the TCP goes down
     # Home is a wrist singularity (axes 4 and 6 in line): no Cartesian stiffness, and it says so.
     assert d.cartesian_stiffness is None and "singular" in d.stiffness_note
     # Gravity alone bends the soft wrist axis 5 by about 0.05 rad (data/kuka-kr300/README.md).
@@ -103,7 +104,7 @@ def test_deflection_statics(kr300):
     c = kr300.dynamics.elasticity.stiffness
     # Stiffness times deflection is the wrench, and the work of the wrench is the spring energy.
     assert d.cartesian_stiffness @ d.tcp_deflection == pytest.approx(w, rel=1e-7, abs=1e-6)
-    assert w @ d.tcp_deflection == pytest.approx(np.sum(c * d.joint_deflection ** 2), rel=1e-9)
+    assert w @ d.tcp_deflection == pytest.approx(np.sum(c * d.joint_deflection**2), rel=1e-9)
     assert np.allclose(d.cartesian_stiffness, d.cartesian_stiffness.T)
     # The TCP deflection is the motion of the TCP when the joints turn by the deflection.
     small = deflection(kr300, POSE, w * 1e-3)
@@ -125,22 +126,46 @@ def test_deflection_with_a_rigid_joint_has_no_cartesian_stiffness():
 
 
 def test_commands(kr300, tmp_path):
-    out = json.loads(servoarm_cli("modes", "kuka-kr300-r2500-ultra", "20", "-80", "100", "30", "40", "-10", "--deg",
-                             "--json").stdout)
+    out = json.loads(
+        servoarm_cli("modes", "kuka-kr300-r2500-ultra", "20", "-80", "100", "30", "40", "-10", "--deg", "--json").stdout
+    )
     assert out["frequencies_hz"] == pytest.approx(modes(kr300, POSE).frequencies_hz.tolist(), rel=1e-12)
     assert len(out["mode_shapes"]) == 6 and len(out["mode_shapes"][0]) == 6
-    out = json.loads(servoarm_cli("modes", "kuka-kr300-r2500-ultra", *map(str, POSE), "--motors", "free", "--json").stdout)
+    out = json.loads(
+        servoarm_cli("modes", "kuka-kr300-r2500-ultra", *map(str, POSE), "--motors", "free", "--json").stdout
+    )
     assert len(out["mode_shapes"][0]) == 12 and out["rigid_body_modes"] == 6
-    out = json.loads(servoarm_cli("deflection", "kuka-kr300-r2500-ultra", *map(str, HOME), "--wrench", "0", "0", "-1000",
-                             "0", "0", "0", "--json").stdout)
-    assert set(out) >= {"joint_deflection", "tcp_deflection", "cartesian_stiffness", "gravity_joint_deflection",
-                        "gravity_tcp_deflection"}
+    out = json.loads(
+        servoarm_cli(
+            "deflection",
+            "kuka-kr300-r2500-ultra",
+            *map(str, HOME),
+            "--wrench",
+            "0",
+            "0",
+            "-1000",
+            "0",
+            "0",
+            "0",
+            "--json",
+        ).stdout
+    )
+    assert set(out) >= {
+        "joint_deflection",
+        "tcp_deflection",
+        "cartesian_stiffness",
+        "gravity_joint_deflection",
+        "gravity_tcp_deflection",
+    }
     assert out["cartesian_stiffness"] is None and "singular" in out["stiffness_note"]
-    text = servoarm_cli("deflection", "kuka-kr300-r2500-ultra", *map(str, HOME), "--wrench", "0", "0", "-1000", "0", "0",
-                   "0").stdout
+    text = servoarm_cli(
+        "deflection", "kuka-kr300-r2500-ultra", *map(str, HOME), "--wrench", "0", "0", "-1000", "0", "0", "0"
+    ).stdout
     assert "Cartesian stiffness: none, the Jacobian is singular" in text
     plot = tmp_path / "lowest.png"
-    assert servoarm_cli("modes", "kuka-kr300-r2500-ultra", *map(str, POSE), "--plot", plot, "--grid", "3").returncode == 0
+    assert (
+        servoarm_cli("modes", "kuka-kr300-r2500-ultra", *map(str, POSE), "--plot", plot, "--grid", "3").returncode == 0
+    )
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     bad = servoarm_cli("modes", "comau-nj130", "0", "0", "0", "0", "0", "0")
     assert bad.returncode == 2 and "has no elastic joint" in bad.stderr and "Traceback" not in bad.stderr
@@ -153,7 +178,7 @@ def test_nj130_elastic_is_the_nj130_with_estimated_elasticity():
         for drive in spec["dynamics"]["drives"]:
             drive.pop("elasticity")
         spec.pop("name"), spec.pop("description"), spec.pop("sources")
-    assert a == b   # the copy keeps every other value of the paper's robot
+    assert a == b  # the copy keeps every other value of the paper's robot
     assert "ESTIMATE" in elastic.sources["dynamics.drives.elasticity"]
     e = elastic.dynamics.elasticity
     assert e.stiffness[:3] == pytest.approx([1.96e6, 3.72e6, 1.48e6]) and e.elastic.all()

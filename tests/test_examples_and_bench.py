@@ -19,8 +19,12 @@ def test_example_runs(script):
 
 def test_benchmark_smoke(tmp_path):
     out, measured = tmp_path / "RESULTS.md", tmp_path / "results.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "run.py"), "--smoke", "--output", str(out),
-                           "--json", str(measured)], capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "run.py"), "--smoke", "--output", str(out), "--json", str(measured)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     text = out.read_text()
     for section in ("Closed loop against other tools", "IK against other solvers", "Scaling of servoarm"):
@@ -45,9 +49,11 @@ def test_benchmark_smoke(tmp_path):
 
 def test_the_readmes_python_lines_run(tmp_path):
     import re
+
     code = re.search(r"## Ten lines that work\n\n```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
     (tmp_path / "readme.py").write_text(code.replace('"examples/', f'"{ROOT}/examples/'))
-    proc = subprocess.run([sys.executable, str(tmp_path / "readme.py")], capture_output=True, text=True, timeout=300,
-                          cwd=tmp_path)
+    proc = subprocess.run(
+        [sys.executable, str(tmp_path / "readme.py")], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "out" / "lin-circ" / "summary.json").is_file()

@@ -31,7 +31,7 @@ def test_a_thinned_line_keeps_its_ends_and_every_buckets_extremes(n, points):
     buckets = (points - 2) // 2
     size = -(-n // buckets)
     for start in range(0, n, size):
-        part = y[start:start + size]
+        part = y[start : start + size]
         kept = yy[(tt >= t[start]) & (tt <= t[min(start + size, n) - 1])]
         assert part.max() in kept and part.min() in kept
 

@@ -20,8 +20,10 @@ def test_fk_of_zero_is_p0(nj130):
 def test_wrist_centre_of_the_reference_data(nj130):
     # comau-nj130-data.md 2.1: controller J = 0 puts the wrist centre at (190, 0, 2171.6) mm,
     # J3 = -90 deg at (1161.6, 0, 1620) mm.
-    for controller, expected in (([0, 0, 0, 0, 0, 0], [0.190, 0, 2.1716]),
-                                 ([0, 0, -np.pi / 2, 0, 0, 0], [1.1616, 0, 1.620])):
+    for controller, expected in (
+        ([0, 0, 0, 0, 0, 0], [0.190, 0, 2.1716]),
+        ([0, 0, -np.pi / 2, 0, 0, 0], [1.1616, 0, 1.620]),
+    ):
         frames = nj130.frames(nj130.dh_from_controller(controller))
         assert np.allclose(frames[5][:3, 3], expected, atol=1e-4)
 

@@ -15,9 +15,17 @@ from servoarm.model.robotfile import parse_robot_spec
 
 NJ130 = yaml.safe_load(open(bundled_robot_files()["comau-nj130"]).read())
 
-junk = st.one_of(st.none(), st.booleans(), st.text(max_size=8), st.floats(allow_nan=True, allow_infinity=True),
-                 st.integers(-10**6, 10**6), st.lists(st.floats(-1e3, 1e3), max_size=8), st.just({}),
-                 st.just([[1, 2], [3]]), st.sampled_from([-1, 0, 1e-300, 1e300, "deg(1)", "rad(x)"]))
+junk = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.text(max_size=8),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-(10**6), 10**6),
+    st.lists(st.floats(-1e3, 1e3), max_size=8),
+    st.just({}),
+    st.just([[1, 2], [3]]),
+    st.sampled_from([-1, 0, 1e-300, 1e300, "deg(1)", "rad(x)"]),
+)
 
 
 def paths(node, prefix=()):
@@ -76,22 +84,30 @@ def test_random_bytes_as_a_robot_file(data):
         Robot(parse_robot_spec(data.decode("utf-8", "replace"), "bytes.yaml"))
 
 
-TASK = {"format": "servoarm-task/1", "units": {"length": "m", "angle": "rad"}, "angle_set": "paper",
-        "start": {"pose": [1.3975, 0, 1.3469, 0, 1.5708, 0], "config": [-1, -1, 1]},
-        "limits": {"path_speed": 0.5, "path_acceleration": 2.0, "path_jerk": 20.0, "orientation_speed": 1.0},
-        "moves": [{"type": "lin", "to": [1.3975, 0.2, 1.3469, 0, 1.5708, 0], "blend": 0.05},
-                  {"type": "lin", "to": [1.2, 0.2, 1.3469, 0, 1.5708, 0]},
-                  {"type": "ptp", "joints": [0, 0, 0.3, 0, -0.3, 0]},
-                  {"type": "circ", "via": [1.3, 0.1, 1.4], "to": [1.2, 0.0, 1.45, 0, 1.5708, 0]}]}
+TASK = {
+    "format": "servoarm-task/1",
+    "units": {"length": "m", "angle": "rad"},
+    "angle_set": "paper",
+    "start": {"pose": [1.3975, 0, 1.3469, 0, 1.5708, 0], "config": [-1, -1, 1]},
+    "limits": {"path_speed": 0.5, "path_acceleration": 2.0, "path_jerk": 20.0, "orientation_speed": 1.0},
+    "moves": [
+        {"type": "lin", "to": [1.3975, 0.2, 1.3469, 0, 1.5708, 0], "blend": 0.05},
+        {"type": "lin", "to": [1.2, 0.2, 1.3469, 0, 1.5708, 0]},
+        {"type": "ptp", "joints": [0, 0, 0.3, 0, -0.3, 0]},
+        {"type": "circ", "via": [1.3, 0.1, 1.4], "to": [1.2, 0.0, 1.45, 0, 1.5708, 0]},
+    ],
+}
 TASK_PATHS = [p for p in paths(TASK) if p]
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                 HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
 @given(st.sampled_from(TASK_PATHS), junk, st.booleans())
 def test_damaged_task_files_give_only_clear_errors(tmp_path, path, value, delete):
     from servoarm.motion.planner import Planner
     from servoarm.motion.task import read_task
+
     robot = Robot.load("comau-nj130")
     file = tmp_path / "task.yaml"
     file.write_text(yaml.safe_dump(damaged(TASK, path, value, delete)))
@@ -107,28 +123,39 @@ def test_damaged_task_files_give_only_clear_errors(tmp_path, path, value, delete
 def test_the_undamaged_task_plans():
     from servoarm.motion.planner import Planner
     from servoarm.motion.task import Task, TaskSpec
+
     robot = Robot.load("comau-nj130")
     task = Task(TaskSpec.model_validate(TASK), robot)
     plan = Planner(robot, task.limits).plan(task.moves, task.start)
     assert len(plan.t) > 100
 
 
-JOB = {"format": "servoarm-job/1", "name": "fuzz", "robot": "comau-nj130",
-       "payload": {"mass": 10.0, "com": [0, 0, 0.1], "inertia": {"ixx": 0.1, "iyy": 0.1, "izz": 0.05}},
-       "task": {"angle_set": "paper", "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
-                "limits": {"path_speed": 0.5},
-                "moves": [{"type": "lin", "to": [1.3975, 0.05, 1.3469, 0, 1.5708, 0]}]},
-       "controller": {"preset": "consistent", "damping": 0.707, "axes": [{"K_v": 40.0}, None, None, None, None, None]},
-       "simulation": {"velocity_feedforward": 1.0, "torque_feedforward": 1.0, "settle_time": 0.05, "log_every": 4},
-       "analysis": {"settle_band": 5e-5}, "output": {"formats": ["parquet"], "plots": False, "report": False}}
+JOB = {
+    "format": "servoarm-job/1",
+    "name": "fuzz",
+    "robot": "comau-nj130",
+    "payload": {"mass": 10.0, "com": [0, 0, 0.1], "inertia": {"ixx": 0.1, "iyy": 0.1, "izz": 0.05}},
+    "task": {
+        "angle_set": "paper",
+        "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
+        "limits": {"path_speed": 0.5},
+        "moves": [{"type": "lin", "to": [1.3975, 0.05, 1.3469, 0, 1.5708, 0]}],
+    },
+    "controller": {"preset": "consistent", "damping": 0.707, "axes": [{"K_v": 40.0}, None, None, None, None, None]},
+    "simulation": {"velocity_feedforward": 1.0, "torque_feedforward": 1.0, "settle_time": 0.05, "log_every": 4},
+    "analysis": {"settle_band": 5e-5},
+    "output": {"formats": ["parquet"], "plots": False, "report": False},
+}
 JOB_PATHS = [p for p in paths(JOB) if p]
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                 HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
 @given(st.sampled_from(JOB_PATHS), junk, st.booleans())
 def test_damaged_jobs_give_only_clear_errors_or_finite_results(tmp_path, path, value, delete):
     from servoarm.twin.job import read_job, run_job
+
     file = tmp_path / "job.yaml"
     file.write_text(yaml.safe_dump(damaged(JOB, path, value, delete)))
     try:
@@ -146,6 +173,7 @@ def test_damaged_jobs_give_only_clear_errors_or_finite_results(tmp_path, path, v
 
 def test_the_undamaged_job_runs(tmp_path):
     from servoarm.twin.job import read_job, run_job
+
     (tmp_path / "job.yaml").write_text(yaml.safe_dump(JOB))
     result = run_job(read_job(tmp_path / "job.yaml"))
     assert result.error is None and result.summary.tcp.max_distance_mm < 0.05
@@ -171,10 +199,13 @@ def test_malformed_poses_give_only_clear_errors(entries, homogeneous):
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 1e-3),
-       st.lists(st.floats(-4, 4), min_size=3, max_size=3))
+@given(
+    st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 1e-3),
+    st.lists(st.floats(-4, 4), min_size=3, max_size=3),
+)
 def test_any_rigid_pose_gives_finite_solutions_or_a_reach_status(quaternion, position):
     from servoarm.kinematics.poses import Pose
+
     robot = Robot.load("comau-nj130")
     result = robot.ik(Pose.from_quaternion(position, quaternion), include_unusable=True)
     assert result.reach in ("reachable", "beyond_reach", "inside_reach", "inside_shoulder_offset")
@@ -203,26 +234,31 @@ def _read_robot(path):
 
 def _read_task(path):
     from servoarm.motion.task import read_task
+
     read_task(path, Robot.load("comau-nj130"))
 
 
 def _read_job(path):
     from servoarm.twin.job import read_job
+
     read_job(path)
 
 
 def _read_sweep(path):
     from servoarm.studies.sweep import read_sweep
+
     read_sweep(path)
 
 
 def _read_column_map(path):
     from servoarm.io.columnmap import read_column_map
+
     read_column_map(path)
 
 
 def _read_controller(path):
     from servoarm.twin.replay import read_controllers
+
     read_controllers(path, Robot.load("kuka-kr300-r2500-ultra"))
 
 
@@ -244,21 +280,38 @@ def _bomb(levels, width):
 
 
 hostile_part = st.one_of(
-    st.builds(_bomb, st.integers(1, 12), st.integers(1, 12)),                            # alias bombs
+    st.builds(_bomb, st.integers(1, 12), st.integers(1, 12)),  # alias bombs
     st.builds(lambda n, c: c * n, st.integers(1, 200_000), st.sampled_from(["[", "{a: ", "- "])),  # depth
-    st.builds(lambda n: "x: &x [*x]\n" * n, st.integers(1, 3)),                          # a value holding itself
-    st.sampled_from(["<<: *nothing\n", "<<: [1, 2]\n", "<<: 3\n", "m: &m {a: 1}\nn: {<<: *m, a: 2}\n",
-                     "k: {<<: {x: 1}, <<: {y: 2}}\n", "a: 1\na: 2\n", "? [1, 2]\n: 3\n", "!!python/object:os.system x\n",
-                     "name: \"x\\u001b[31m\\nservoarm: error: fake\"\n", "\ufeff\ufeff", "\x00", "%YAML 1.1\n---\n---\n"]),
-    st.builds(lambda n: f"{SECRET}:x:0:0::/root:/bin/sh\n" * n, st.integers(1, 30)),     # a foreign file
+    st.builds(lambda n: "x: &x [*x]\n" * n, st.integers(1, 3)),  # a value holding itself
+    st.sampled_from(
+        [
+            "<<: *nothing\n",
+            "<<: [1, 2]\n",
+            "<<: 3\n",
+            "m: &m {a: 1}\nn: {<<: *m, a: 2}\n",
+            "k: {<<: {x: 1}, <<: {y: 2}}\n",
+            "a: 1\na: 2\n",
+            "? [1, 2]\n: 3\n",
+            "!!python/object:os.system x\n",
+            'name: "x\\u001b[31m\\nservoarm: error: fake"\n',
+            "\ufeff\ufeff",
+            "\x00",
+            "%YAML 1.1\n---\n---\n",
+        ]
+    ),
+    st.builds(lambda n: f"{SECRET}:x:0:0::/root:/bin/sh\n" * n, st.integers(1, 30)),  # a foreign file
     st.text(max_size=40),
 )
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                 HealthCheck.function_scoped_fixture])
-@given(st.sampled_from(sorted(FILE_KINDS)), st.lists(hostile_part, min_size=1, max_size=3),
-       st.sampled_from(["alone", "before", "after", "inside"]))
+@settings(
+    max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
+@given(
+    st.sampled_from(sorted(FILE_KINDS)),
+    st.lists(hostile_part, min_size=1, max_size=3),
+    st.sampled_from(["alone", "before", "after", "inside"]),
+)
 def test_hostile_files_of_every_kind_give_only_clear_errors(tmp_path, kind, parts, where):
     reader, valid = FILE_KINDS[kind]
     hostile = "".join(parts)
@@ -294,55 +347,93 @@ def test_a_file_above_the_size_bound_is_refused_unread(tmp_path):
 
 def _path_csv(path):
     from servoarm.motion.task import read_path_csv
+
     read_path_csv(path, "paper")
 
 
 def _joints_csv(path):
     from servoarm.motion.task import read_joints_csv
+
     read_joints_csv(path, Robot.load("comau-nj130"))
 
 
 def _measured_csv(path):
     from servoarm.twin.compare import read_measurement
+
     read_measurement(path, "paper", lambda: Robot.load("comau-nj130"))
 
 
 def _recording(path):
     from servoarm.io.columnmap import load_recording
+
     load_recording(path, ROOT / "examples" / "columns" / "kuka-kr300.yaml")
 
 
 def _wrench_csv(path):  # a process wrench over a move of 0.1 s
     from servoarm.motion.process import _csv_wrench
+
     _csv_wrench(path, np.array([0.0, 0.1]), np.array([0.0, 0.01]), "fuzz")
 
 
 def _tracker_recording(path):  # the calibration's measurements
     from servoarm.io.columnmap import load_recording
+
     load_recording(path, ROOT / "examples" / "columns" / "ur10-laser-tracker.yaml")
 
 
 CSV_KINDS = {
     "path": (_path_csv, "x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n1397.5,0,1346.9,0,90,0\n1397.5,5,1346.9,0,90,0\n"),
-    "joints": (_joints_csv, "t_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad\n0,0,0,0.3,0,-0.3,0\n"
-                            "0.004,0,0,0.3001,0,-0.3001,0\n"),
+    "joints": (
+        _joints_csv,
+        "t_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad\n0,0,0,0.3,0,-0.3,0\n0.004,0,0,0.3001,0,-0.3001,0\n",
+    ),
     "measured": (_measured_csv, "t_s,x_mm,y_mm,z_mm\n0,1397.5,0,1346.9\n0.004,1397.5,0.1,1346.9\n"),
-    "recording": (_recording, (ROOT / "data" / "kuka-kr300" / "trajectory-A.csv").read_text()[:20000].rsplit("\n", 1)[0]
-                  + "\n"),
+    "recording": (
+        _recording,
+        (ROOT / "data" / "kuka-kr300" / "trajectory-A.csv").read_text()[:20000].rsplit("\n", 1)[0] + "\n",
+    ),
     "wrench": (_wrench_csv, "t_s,fx_N,fy_N,fz_N,mx_Nm,my_Nm,mz_Nm\n0,10,-5,30,0,0.5,0\n0.2,12,-4,31,0,0.4,0\n"),
-    "tracker": (_tracker_recording, "\n".join((ROOT / "data" / "ur10-laser-tracker" / "series_A_grid.csv").read_text()
-                                              .splitlines()[:30]) + "\n"),
+    "tracker": (
+        _tracker_recording,
+        "\n".join((ROOT / "data" / "ur10-laser-tracker" / "series_A_grid.csv").read_text().splitlines()[:30]) + "\n",
+    ),
 }
 
-hostile_cell = st.one_of(st.sampled_from(["nan", "-inf", "1e309", "", " ", "\x00", "\x1b[31m", '"1,2"', "0x10",
-                                          "1_000", "１", "1e-400", SECRET, "\ufeff1"]),
-                         st.floats(allow_nan=True, allow_infinity=True).map(repr), st.text(max_size=6))
+hostile_cell = st.one_of(
+    st.sampled_from(
+        [
+            "nan",
+            "-inf",
+            "1e309",
+            "",
+            " ",
+            "\x00",
+            "\x1b[31m",
+            '"1,2"',
+            "0x10",
+            "1_000",
+            "１",
+            "1e-400",
+            SECRET,
+            "\ufeff1",
+        ]
+    ),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.text(max_size=6),
+)
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                 HealthCheck.function_scoped_fixture])
-@given(st.sampled_from(sorted(CSV_KINDS)), st.integers(0, 3), st.integers(0, 40), hostile_cell,
-       st.sampled_from(["cell", "line", "header", "foreign", "bytes"]), st.binary(max_size=40))
+@settings(
+    max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
+@given(
+    st.sampled_from(sorted(CSV_KINDS)),
+    st.integers(0, 3),
+    st.integers(0, 40),
+    hostile_cell,
+    st.sampled_from(["cell", "line", "header", "foreign", "bytes"]),
+    st.binary(max_size=40),
+)
 def test_hostile_csv_files_of_every_kind_give_only_clear_errors(tmp_path, kind, row, col, cell, how, junk):
     reader, valid = CSV_KINDS[kind]
     lines = valid.splitlines()

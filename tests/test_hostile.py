@@ -32,6 +32,7 @@ def one_error(capsys, *argv) -> str:
 
 # -- 2: YAML bombs, deep nesting, size, merge keys -----------------------------------------------
 
+
 def billion_laughs(levels=9, width=9) -> str:
     lines = ['a0: &a0 ["lol"]']
     for i in range(1, levels + 1):
@@ -90,6 +91,7 @@ def test_merge_keys_are_supported_and_the_keys_beside_them_win():
 
 def test_a_duplicate_key_is_still_refused_beside_a_merge():
     from servoarm.io.yamlfiles import load_yaml
+
     with pytest.raises(ServoarmError, match=r"m.yaml:2: .*duplicate key 'a'"):
         load_yaml("b: &b {x: 1}\nm: {<<: *b, a: 1, a: 2}\n", "m.yaml")
 
@@ -113,9 +115,12 @@ def test_a_foreign_robot_file_gives_one_line_without_its_content(tmp_path, capsy
 def test_foreign_yaml_is_refused_for_every_kind_without_content(tmp_path, capsys, text):
     file = tmp_path / "foreign.yaml"
     file.write_text(text)
-    for argv in (["show", file], ["run", file, "--out", tmp_path / "o"], ["plan", "comau-nj130", file, "--out",
-                                                                          tmp_path / "o"],
-                 ["sweep", file, "--out", tmp_path / "o"]):
+    for argv in (
+        ["show", file],
+        ["run", file, "--out", tmp_path / "o"],
+        ["plan", "comau-nj130", file, "--out", tmp_path / "o"],
+        ["sweep", file, "--out", tmp_path / "o"],
+    ):
         err = one_error(capsys, *argv)
         assert "hunter2" not in err and "secretsalt" not in err, err
         assert "it has no 'format: servoarm-" in err
@@ -124,8 +129,10 @@ def test_foreign_yaml_is_refused_for_every_kind_without_content(tmp_path, capsys
 def test_a_foreign_path_csv_is_refused_without_its_first_line(tmp_path, capsys):
     (tmp_path / "passwd").write_text("root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1::/:/usr/sbin/nologin\n")
     task = tmp_path / "task.yaml"
-    task.write_text("format: servoarm-task/1\nangle_set: paper\nstart: {joints: [0, 0, 0.3, 0, -0.3, 0]}\n"
-                    "moves:\n  - {type: path, csv: passwd}\n")
+    task.write_text(
+        "format: servoarm-task/1\nangle_set: paper\nstart: {joints: [0, 0, 0.3, 0, -0.3, 0]}\n"
+        "moves:\n  - {type: path, csv: passwd}\n"
+    )
     err = one_error(capsys, "plan", "comau-nj130", task, "--out", tmp_path / "out")
     assert "nologin" not in err and "bash" not in err
     assert "passwd" in err and "names none of the columns" in err
@@ -134,8 +141,10 @@ def test_a_foreign_path_csv_is_refused_without_its_first_line(tmp_path, capsys):
 def test_a_bad_cell_of_our_own_csv_is_still_quoted(tmp_path, capsys):
     (tmp_path / "p.csv").write_text("x_m,y_m,z_m,a_rad,b_rad,c_rad\n1,0,1,0,1.5,0\n1,0,1,0,oops,0\n")
     task = tmp_path / "task.yaml"
-    task.write_text("format: servoarm-task/1\nangle_set: paper\nstart: {joints: [0, 0, 0.3, 0, -0.3, 0]}\n"
-                    "moves:\n  - {type: path, csv: p.csv}\n")
+    task.write_text(
+        "format: servoarm-task/1\nangle_set: paper\nstart: {joints: [0, 0, 0.3, 0, -0.3, 0]}\n"
+        "moves:\n  - {type: path, csv: p.csv}\n"
+    )
     err = one_error(capsys, "plan", "comau-nj130", task, "--out", tmp_path / "out")
     assert "p.csv:3" in err and "'oops'" in err and "b_rad" in err
 
@@ -147,14 +156,16 @@ def test_names_with_control_characters_are_refused_and_echoed_escaped(tmp_path, 
     assert "\x1b" not in err and "\nservoarm show: error: fake" not in err
     assert "field 'name' = 'a\\nservoarm show: error: fake\\x1b[31m'" in err and "control character" in err
     job = tmp_path / "job.yaml"
-    job.write_text("format: servoarm-job/1\nname: \"x\\u001b[2J\"\nrobot: comau-nj130\ntask_file: t.yaml\n")
+    job.write_text('format: servoarm-job/1\nname: "x\\u001b[2J"\nrobot: comau-nj130\ntask_file: t.yaml\n')
     assert "control character" in one_error(capsys, "run", job, "--out", tmp_path / "out")
 
 
 # -- 3: --out '' and --out /, and outputs that would replace the job's inputs --------------------
 
-PATH_TASK = ("format: servoarm-task/1\nangle_set: paper\nstart: {pose: [1.3975, 0, 1.3469, 0, 1.5708, 0], "
-             "config: [-1, -1, 1]}\nmoves:\n  - {type: path, csv: setpoints.csv}\n")
+PATH_TASK = (
+    "format: servoarm-task/1\nangle_set: paper\nstart: {pose: [1.3975, 0, 1.3469, 0, 1.5708, 0], "
+    "config: [-1, -1, 1]}\nmoves:\n  - {type: path, csv: setpoints.csv}\n"
+)
 PATH_CSV = "x_m,y_m,z_m,a_rad,b_rad,c_rad\n1.3975,0,1.3469,0,1.5708,0\n1.3975,0.01,1.3469,0,1.5708,0\n"
 
 
@@ -163,19 +174,25 @@ def job_folder(tmp_path):
     (tmp_path / "setpoints.csv").write_text(PATH_CSV)
     (tmp_path / "report.html").write_text("the user's own report")
     job = tmp_path / "job.yaml"
-    job.write_text("format: servoarm-job/1\nrobot: comau-nj130\ntask_file: task.yaml\n"
-                   "simulation: {settle_time: 0.01}\noutput: {plots: false, report: false}\n")
+    job.write_text(
+        "format: servoarm-job/1\nrobot: comau-nj130\ntask_file: task.yaml\n"
+        "simulation: {settle_time: 0.01}\noutput: {plots: false, report: false}\n"
+    )
     return job
 
 
 def test_an_empty_out_is_refused_and_the_current_folder_is_untouched(tmp_path, capsys, monkeypatch):
     job = job_folder(tmp_path)
-    (tmp_path / "s.yaml").write_text("format: servoarm-sweep/1\njob: job.yaml\n"
-                                     "vary:\n  - grid: {simulation.settle_time: [0.01, 0.02]}\n")
+    (tmp_path / "s.yaml").write_text(
+        "format: servoarm-sweep/1\njob: job.yaml\nvary:\n  - grid: {simulation.settle_time: [0.01, 0.02]}\n"
+    )
     monkeypatch.chdir(tmp_path)
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    for argv in (["run", job, "--out", ""], ["plan", "comau-nj130", "task.yaml", "--out", " "],
-                 ["sweep", "s.yaml", "--out", ""]):
+    for argv in (
+        ["run", job, "--out", ""],
+        ["plan", "comau-nj130", "task.yaml", "--out", " "],
+        ["sweep", "s.yaml", "--out", ""],
+    ):
         assert "an empty folder name" in one_error(capsys, *argv)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
@@ -200,7 +217,7 @@ def test_outputs_never_replace_a_file_the_job_reads(tmp_path, capsys, command, m
 def test_compare_never_replaces_its_measured_file(tmp_path, capsys):
     job = job_folder(tmp_path)
     assert run(capsys, "run", job, "--out", tmp_path / "run", "--quiet")[0] == 0
-    (tmp_path / "m" ).mkdir()
+    (tmp_path / "m").mkdir()
     measured = tmp_path / "m" / "comparison.csv"
     measured.write_text("t_s,x_m,y_m,z_m\n0,1.3975,0,1.3469\n0.1,1.3975,0.001,1.3469\n")
     err = one_error(capsys, "compare", tmp_path / "run", measured, "--out", tmp_path / "m")
@@ -209,19 +226,25 @@ def test_compare_never_replaces_its_measured_file(tmp_path, capsys):
 
 # -- 6, 11, 14: Ctrl-C, a read-only folder, temporaries of a killed run ------------------------
 
+
 def test_ctrl_c_during_a_run_prints_one_line_and_exits_130(tmp_path):
     import signal
     import subprocess
     import time
     from conftest import SCRIPT
+
     job = job_folder(tmp_path)
     job.write_text(job.read_text().replace("settle_time: 0.01", "settle_time: 600"))
     # A Ctrl-C reaches the run as from a terminal: SIGINT at its default in the child, whatever an
     # earlier test in this process did with it (an ignored SIGINT is inherited, and Python then
     # installs no KeyboardInterrupt handler).
-    proc = subprocess.Popen([SCRIPT, "run", str(job), "--out", str(tmp_path / "out")], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [SCRIPT, "run", str(job), "--out", str(tmp_path / "out")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.monotonic() + 60
     while not (tmp_path / "out").exists() and time.monotonic() < deadline:  # the run has begun
         time.sleep(0.2)
@@ -264,12 +287,15 @@ def test_temporaries_of_a_killed_run_are_removed_by_the_next(tmp_path, capsys):
 
 # -- 5: damaged run files of a sweep --------------------------------------------------------------
 
+
 def test_a_resumed_sweep_redoes_damaged_run_files_and_names_an_unreadable_one(tmp_path, capsys):
     from servoarm.studies.sweep import RunStore, read_sweep
+
     job = job_folder(tmp_path)
     sweep_file = tmp_path / "s.yaml"
-    sweep_file.write_text("format: servoarm-sweep/1\njob: job.yaml\n"
-                          "vary:\n  - grid: {simulation.settle_time: [0.01, 0.02]}\n")
+    sweep_file.write_text(
+        "format: servoarm-sweep/1\njob: job.yaml\nvary:\n  - grid: {simulation.settle_time: [0.01, 0.02]}\n"
+    )
     out = tmp_path / "sweep"
     assert main(["sweep", str(sweep_file), "--out", str(out), "--workers", "1", "--quiet"]) == 0
     first, second = sorted((out / "runs").glob("*.parquet"))
@@ -288,31 +314,54 @@ def test_a_resumed_sweep_redoes_damaged_run_files_and_names_an_unreadable_one(tm
 
 # -- 8, 13, 15: numbers in exponent form, bounds of ik and holding, help texts --------------------
 
+
 def test_negative_numbers_in_exponent_form_are_numbers(capsys):
     import json
     from servoarm.cli.main import build_parser
+
     code, out, err = run(capsys, "fk", "comau-nj130", "-1e-3", "0", "0", "0", "0", "-6.0e-18", "--json")
     code2, out2, _ = run(capsys, "fk", "comau-nj130", "-0.001", "0", "0", "0", "0", "0", "--json")
     assert code == code2 == 0 and json.loads(out)["position"] == json.loads(out2)["position"]
-    code, out, err = run(capsys, "ik", "comau-nj130", "1.3975", "0", "1.3469", "0", "1.5708", "0",
-                         "--reference", "-1e-3", "0", "0", "0", "0", "0", "--json")
+    code, out, err = run(
+        capsys,
+        "ik",
+        "comau-nj130",
+        "1.3975",
+        "0",
+        "1.3469",
+        "0",
+        "1.5708",
+        "0",
+        "--reference",
+        "-1e-3",
+        "0",
+        "0",
+        "0",
+        "0",
+        "0",
+        "--json",
+    )
     assert code == 0, err
     args = build_parser().parse_args(["compare", "r", "m.csv", "--out", "o", "--time-offset", "-1e-3"])
     assert args.time_offset == -1e-3
 
 
 def test_ik_and_holding_bound_their_inputs(capsys):
-    assert "beyond +-10000 rad: no angle" in one_error(capsys, "ik", "comau-nj130", "1", "0", "1", "0", "0", "1e20",
-                                                         "--deg")
+    assert "beyond +-10000 rad: no angle" in one_error(
+        capsys, "ik", "comau-nj130", "1", "0", "1", "0", "0", "1e20", "--deg"
+    )
     assert "no position" in one_error(capsys, "ik", "comau-nj130", "1e300", "0", "1", "0", "0", "0")
-    assert "--reference" in one_error(capsys, "ik", "comau-nj130", "1", "0", "1", "0", "0", "0", "--reference",
-                                      "1e9", "0", "0", "0", "0", "0")
+    assert "--reference" in one_error(
+        capsys, "ik", "comau-nj130", "1", "0", "1", "0", "0", "0", "--reference", "1e9", "0", "0", "0", "0", "0"
+    )
     assert "--payload 1e+300: must be a mass of 0 to 100000 kg" in one_error(
-        capsys, "holding", "comau-nj130", "0", "0", "0", "0", "0", "0", "--payload", "1e300")
+        capsys, "holding", "comau-nj130", "0", "0", "0", "0", "0", "0", "--payload", "1e300"
+    )
 
 
 def test_the_help_texts_are_whole(capsys):
     from servoarm.cli.main import build_parser
+
     text = build_parser().format_help()
     assert "User errors print one message and exit 2." in " ".join(text.split())
     ik = [a for a in build_parser()._subparsers._group_actions[0].choices.items() if a[0] == "ik"][0][1]
@@ -321,21 +370,32 @@ def test_the_help_texts_are_whole(capsys):
 
 # -- 7, 10: a blend at a reversal, a blend of exactly half a line ----------------------------------
 
+
 def blended_task(tmp_path, back_to, blend, length_unit="mm", y0=0.0, length=300.0):
     scale = 1.0 if length_unit == "mm" else 1e-3
     start = [1397.5 * scale, y0 * scale, 1346.9 * scale, 0, 90, 0]
     out = [1397.5 * scale, (y0 + length) * scale, 1346.9 * scale, 0, 90, 0]
     file = tmp_path / "task.yaml"
-    file.write_text(yaml.safe_dump({
-        "format": "servoarm-task/1", "units": {"length": length_unit, "angle": "deg"}, "angle_set": "paper",
-        "start": {"pose": start, "config": [-1, -1, 1]},
-        "moves": [{"type": "lin", "to": out, "blend": blend * scale},
-                  {"type": "lin", "to": [v * scale if i in (0, 1, 2) else v for i, v in enumerate(back_to)]}]}))
+    file.write_text(
+        yaml.safe_dump(
+            {
+                "format": "servoarm-task/1",
+                "units": {"length": length_unit, "angle": "deg"},
+                "angle_set": "paper",
+                "start": {"pose": start, "config": [-1, -1, 1]},
+                "moves": [
+                    {"type": "lin", "to": out, "blend": blend * scale},
+                    {"type": "lin", "to": [v * scale if i in (0, 1, 2) else v for i, v in enumerate(back_to)]},
+                ],
+            }
+        )
+    )
     return file
 
 
 def test_a_blend_at_a_reversal_is_refused_in_words(tmp_path, capsys):
     import warnings
+
     task = blended_task(tmp_path, [1397.5, 0, 1346.9, 0, 90, 0], 10)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no NaN RuntimeWarning on the way
@@ -353,17 +413,21 @@ def test_a_blend_of_exactly_half_a_line_is_accepted_in_either_unit(tmp_path, cap
 
 # -- 11: messages that name the field in the file's own units, and numbers that are not 0.000000 ---
 
+
 def test_a_limit_out_of_range_is_named_in_the_tasks_units(tmp_path, capsys):
     task = tmp_path / "task.yaml"
-    task.write_text("format: servoarm-task/1\nunits: {length: mm, angle: deg}\nangle_set: paper\n"
-                    "start: {pose: [1397.5, 0, 1346.9, 0, 90, 0], config: [-1, -1, 1]}\nlimits: {path_jerk: 1e-9}\n"
-                    "moves:\n  - {type: lin, to: [1397.5, 300, 1346.9, 0, 90, 0]}\n")
+    task.write_text(
+        "format: servoarm-task/1\nunits: {length: mm, angle: deg}\nangle_set: paper\n"
+        "start: {pose: [1397.5, 0, 1346.9, 0, 90, 0], config: [-1, -1, 1]}\nlimits: {path_jerk: 1e-9}\n"
+        "moves:\n  - {type: lin, to: [1397.5, 300, 1346.9, 0, 90, 0]}\n"
+    )
     err = one_error(capsys, "plan", "comau-nj130", task, "--out", tmp_path / "out")
     assert f"{task}: field 'limits.path_jerk' = 1e-09 mm/s^3: must lie in [1e-06, 1e+15] mm/s^3" in err
 
 
 def test_a_tiny_rotor_inertia_is_printed_as_a_number_and_named(tmp_path):
     from servoarm.drives.simulate import simulate
+
     spec = yaml.safe_load(NJ130_TEXT)
     spec["dynamics"]["drives"][5]["rotor_inertia"] = 1e-12
     robot = Robot(parse_robot_spec(yaml.safe_dump(spec), "tiny"))
@@ -373,12 +437,16 @@ def test_a_tiny_rotor_inertia_is_printed_as_a_number_and_named(tmp_path):
 
 # -- 15: no minus signs on zeros --------------------------------------------------------------------
 
+
 def test_a_zero_length_move_and_a_tiny_offset_print_no_negative_zero(tmp_path, capsys):
     import json
+
     task = tmp_path / "task.yaml"
-    task.write_text("format: servoarm-task/1\nunits: {length: mm, angle: deg}\nangle_set: paper\n"
-                    "start: {pose: [1397.5, 0, 1346.9, 0, 90, 0], config: [-1, -1, 1]}\n"
-                    "moves:\n  - {type: lin, to: [1397.5, 0, 1346.9, 0, 90, 0]}\n")
+    task.write_text(
+        "format: servoarm-task/1\nunits: {length: mm, angle: deg}\nangle_set: paper\n"
+        "start: {pose: [1397.5, 0, 1346.9, 0, 90, 0], config: [-1, -1, 1]}\n"
+        "moves:\n  - {type: lin, to: [1397.5, 0, 1346.9, 0, 90, 0]}\n"
+    )
     code, out, err = run(capsys, "plan", "comau-nj130", task, "--out", tmp_path / "plan")
     assert code == 0 and "planned 1 moves, 0.000 s" in out
     assert '"duration_s": 0.0,' in (tmp_path / "plan" / "plan.json").read_text()
@@ -386,21 +454,26 @@ def test_a_zero_length_move_and_a_tiny_offset_print_no_negative_zero(tmp_path, c
     job = job_folder(tmp_path)
     assert run(capsys, "run", job, "--out", tmp_path / "run", "--quiet")[0] == 0
     (tmp_path / "m.csv").write_text("t_s,x_m,y_m,z_m\n0.01,1.3975,0,1.3469\n0.1,1.3975,0.001,1.3469\n")
-    code, out, err = run(capsys, "compare", tmp_path / "run", tmp_path / "m.csv", "--out", tmp_path / "cmp",
-                         "--time-offset", "-1e-12")
+    code, out, err = run(
+        capsys, "compare", tmp_path / "run", tmp_path / "m.csv", "--out", tmp_path / "cmp", "--time-offset", "-1e-12"
+    )
     assert code == 0 and "time offset 0.0000 s (given)" in out, err
     assert json.loads((tmp_path / "cmp" / "compare.json").read_text())["time_offset_s"] == -1e-12
 
 
 # -- 9: a sweep's workers bounded, its checking shown -----------------------------------------------
 
+
 def test_sweep_workers_are_bounded_and_checking_reports_progress(tmp_path, capsys):
     from servoarm.studies.sweep import read_sweep
     from servoarm.studies.sweep_runner import MAX_WORKERS_PER_CORE, available_cores
+
     job_folder(tmp_path)
     sweep = tmp_path / "s.yaml"
-    sweep.write_text("format: servoarm-sweep/1\njob: job.yaml\n"
-                     "vary:\n  - grid: {simulation.settle_time: [0.01, 0.02, 0.03], simulation.log_every: [1, 2]}\n")
+    sweep.write_text(
+        "format: servoarm-sweep/1\njob: job.yaml\n"
+        "vary:\n  - grid: {simulation.settle_time: [0.01, 0.02, 0.03], simulation.log_every: [1, 2]}\n"
+    )
     most = MAX_WORKERS_PER_CORE * available_cores()
     err = one_error(capsys, "sweep", sweep, "--out", tmp_path / "o", "--workers", "100000")
     assert f"--workers 100000: must be 1 to {most}" in err and not (tmp_path / "o").exists()
@@ -411,20 +484,25 @@ def test_sweep_workers_are_bounded_and_checking_reports_progress(tmp_path, capsy
 
 # -- 16: plausibility -------------------------------------------------------------------------------
 
+
 def test_millimetres_labelled_metres_and_degrees_labelled_radians_are_warned_about(tmp_path, capsys):
     from servoarm.io.errors import ServoarmWarning
+
     job = job_folder(tmp_path)
     assert run(capsys, "run", job, "--out", tmp_path / "run", "--quiet")[0] == 0
     (tmp_path / "m.csv").write_text("t_s,x_m,y_m,z_m\n0.01,1397.5,0,1346.9\n0.1,1397.5,1,1346.9\n")
     code, out, err = run(capsys, "compare", tmp_path / "run", tmp_path / "m.csv", "--out", tmp_path / "cmp", "--quiet")
     assert code == 0 and err.count("\n") == 1
-    assert err.startswith(f"servoarm compare: warning: {tmp_path / 'm.csv'}: columns 'x_m', 'y_m', 'z_m': lengths up to 1397.5 m")
+    assert err.startswith(
+        f"servoarm compare: warning: {tmp_path / 'm.csv'}: columns 'x_m', 'y_m', 'z_m': lengths up to 1397.5 m"
+    )
     assert "millimetres labelled as metres?" in err
     file = tmp_path / "r.yaml"
     file.write_text(NJ130_TEXT.replace("units: {length: m, angle: deg}", "units: {length: m, angle: rad}", 1))
     with pytest.warns(ServoarmWarning, match=r"joint ranges: angles up to 720 rad \(41253 deg\).*degrees labelled"):
         Robot.load(str(file))
     import warnings
+
     with warnings.catch_warnings():
         warnings.simplefilter("error", ServoarmWarning)
         for name in bundled_robot_files():

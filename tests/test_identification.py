@@ -15,8 +15,13 @@ from servoarm.io.columnmap import load_recording
 from servoarm.io.errors import ServoarmError
 from servoarm.model.robot import Robot
 from servoarm.studies.estimation import estimate, stack
-from servoarm.model.regressor import (TorqueModel, base_parameters, body_from_parameters,
-                                                       body_parameters, transform_parameters)
+from servoarm.model.regressor import (
+    TorqueModel,
+    base_parameters,
+    body_from_parameters,
+    body_parameters,
+    transform_parameters,
+)
 from servoarm.io.signals import SignalOptions, prepare
 from servoarm.studies.identification import identify
 from servoarm.io.signals import savgol_derivatives
@@ -73,12 +78,14 @@ def test_the_regressor_reproduces_servoarms_inverse_dynamics(kr300, model):
     expected = np.array([kr300.dynamics.motor_torque(a, b, c) for a, b, c in zip(q, qd, qdd)])
     assert np.abs(Y @ model.prior + known - expected).max() < 1e-9 * np.abs(expected).max()
     joint = model.joint_part(Y, known, model.prior)
-    assert np.allclose(joint, [kr300.dynamics.inverse_dynamics(a, b, c) for a, b, c in zip(q, qd, qdd)],
-                       rtol=1e-9, atol=1e-6)
+    assert np.allclose(
+        joint, [kr300.dynamics.inverse_dynamics(a, b, c) for a, b, c in zip(q, qd, qdd)], rtol=1e-9, atol=1e-6
+    )
 
 
 def test_parameters_move_between_frames_as_pinocchio_says():
     import pinocchio as pin
+
     for _ in range(5):
         inertia, place = pin.Inertia.Random(), pin.SE3.Random()
         body = body_from_parameters(inertia.toDynamicParameters())
@@ -110,7 +117,7 @@ def test_hidden_parameters_come_back_within_the_noise(kr300, model, base):
     deviations that the noise implies (sigma^2 (W^T W)^-1), and the noise level itself is found."""
     rng = np.random.default_rng(4)
     hidden = model.prior.copy()
-    hidden[:60] *= 1 + 0.1 * rng.normal(size=60)        # 10 % changes of every body parameter
+    hidden[:60] *= 1 + 0.1 * rng.normal(size=60)  # 10 % changes of every body parameter
     hidden[60:] *= 1 + 0.3 * rng.uniform(-1, 1, size=len(hidden) - 60)
     s = prepare(load_recording(DATA / "trajectory-A.csv", MAP), model.gear)
     Y, known = model.regressor(s.q, s.qd, s.qdd)
@@ -147,8 +154,17 @@ def test_kr300_identified_on_one_recording_predicts_the_other_better_than_publis
 
 def test_identify_writes_a_robot_file_that_predicts_what_the_summary_says(tmp_path):
     out = tmp_path / "ident"
-    proc = servoarm_cli("identify", "kuka-kr300-r2500-ultra", DATA / "trajectory-A.csv", "--validate",
-                        DATA / "trajectory-B.csv", "--columns", MAP, "--out", out)
+    proc = servoarm_cli(
+        "identify",
+        "kuka-kr300-r2500-ultra",
+        DATA / "trajectory-A.csv",
+        "--validate",
+        DATA / "trajectory-B.csv",
+        "--columns",
+        MAP,
+        "--out",
+        out,
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert (out / "report.html").stat().st_size > 100_000
@@ -176,12 +192,14 @@ def test_predict_torque_needs_no_torque_columns(tmp_path):
     no_torque = tmp_path / "angles-only.yaml"
     no_torque.write_text("\n".join(line for line in text.splitlines() if "torque" not in line) + "\n")
     pred = tmp_path / "pred.csv"
-    proc = servoarm_cli("predict-torque", "kuka-kr300-r2500-ultra", DATA / "trajectory-A.csv", "--columns",
-                        no_torque, "--out", pred)
+    proc = servoarm_cli(
+        "predict-torque", "kuka-kr300-r2500-ultra", DATA / "trajectory-A.csv", "--columns", no_torque, "--out", pred
+    )
     assert proc.returncode == 0, proc.stderr
     assert len(np.genfromtxt(pred, delimiter=",", names=True)) == 2501
-    proc = servoarm_cli("identify", "kuka-kr300-r2500-ultra", DATA / "trajectory-A.csv", "--columns", no_torque,
-                        "--out", tmp_path / "x")
+    proc = servoarm_cli(
+        "identify", "kuka-kr300-r2500-ultra", DATA / "trajectory-A.csv", "--columns", no_torque, "--out", tmp_path / "x"
+    )
     assert proc.returncode == 2 and "needs a torque column for every axis" in proc.stderr
 
 
@@ -189,11 +207,11 @@ def _one_axis_recording(tmp_path, rows):
     """A file where only axis 1 moves (a rank-deficient excitation), in the KR300 map's columns."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
+
     full = pacsv.read_csv(DATA / "trajectory-A.csv")
     columns = {name: full[name].to_numpy()[:rows] for name in full.column_names}
     for name in columns:
-        if any(name.startswith(p) for p in ("q_", "v_", "a_")) and not name[:-4].endswith("_1") \
-                and "_1_" not in name:
+        if any(name.startswith(p) for p in ("q_", "v_", "a_")) and not name[:-4].endswith("_1") and "_1_" not in name:
             columns[name] = np.zeros(rows)
     path = tmp_path / "one-axis.csv"
     pacsv.write_csv(pa.table(columns), path)
@@ -207,8 +225,17 @@ def test_bad_input_gets_one_clear_message(tmp_path, kr300):
     short = _one_axis_recording(tmp_path, 20)
     with pytest.raises(ServoarmError, match="20 samples are too few"):
         identify(kr300, [short], MAP)
-    proc = servoarm_cli("identify", "kuka-kr300-r2500-ultra", DATA / "trajectory-A.csv", "--columns", MAP,
-                        "--out", tmp_path / "o", "--method", "magic")
+    proc = servoarm_cli(
+        "identify",
+        "kuka-kr300-r2500-ultra",
+        DATA / "trajectory-A.csv",
+        "--columns",
+        MAP,
+        "--out",
+        tmp_path / "o",
+        "--method",
+        "magic",
+    )
     assert proc.returncode == 2 and "invalid choice: 'magic'" in proc.stderr
 
 
@@ -241,6 +268,7 @@ def test_a_twin_run_of_a_designed_excitation_gives_the_hidden_robot_back(tmp_pat
     import pyarrow.csv as pacsv
     import yaml
     from servoarm.model.robot import bundled_robot_files
+
     data = yaml.safe_load(bundled_robot_files()["kuka-kr300-r2500-ultra"].read_text())
     data["dynamics"]["payload"]["mass"] = 120.0
     for drive in data["dynamics"]["drives"]:
@@ -250,8 +278,9 @@ def test_a_twin_run_of_a_designed_excitation_gives_the_hidden_robot_back(tmp_pat
         drive.pop("elasticity", None)
         drive.pop("feedback", None)
     (tmp_path / "hidden.yaml").write_text(yaml.safe_dump(data))
-    proc = servoarm_cli("excite", "kuka-kr300-r2500-ultra", "--out", tmp_path / "ex", "--harmonics", "4",
-                        "--period", "6")
+    proc = servoarm_cli(
+        "excite", "kuka-kr300-r2500-ultra", "--out", tmp_path / "ex", "--harmonics", "4", "--period", "6"
+    )
     assert proc.returncode == 0, proc.stderr
     info = json.loads((tmp_path / "ex" / "excitation.json").read_text())
     assert info["job_follows_the_joints"] and info["condition_number"] < info["start_condition_number"] / 100

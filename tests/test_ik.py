@@ -11,9 +11,9 @@ from servoarm.kinematics.poses import Pose
 from servoarm.model.robot import BRANCH_FLAGS
 
 N_ROUND_TRIPS = 100_000
-POSE_TOL_M = 1e-9      # the issue's tolerance for reproducing a pose
+POSE_TOL_M = 1e-9  # the issue's tolerance for reproducing a pose
 POSE_TOL_RAD = 1e-9
-JOINT_TOL = 1e-8       # recovery of well-conditioned joints
+JOINT_TOL = 1e-8  # recovery of well-conditioned joints
 
 
 def check_round_trips(robot, q, joint_tol=JOINT_TOL, reference=None):
@@ -110,10 +110,18 @@ def test_near_wrist_singularity(nj130, theta5):
 def _wide_nj130():
     """comau-nj130 kinematics with J3 free to pass the stretched elbow."""
     d = 0.7615773
-    return make_robot({"dh": [
-        {"a": 0.40, "d": 0.55, "alpha": -np.pi / 2}, {"a": 0.86, "d": 0, "alpha": 0, "theta_offset": -np.pi / 2},
-        {"a": 0.21, "d": 0, "alpha": -np.pi / 2}, {"a": 0, "d": d, "alpha": np.pi / 2},
-        {"a": 0, "d": 0, "alpha": -np.pi / 2}, {"a": 0, "d": 0.21, "alpha": 0}]})
+    return make_robot(
+        {
+            "dh": [
+                {"a": 0.40, "d": 0.55, "alpha": -np.pi / 2},
+                {"a": 0.86, "d": 0, "alpha": 0, "theta_offset": -np.pi / 2},
+                {"a": 0.21, "d": 0, "alpha": -np.pi / 2},
+                {"a": 0, "d": d, "alpha": np.pi / 2},
+                {"a": 0, "d": 0, "alpha": -np.pi / 2},
+                {"a": 0, "d": 0.21, "alpha": 0},
+            ]
+        }
+    )
 
 
 @pytest.mark.parametrize("delta,tol", [(0.0, 1e-6), (1e-9, 1e-6), (-1e-9, 1e-6), (1e-6, 1e-8), (-1e-6, 1e-8)])
@@ -159,8 +167,21 @@ def test_unreachable_poses_give_a_status_not_nan(nj130):
     assert far.reach == "beyond_reach" and far.solutions == []
     # An arm without shoulder offset whose forearm is shorter than its upper arm, with the wrist
     # centre on the shoulder: inside the folded arm's reach.
-    short = make_robot({"opw": {"opw_kinematics_geometric_parameters":
-                                {"a1": 0, "a2": 0, "b": 0, "c1": 0.5, "c2": 0.8, "c3": 0.3, "c4": 0.1}}})
+    short = make_robot(
+        {
+            "opw": {
+                "opw_kinematics_geometric_parameters": {
+                    "a1": 0,
+                    "a2": 0,
+                    "b": 0,
+                    "c1": 0.5,
+                    "c2": 0.8,
+                    "c3": 0.3,
+                    "c4": 0.1,
+                }
+            }
+        }
+    )
     inside = short.ik(Pose([0, 0, 0.5 - 0.1], np.diag([1.0, -1.0, -1.0])))
     assert inside.reach == "inside_reach" and inside.solutions == []
     batch = nj130.ik_batch(np.stack([Pose.from_xyzabc([5, 0, 1, 0, 0, 0], "paper").matrix] * 3))
@@ -171,8 +192,21 @@ def test_unreachable_poses_give_a_status_not_nan(nj130):
 
 def test_no_branch_reaches_though_each_fails_differently():
     # The front shoulder is too close to the wrist centre, the back one too far from it.
-    robot = make_robot({"opw": {"opw_kinematics_geometric_parameters":
-                                {"a1": 0.5, "a2": 0, "b": 0, "c1": 0.6, "c2": 0.8, "c3": 0.3, "c4": 0.1}}})
+    robot = make_robot(
+        {
+            "opw": {
+                "opw_kinematics_geometric_parameters": {
+                    "a1": 0.5,
+                    "a2": 0,
+                    "b": 0,
+                    "c1": 0.6,
+                    "c2": 0.8,
+                    "c3": 0.3,
+                    "c4": 0.1,
+                }
+            }
+        }
+    )
     result = robot.ik(Pose([0.7, 0.0, 0.7], np.eye(3)))
     assert result.reach == "inside_reach" and result.solutions == []
 
@@ -180,9 +214,14 @@ def test_no_branch_reaches_though_each_fails_differently():
 def test_alpha_must_be_a_quarter_turn_exactly():
     # Table 3 as printed: alpha in radians to 6 decimals, 3.3e-7 rad off pi/2. The closed form
     # would miss poses by ~1e-6 m, so the numerical solver takes over.
-    rows = [{"a": 0.40, "d": 0.55, "alpha": -1.570796}, {"a": 0.86, "d": 0, "alpha": 0, "theta_offset": -np.pi / 2},
-            {"a": 0.21, "d": 0, "alpha": -1.570796}, {"a": 0, "d": 0.7615773, "alpha": 1.570796},
-            {"a": 0, "d": 0, "alpha": -1.570796}, {"a": 0, "d": 0.21, "alpha": 0}]
+    rows = [
+        {"a": 0.40, "d": 0.55, "alpha": -1.570796},
+        {"a": 0.86, "d": 0, "alpha": 0, "theta_offset": -np.pi / 2},
+        {"a": 0.21, "d": 0, "alpha": -1.570796},
+        {"a": 0, "d": 0.7615773, "alpha": 1.570796},
+        {"a": 0, "d": 0, "alpha": -1.570796},
+        {"a": 0, "d": 0.21, "alpha": 0},
+    ]
     robot = make_robot({"dh": rows})
     assert not robot.analytic and robot.analytic_ik_reason.startswith("DH row 1: alpha")
     target = robot.fk([0.1, 0.2, 0.3, 0.4, -0.5, 0.6])
@@ -192,21 +231,43 @@ def test_alpha_must_be_a_quarter_turn_exactly():
 
 
 def test_zero_length_forearm_is_not_analytic():
-    robot = make_robot({"dh": [{"a": 0.4, "d": 0.5, "alpha": -np.pi / 2}, {"a": 0.8, "d": 0, "alpha": 0},
-                               {"a": 0, "d": 0, "alpha": -np.pi / 2}, {"a": 0, "d": 0, "alpha": np.pi / 2},
-                               {"a": 0, "d": 0, "alpha": -np.pi / 2}, {"a": 0, "d": 0.2, "alpha": 0}]})
+    robot = make_robot(
+        {
+            "dh": [
+                {"a": 0.4, "d": 0.5, "alpha": -np.pi / 2},
+                {"a": 0.8, "d": 0, "alpha": 0},
+                {"a": 0, "d": 0, "alpha": -np.pi / 2},
+                {"a": 0, "d": 0, "alpha": np.pi / 2},
+                {"a": 0, "d": 0, "alpha": -np.pi / 2},
+                {"a": 0, "d": 0.2, "alpha": 0},
+            ]
+        }
+    )
     assert not robot.analytic and "forearm" in robot.analytic_ik_reason
 
 
 def test_turns_of_joints_with_many_turns():
     h = np.pi / 2
-    robot = make_robot({"dh": [{"a": 0.4, "d": 0.5, "alpha": -h}, {"a": 0.8, "d": 0, "alpha": 0},
-                               {"a": 0.1, "d": 0, "alpha": -h}, {"a": 0, "d": 0.7, "alpha": h},
-                               {"a": 0, "d": 0, "alpha": -h}, {"a": 0, "d": 0.2, "alpha": 0}]},
-                       lower=[-np.pi] * 5 + [-100.0], upper=[np.pi] * 5 + [100.0])
+    robot = make_robot(
+        {
+            "dh": [
+                {"a": 0.4, "d": 0.5, "alpha": -h},
+                {"a": 0.8, "d": 0, "alpha": 0},
+                {"a": 0.1, "d": 0, "alpha": -h},
+                {"a": 0, "d": 0.7, "alpha": h},
+                {"a": 0, "d": 0, "alpha": -h},
+                {"a": 0, "d": 0.2, "alpha": 0},
+            ]
+        },
+        lower=[-np.pi] * 5 + [-100.0],
+        upper=[np.pi] * 5 + [100.0],
+    )
     q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 95.0])
-    for reference, expected in ((q, 95.0), (np.r_[q[:5], 9e3], 95.0 + 2 * np.pi * np.floor((100 - 95) / (2 * np.pi))),
-                                (np.r_[q[:5], -9e3], 95.0 - 2 * np.pi * np.floor((95 + 100) / (2 * np.pi)))):
+    for reference, expected in (
+        (q, 95.0),
+        (np.r_[q[:5], 9e3], 95.0 + 2 * np.pi * np.floor((100 - 95) / (2 * np.pi))),
+        (np.r_[q[:5], -9e3], 95.0 - 2 * np.pi * np.floor((95 + 100) / (2 * np.pi))),
+    ):
         sol = robot.ik(robot.fk(q), reference=reference).select(arm=-1, elbow=-1, flip=-1).solutions[0]
         assert abs(sol.joints[5] - expected) < 1e-9
 
@@ -226,8 +287,21 @@ def test_ik_takes_one_pose_and_checks_it(nj130):
 
 
 def test_inside_the_shoulder_offset():
-    robot = make_robot({"opw": {"opw_kinematics_geometric_parameters":
-                                {"a1": 0.2, "a2": -0.1, "b": 0.15, "c1": 0.5, "c2": 0.7, "c3": 0.8, "c4": 0.1}}})
+    robot = make_robot(
+        {
+            "opw": {
+                "opw_kinematics_geometric_parameters": {
+                    "a1": 0.2,
+                    "a2": -0.1,
+                    "b": 0.15,
+                    "c1": 0.5,
+                    "c2": 0.7,
+                    "c3": 0.8,
+                    "c4": 0.1,
+                }
+            }
+        }
+    )
     pose = Pose([0.01, 0.0, 1.2], np.eye(3))
     assert robot.ik(pose).reach == "inside_shoulder_offset"
 
@@ -242,8 +316,11 @@ def test_joint_limits_filter_and_full_turns(nj130):
     assert np.abs(same_branch.joints[5] - (np.radians(500) - 2 * np.pi)) < 1e-9
     # A pose whose only solutions break a joint limit has no usable solution.
     robot = _wide_nj130()
-    tight = make_robot({"dh": robot.spec.kinematics.model_dump()["dh"]},
-                       lower=[-np.pi, 0.25, 0.15, -np.pi, 0.6, -np.pi], upper=[np.pi, 0.35, 0.25, np.pi, 2.0, np.pi])
+    tight = make_robot(
+        {"dh": robot.spec.kinematics.model_dump()["dh"]},
+        lower=[-np.pi, 0.25, 0.15, -np.pi, 0.6, -np.pi],
+        upper=[np.pi, 0.35, 0.25, np.pi, 2.0, np.pi],
+    )
     pose = tight.fk([0, 0.3, 0.2, 0, 0.5, 0])  # theta5 = +-0.5 by FLIP; the limits allow neither
     result = tight.ik(pose, include_unusable=True)
     assert result.reach == "reachable" and not any(s.usable for s in result.solutions)
@@ -261,34 +338,64 @@ length = st.floats(0.05, 1.5)
 
 
 @settings(max_examples=60, deadline=None)
-@given(a1=st.floats(-0.5, 0.5), a2=st.floats(-0.3, 0.3), b=st.floats(-0.3, 0.3), c1=length, c2=length, c3=length,
-       c4=st.floats(0.0, 0.3), signs=st.lists(sign, min_size=6, max_size=6),
-       offsets=st.lists(st.floats(-np.pi, np.pi), min_size=6, max_size=6))
+@given(
+    a1=st.floats(-0.5, 0.5),
+    a2=st.floats(-0.3, 0.3),
+    b=st.floats(-0.3, 0.3),
+    c1=length,
+    c2=length,
+    c3=length,
+    c4=st.floats(0.0, 0.3),
+    signs=st.lists(sign, min_size=6, max_size=6),
+    offsets=st.lists(st.floats(-np.pi, np.pi), min_size=6, max_size=6),
+)
 def test_round_trips_for_random_ortho_parallel_robots(a1, a2, b, c1, c2, c3, c4, signs, offsets):
-    robot = make_robot({"opw": {"opw_kinematics_geometric_parameters":
-                                {"a1": a1, "a2": a2, "b": b, "c1": c1, "c2": c2, "c3": c3, "c4": c4},
-                                "opw_kinematics_joint_offsets": offsets,
-                                "opw_kinematics_joint_sign_corrections": signs}})
+    robot = make_robot(
+        {
+            "opw": {
+                "opw_kinematics_geometric_parameters": {
+                    "a1": a1,
+                    "a2": a2,
+                    "b": b,
+                    "c1": c1,
+                    "c2": c2,
+                    "c3": c3,
+                    "c4": c4,
+                },
+                "opw_kinematics_joint_offsets": offsets,
+                "opw_kinematics_joint_sign_corrections": signs,
+            }
+        }
+    )
     q = np.random.default_rng(5).uniform(robot.lower, robot.upper, (3000, 6))
     # Samples right at the stretched or folded elbow recover less exactly (see test_stretched_elbow).
     check_round_trips(robot, q, joint_tol=1e-6)
 
 
 @settings(max_examples=40, deadline=None)
-@given(alpha_signs=st.lists(sign, min_size=5, max_size=5), d2=st.floats(-0.2, 0.2), d3=st.floats(-0.2, 0.2),
-       offsets=st.lists(st.floats(-np.pi, np.pi), min_size=6, max_size=6))
+@given(
+    alpha_signs=st.lists(sign, min_size=5, max_size=5),
+    d2=st.floats(-0.2, 0.2),
+    d3=st.floats(-0.2, 0.2),
+    offsets=st.lists(st.floats(-np.pi, np.pi), min_size=6, max_size=6),
+)
 def test_round_trips_for_any_dh_axis_directions(alpha_signs, d2, d3, offsets):
     h = np.pi / 2
     s1, s3, s4, s5, s6 = alpha_signs
-    robot = make_robot({"dh": [
-        {"a": 0.3, "d": 0.6, "alpha": s1 * h, "theta_offset": offsets[0]},
-        {"a": 0.9, "d": d2, "alpha": 0, "theta_offset": offsets[1]},
-        {"a": 0.15, "d": d3, "alpha": s3 * h, "theta_offset": offsets[2]},
-        {"a": 0, "d": 0.8, "alpha": s4 * h, "theta_offset": offsets[3]},
-        {"a": 0, "d": 0, "alpha": s5 * h, "theta_offset": offsets[4]},
-        {"a": 0, "d": 0.2, "alpha": (s6 + 1) * h / 2, "theta_offset": offsets[5]}]},
+    robot = make_robot(
+        {
+            "dh": [
+                {"a": 0.3, "d": 0.6, "alpha": s1 * h, "theta_offset": offsets[0]},
+                {"a": 0.9, "d": d2, "alpha": 0, "theta_offset": offsets[1]},
+                {"a": 0.15, "d": d3, "alpha": s3 * h, "theta_offset": offsets[2]},
+                {"a": 0, "d": 0.8, "alpha": s4 * h, "theta_offset": offsets[3]},
+                {"a": 0, "d": 0, "alpha": s5 * h, "theta_offset": offsets[4]},
+                {"a": 0, "d": 0.2, "alpha": (s6 + 1) * h / 2, "theta_offset": offsets[5]},
+            ]
+        },
         tool={"position": [0.05, -0.02, 0.3], "rotation": {"angle_set": "zyz", "angles": [0.3, 0.2, 0.1]}},
-        base={"position": [1, 2, 0.5], "rotation": {"angle_set": "kuka", "angles": [0.5, 0, 0]}})
+        base={"position": [1, 2, 0.5], "rotation": {"angle_set": "kuka", "angles": [0.5, 0, 0]}},
+    )
     assert robot.analytic
     q = np.random.default_rng(6).uniform(robot.lower, robot.upper, (3000, 6))
     check_round_trips(robot, q, joint_tol=1e-6)
@@ -297,8 +404,9 @@ def test_round_trips_for_any_dh_axis_directions(alpha_signs, d2, d3, offsets):
 def test_numeric_ik_covers_chains_outside_the_class(nj130):
     dh = nj130.spec.kinematics.model_dump()["dh"]
     dh[3]["a"] = 0.05  # an offset wrist: not spherical
-    robot = make_robot({"dh": [{k: (np.radians(v) if k in ("alpha", "theta_offset") else v) for k, v in r.items()}
-                               for r in dh]})
+    robot = make_robot(
+        {"dh": [{k: (np.radians(v) if k in ("alpha", "theta_offset") else v) for k, v in r.items()} for r in dh]}
+    )
     assert not robot.analytic and "DH row 4: a = 0.05" in robot.analytic_ik_reason
     rng = np.random.default_rng(8)
     for q in rng.uniform(-1, 1, (20, 6)):

@@ -12,7 +12,7 @@ from servoarm.model.robotfile import RobotSpec
 from servoarm.studies.calibration_output import calibrated_robot_data
 
 N = 3000
-REFINED_TOL_M = 1e-11   # Newton stops at 1e-12 m / rad; FK of the result is rounded again
+REFINED_TOL_M = 1e-11  # Newton stops at 1e-12 m / rad; FK of the result is rounded again
 REFINED_TOL_RAD = 1e-11
 
 

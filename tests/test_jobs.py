@@ -52,8 +52,16 @@ def stack(cols, pattern):
 
 def test_run_writes_every_file_and_nothing_half_written(job_result):
     names = {p.name for p in job_result.iterdir()}
-    assert names == {"timeseries.parquet", "timeseries.csv", "setpoints.parquet", "setpoints.csv", "summary.json",
-                     "tcp.png", "joints.png", "report.html"}
+    assert names == {
+        "timeseries.parquet",
+        "timeseries.csv",
+        "setpoints.parquet",
+        "setpoints.csv",
+        "summary.json",
+        "tcp.png",
+        "joints.png",
+        "report.html",
+    }
     parquet = columns(job_result / "timeseries.parquet")
     csv = {k: np.asarray(v) for k, v in pacsv.read_csv(job_result / "timeseries.csv").to_pydict().items()}
     assert csv.keys() == parquet.keys()
@@ -68,9 +76,12 @@ def test_run_writes_every_file_and_nothing_half_written(job_result):
 
 
 def test_the_csv_at_the_log_rate_when_asked(tmp_path):
-    (tmp_path / "job.yaml").write_text(JOB.replace("output: {animation_frames: 40}",
-                                                   "output: {formats: [parquet, csv], csv_rate: log, plots: false, "
-                                                   "report: false}"))
+    (tmp_path / "job.yaml").write_text(
+        JOB.replace(
+            "output: {animation_frames: 40}",
+            "output: {formats: [parquet, csv], csv_rate: log, plots: false, report: false}",
+        )
+    )
     assert servoarm_cli("run", tmp_path / "job.yaml", "--out", tmp_path / "out", "--quiet").returncode == 0
     parquet = columns(tmp_path / "out" / "timeseries.parquet")
     csv = {k: np.asarray(v) for k, v in pacsv.read_csv(tmp_path / "out" / "timeseries.csv").to_pydict().items()}
@@ -83,6 +94,7 @@ def test_the_shipped_column_map_reads_both_time_series(job_result):
     # examples/columns/servoarm-timeseries.yaml reads the Parquet file (every sample) and the
     # CSV (every T_Ax) of a run alike: the CSV's rows are the Parquet file's at those times.
     from servoarm.io.columnmap import load_recording
+
     column_map = Path(__file__).resolve().parents[1] / "examples" / "columns" / "servoarm-timeseries.yaml"
     full = load_recording(job_result / "timeseries.parquet", column_map)
     thin = load_recording(job_result / "timeseries.csv", column_map)
@@ -93,15 +105,19 @@ def test_the_shipped_column_map_reads_both_time_series(job_result):
     assert np.array_equal(thin.time, full.time[::32])
 
 
-@pytest.mark.parametrize("change, message", [
-    (lambda s: "{", "not a servoarm result folder (summary.json: "),
-    (lambda s: json.dumps({k: v for k, v in s.items() if k != "peaks"}), "(summary.json: 'peaks')"),
-    (lambda s: json.dumps(dict(s, moves=3)), "not a servoarm result folder (summary.json: "),
-    (lambda s: json.dumps(dict(s, tcp=[1, 2])), "not a servoarm result folder (summary.json: "),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda s: "{", "not a servoarm result folder (summary.json: "),
+        (lambda s: json.dumps({k: v for k, v in s.items() if k != "peaks"}), "(summary.json: 'peaks')"),
+        (lambda s: json.dumps(dict(s, moves=3)), "not a servoarm result folder (summary.json: "),
+        (lambda s: json.dumps(dict(s, tcp=[1, 2])), "not a servoarm result folder (summary.json: "),
+    ],
+)
 def test_a_damaged_result_folder_gets_one_message(job_result, tmp_path, change, message):
     from servoarm.twin.results import read_results
     import shutil
+
     shutil.copy(job_result / "timeseries.csv", tmp_path)
     (tmp_path / "summary.json").write_text(change(json.loads((job_result / "summary.json").read_text())))
     with pytest.raises(ServoarmError, match=re.escape(f"{tmp_path}: ") + ".*" + re.escape(message)):
@@ -110,6 +126,7 @@ def test_a_damaged_result_folder_gets_one_message(job_result, tmp_path, change, 
 
 def test_the_result_folder_reads_back_as_written(job_result):
     from servoarm.twin.results import RunSummary, read_results
+
     run = read_results(job_result)
     text = (job_result / "summary.json").read_text()
     assert run.summary.to_dict() == json.loads(text)  # every key and value, in the file's order
@@ -120,13 +137,15 @@ def test_the_result_folder_reads_back_as_written(job_result):
     parquet = columns(job_result / "timeseries.parquet")
     assert np.array_equal(run.axes("motor_torque", "Nm")[:, 1], parquet["motor_torque2_Nm"])
     position, angles = run.tcp("actual")
-    assert np.array_equal(position[:, 2], parquet["z_actual_m"]) and np.array_equal(angles[:, 1],
-                                                                                   parquet["b_actual_paper_rad"])
+    assert np.array_equal(position[:, 2], parquet["z_actual_m"]) and np.array_equal(
+        angles[:, 1], parquet["b_actual_paper_rad"]
+    )
 
 
 def test_a_folder_with_only_the_csv_reads_back_at_its_rate(job_result, tmp_path):
     import shutil
     from servoarm.twin.compare import read_result
+
     for name in ("summary.json", "timeseries.csv"):
         shutil.copy(job_result / name, tmp_path)
     sim, full = read_result(tmp_path), read_result(job_result)  # the CSV, and the Parquet file
@@ -175,8 +194,9 @@ def test_without_feedforward_the_tcp_lags_by_v_over_kv(tmp_path):
     # lags by qd / K_v; all axes share K_v, so the TCP lags by v / K_v along the line.
     job = JOB.replace("velocity_feedforward: 1, torque_feedforward: 1", "velocity_feedforward: 0")
     job = job.replace("[1397.5, 200, 1346.9", "[1397.5, 600, 1346.9")  # long enough to cruise at 0.5 m/s
-    (tmp_path / "job.yaml").write_text(job.replace("output: {animation_frames: 40}",
-                                                   "output: {formats: [parquet], plots: false, report: false}"))
+    (tmp_path / "job.yaml").write_text(
+        job.replace("output: {animation_frames: 40}", "output: {formats: [parquet], plots: false, report: false}")
+    )
     assert servoarm_cli("run", tmp_path / "job.yaml", "--out", tmp_path, "--quiet").returncode == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     c = columns(tmp_path / "timeseries.parquet")
@@ -208,24 +228,36 @@ output: {formats: [parquet], plots: false, report: false}
     c = columns(tmp_path / "timeseries.parquet")
     hit = (c["saturation5"] & 1) != 0
     # Where the bit is set, the speed controller's output is held at the drive's 12 Nm.
-    assert hit.sum() == next(e["samples"] for e in s["limits_reached"] if e["limit"] == "torque limit"
-                             and e["axis"] == 5)
+    assert hit.sum() == next(
+        e["samples"] for e in s["limits_reached"] if e["limit"] == "torque limit" and e["axis"] == 5
+    )
     assert np.allclose(np.abs(c["torque_command5_Nm"][hit]), 12.0, rtol=1e-12)
 
 
-@pytest.mark.parametrize("change, message", [
-    (lambda j: j.replace("settle_time: 0.2", "settle_time: 0.2, substep: 2"),
-     "job.yaml:12: field 'simulation.substep' is not allowed here"),
-    (lambda j: j.replace("settle_time: 0.2", "settle_time: 0.2, substeps: 0"),
-     "field 'simulation.substeps' = 0: Input should be greater than or equal to 1"),
-    (lambda j: j.replace("robot: comau-nj130", "robot: abb-irb2400"), "abb-irb2400 has no dynamics block"),
-    (lambda j: j.replace("robot: comau-nj130", "robot: comau-nj130\ntask_file: t.yaml"),
-     "give either 'task' (a task's fields inline) or 'task_file'"),
-    (lambda j: j.replace("path_speed: 500", "path_speed: -1"), "field 'task.limits.path_speed' = -1"),
-    (lambda j: j.replace("format: servoarm-job/1", "format: servoarm-job/2"), "field 'format' = 'servoarm-job/2'"),
-    (lambda j: j.replace("formats: ", "").replace("{animation_frames: 40}", "{formats: [xlsx]}"),
-     "field 'output.formats[0]' = 'xlsx'"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (
+            lambda j: j.replace("settle_time: 0.2", "settle_time: 0.2, substep: 2"),
+            "job.yaml:12: field 'simulation.substep' is not allowed here",
+        ),
+        (
+            lambda j: j.replace("settle_time: 0.2", "settle_time: 0.2, substeps: 0"),
+            "field 'simulation.substeps' = 0: Input should be greater than or equal to 1",
+        ),
+        (lambda j: j.replace("robot: comau-nj130", "robot: abb-irb2400"), "abb-irb2400 has no dynamics block"),
+        (
+            lambda j: j.replace("robot: comau-nj130", "robot: comau-nj130\ntask_file: t.yaml"),
+            "give either 'task' (a task's fields inline) or 'task_file'",
+        ),
+        (lambda j: j.replace("path_speed: 500", "path_speed: -1"), "field 'task.limits.path_speed' = -1"),
+        (lambda j: j.replace("format: servoarm-job/1", "format: servoarm-job/2"), "field 'format' = 'servoarm-job/2'"),
+        (
+            lambda j: j.replace("formats: ", "").replace("{animation_frames: 40}", "{formats: [xlsx]}"),
+            "field 'output.formats[0]' = 'xlsx'",
+        ),
+    ],
+)
 def test_bad_jobs_get_one_clear_message(tmp_path, change, message):
     (tmp_path / "job.yaml").write_text(change(JOB))
     proc = servoarm_cli("run", tmp_path / "job.yaml", "--out", tmp_path / "out")
@@ -266,10 +298,15 @@ def test_paper_out_writes_the_summary_beside_the_papers_values(tmp_path, capsys)
     from servoarm.io.report import html_table
     from servoarm.io.tables import text_table
     from servoarm.twin.paper import paper_tables
+
     tables = paper_tables(s)
     assert [t.heading.split(":")[0] for t in tables] == [
-        "Forward transformation FK(0) (paper", "Inverse transformation, configuration ARM, ELBOW, FLIP = (-1, -1, 1) "
-        "(DH joints)", "Table 2", "Table 4", "LIN P1 -> P2 at 0.5 m/s (the paper gives no speed)"]
+        "Forward transformation FK(0) (paper",
+        "Inverse transformation, configuration ARM, ELBOW, FLIP = (-1, -1, 1) (DH joints)",
+        "Table 2",
+        "Table 4",
+        "LIN P1 -> P2 at 0.5 m/s (the paper gives no speed)",
+    ]
     for t in tables:
         assert t.heading in printed and html_table(t.header, t.rows) in report
         assert all(line in printed for line in text_table(t.header, t.rows))
@@ -280,6 +317,7 @@ def test_paper_out_writes_the_summary_beside_the_papers_values(tmp_path, capsys)
 def test_progress_bar_draws_on_request():
     import io
     from servoarm.io.progress import ProgressBar
+
     stream = io.StringIO()
     bar = ProgressBar(2.0, "job", "s", stream=stream, always=True)
     bar.update(2.0, "simulating")
@@ -289,6 +327,7 @@ def test_progress_bar_draws_on_request():
 
 def test_an_exception_in_progress_stops_the_simulation(nj130):
     from servoarm.drives.simulate import simulate
+
     calls = []
 
     def progress(t):
@@ -316,9 +355,17 @@ def test_an_interrupted_write_leaves_no_file(tmp_path, monkeypatch):
 
 def test_job_from_a_mapping_names_the_field():
     from servoarm.twin.job import job_from_dict
+
     with pytest.raises(ServoarmError, match=r"sweep run 3: field 'controller.preset' = 'fast'"):
-        job_from_dict({"format": "servoarm-job/1", "robot": "comau-nj130", "task_file": "x.yaml",
-                       "controller": {"preset": "fast"}}, "sweep run 3")
+        job_from_dict(
+            {
+                "format": "servoarm-job/1",
+                "robot": "comau-nj130",
+                "task_file": "x.yaml",
+                "controller": {"preset": "fast"},
+            },
+            "sweep run 3",
+        )
 
 
 def open_in_chromium(report: Path) -> dict:
@@ -328,6 +375,7 @@ def open_in_chromium(report: Path) -> dict:
     import shutil
     from PIL import Image
     from playwright.sync_api import sync_playwright
+
     chromium = shutil.which("chromium")
     assert chromium, "Debian's chromium is needed (make test installs it)"
     errors, requests = [], []
@@ -338,16 +386,23 @@ def open_in_chromium(report: Path) -> dict:
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.on("request", lambda r: requests.append(r.url))
         page.goto(report.as_uri())
-        page.wait_for_function("() => { const g = document.getElementById('robot3d');"
-                               " return g && g._transitionData && g._transitionData._frames.length > 0; }",
-                               timeout=60_000)
+        page.wait_for_function(
+            "() => { const g = document.getElementById('robot3d');"
+            " return g && g._transitionData && g._transitionData._frames.length > 0; }",
+            timeout=60_000,
+        )
         frames = page.evaluate("document.getElementById('robot3d')._transitionData._frames.length")
         plots = page.evaluate("[...document.querySelectorAll('div.plot')].map(d => !!d.querySelector('.main-svg'))")
         shot = page.locator("#robot3d").screenshot()
         browser.close()
     pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB")).reshape(-1, 3)
-    return {"errors": errors, "requests": [u for u in requests if not u.startswith("file:")], "frames": frames,
-            "plots": plots, "pixels": pixels}
+    return {
+        "errors": errors,
+        "requests": [u for u in requests if not u.startswith("file:")],
+        "frames": frames,
+        "plots": plots,
+        "pixels": pixels,
+    }
 
 
 def assert_drawn(page: dict, frames: int) -> None:
@@ -362,6 +417,7 @@ def assert_drawn(page: dict, frames: int) -> None:
 
 def test_the_report_in_headless_chromium(job_result):
     import html
+
     page_text = (job_result / "report.html").read_text()
     assert "<script src" not in page_text and "<link" not in page_text  # everything inline
     assert html.escape(NAME) in page_text and NAME not in page_text
@@ -370,8 +426,10 @@ def test_the_report_in_headless_chromium(job_result):
 
 def test_a_job_is_bit_identical_whatever_the_number_of_threads(tmp_path):
     import os
-    (tmp_path / "job.yaml").write_text(JOB.replace("output: {animation_frames: 40}",
-                                                   "output: {formats: [parquet], plots: false, report: false}"))
+
+    (tmp_path / "job.yaml").write_text(
+        JOB.replace("output: {animation_frames: 40}", "output: {formats: [parquet], plots: false, report: false}")
+    )
     runs = []
     for threads in ("1", "2"):
         env = dict(os.environ, OMP_NUM_THREADS=threads, OPENBLAS_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
@@ -386,19 +444,28 @@ def test_a_job_is_bit_identical_whatever_the_number_of_threads(tmp_path):
 
 def test_a_new_run_replaces_every_file_of_the_old_one(job_result, tmp_path):
     import shutil
+
     out = tmp_path / "out"
     shutil.copytree(job_result, out)
-    (tmp_path / "job.yaml").write_text(JOB.replace("output: {animation_frames: 40}",
-                                                   "output: {formats: [csv], plots: false, report: false}"))
+    (tmp_path / "job.yaml").write_text(
+        JOB.replace("output: {animation_frames: 40}", "output: {formats: [csv], plots: false, report: false}")
+    )
     assert servoarm_cli("run", tmp_path / "job.yaml", "--out", out, "--quiet").returncode == 0
     assert {p.name for p in out.iterdir()} == {"timeseries.csv", "setpoints.csv", "summary.json"}
 
 
 def test_a_job_carries_its_payload_and_never_changes_the_robot_passed_in(nj130):
     from servoarm.twin.job import JobSpec, Job
-    base = {"format": "servoarm-job/1", "robot": "comau-nj130",
-            "task": {"angle_set": "paper", "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
-                     "moves": [{"type": "ptp", "joints": [0, 0, 0.3, 0, -0.3, 0]}]}}
+
+    base = {
+        "format": "servoarm-job/1",
+        "robot": "comau-nj130",
+        "task": {
+            "angle_set": "paper",
+            "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
+            "moves": [{"type": "ptp", "joints": [0, 0, 0.3, 0, -0.3, 0]}],
+        },
+    }
     empty = nj130.dynamics.motor_holding_torque(np.zeros(6))
     loaded = Job(JobSpec.model_validate({**base, "payload": {"mass": 50.0}}), robot=nj130)
     assert loaded.robot.dynamics.payload.mass == 50.0
@@ -417,12 +484,23 @@ def test_a_job_carries_its_payload_and_never_changes_the_robot_passed_in(nj130):
 def test_a_move_that_does_not_move_and_a_run_that_stops_early(nj130):
     from servoarm.twin.analysis import move_transients
     from servoarm.twin.job import job_from_dict, run_job
-    job = job_from_dict({"format": "servoarm-job/1", "robot": "comau-nj130",
-                         "task": {"angle_set": "paper", "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
-                                  "moves": [{"type": "ptp", "joints": [0, 0, 0.35, 0, -0.35, 0], "dwell": 0.1},
-                                            {"type": "ptp", "joints": [0.1, 0, 0.35, 0, -0.35, 0]},
-                                            {"type": "ptp", "joints": [0.1, 0, 0.35, 0, -0.35, 0]}]},
-                         "simulation": {"settle_time": 0.1, "log_every": 3}})  # moves shorter than a log step
+
+    job = job_from_dict(
+        {
+            "format": "servoarm-job/1",
+            "robot": "comau-nj130",
+            "task": {
+                "angle_set": "paper",
+                "start": {"joints": [0, 0, 0.35, 0, -0.35, 0]},
+                "moves": [
+                    {"type": "ptp", "joints": [0, 0, 0.35, 0, -0.35, 0], "dwell": 0.1},
+                    {"type": "ptp", "joints": [0.1, 0, 0.35, 0, -0.35, 0]},
+                    {"type": "ptp", "joints": [0.1, 0, 0.35, 0, -0.35, 0]},
+                ],
+            },
+            "simulation": {"settle_time": 0.1, "log_every": 3},
+        }
+    )  # moves shorter than a log step
     r = run_job(job)
     still, moved, again = r.summary.moves
     assert still.start_s == still.end_s == 0.0 and still.end.overshoot_mm == 0.0
@@ -431,10 +509,18 @@ def test_a_move_that_does_not_move_and_a_run_that_stops_early(nj130):
     assert again.end.settling_time_s is not None  # the robot comes to rest after the last move
     # The log of a run that stopped during the first move: the second is left out, nothing fails.
     import dataclasses
+
     n = int(np.searchsorted(r.sim.t, 0.05))
-    cut = dataclasses.replace(r.sim, **{f.name: getattr(r.sim, f.name)[:n] for f in dataclasses.fields(r.sim)
-                                        if isinstance(getattr(r.sim, f.name), np.ndarray)})
+    cut = dataclasses.replace(
+        r.sim,
+        **{
+            f.name: getattr(r.sim, f.name)[:n]
+            for f in dataclasses.fields(r.sim)
+            if isinstance(getattr(r.sim, f.name), np.ndarray)
+        },
+    )
     from servoarm.twin.analysis import tracks
+
     assert [m.move for m in move_transients(r.plan, cut, tracks(nj130, r.plan, cut), 5e-5)] == [1]
 
 
@@ -446,8 +532,14 @@ def test_a_diverged_run_keeps_its_log_and_exits_2(tmp_path, monkeypatch, capsys)
     def diverging(*args, **kwargs):  # the real run, cut at 0.3 s with a NaN row as the core leaves it
         r = simulate(*args, **kwargs)
         n = int(np.searchsorted(r.t, 0.3))
-        cut = dataclasses.replace(r, **{f.name: getattr(r, f.name)[:n].copy() for f in dataclasses.fields(r)
-                                        if isinstance(getattr(r, f.name), np.ndarray)})
+        cut = dataclasses.replace(
+            r,
+            **{
+                f.name: getattr(r, f.name)[:n].copy()
+                for f in dataclasses.fields(r)
+                if isinstance(getattr(r, f.name), np.ndarray)
+            },
+        )
         cut.q[-1, 2] = np.nan
         raise SimulationDiverged("the simulation diverged at t = 0.3 s on axis 3", cut)
 
@@ -474,8 +566,9 @@ def test_the_end_of_each_move_recomputed_from_the_files(job_result):
         after = (c["t_s"] >= m["end_s"] - 1e-9) & (c["t_s"] < (later[0] if len(later) else np.inf) - 1e-9)
         err = np.stack([c[f"{n}_actual_m"][after] for n in "xyz"], axis=1) - p_end
         direction = p_end - np.array([plan[f"{n}_m"][k_end - 1] for n in "xyz"])
-        assert m["end"]["overshoot_mm"] == pytest.approx(max(0, (err @ direction).max() / np.linalg.norm(direction)) * 1e3,
-                                                         abs=1e-12)
+        assert m["end"]["overshoot_mm"] == pytest.approx(
+            max(0, (err @ direction).max() / np.linalg.norm(direction)) * 1e3, abs=1e-12
+        )
         outside = np.nonzero(np.linalg.norm(err, axis=1) > band)[0]
         t_after = c["t_s"][after]
         expected = 0.0 if len(outside) == 0 else t_after[outside[-1] + 1] - m["end_s"]

@@ -16,7 +16,7 @@ from servoarm.twin.replay import fit_errors, motor_torque_along
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "kuka-kr300"
 MODEL = yaml.safe_load((DATA / "kr300-model.yaml").read_text())
-DATA_TO_DH = np.radians([0, -90, 90, 0, 0, 0])   # README "Angle conventions": q_model = q_data + this
+DATA_TO_DH = np.radians([0, -90, 90, 0, 0, 0])  # README "Angle conventions": q_model = q_data + this
 HOME = DATA_TO_DH
 
 # README "Baseline": RMSE [Nm] and R^2 per axis of the published model (151.2 kg, identified
@@ -46,7 +46,7 @@ def published_counterbalance(q2):
     c = MODEL["counterbalance_axis2"]["constants"]
     delta = q2 + np.radians(c["delta0_deg"])
     D, k = c["D"], c["k"]
-    s = np.sqrt(D ** 2 + k ** 2 - 2 * D * k * np.cos(delta)) - (D - k)
+    s = np.sqrt(D**2 + k**2 - 2 * D * k * np.cos(delta)) - (D - k)
     h = D * k * np.sin(delta) / (s + D - k)
     area = np.pi * (c["d_piston"] ** 2 - c["d_rod"] ** 2) / 4
     p = c["Z"] * c["R_s"] * c["T"] * c["m_gas"] / (c["V_gas"] - s * area)
@@ -85,35 +85,39 @@ def test_drive_torques_include_the_friction_offset_and_second_tanh(kr300):
     dyn = kr300.dynamics
     G = dyn.drive.gear_ratio
 
-    def friction(qd):   # the drive torque less the joint torque through the gear, at zero acceleration
+    def friction(qd):  # the drive torque less the joint torque through the gear, at zero acceleration
         return dyn.motor_torque(HOME, qd, np.zeros(6)) - dyn.inverse_dynamics(HOME, qd, np.zeros(6)) / G
 
     at_rest = dyn.motor_torque(HOME, np.zeros(6), np.zeros(6)) - dyn.motor_holding_torque(HOME)
-    assert at_rest == pytest.approx(published_friction(np.zeros(6)) / G, rel=1e-9)   # f_asym / G
+    assert at_rest == pytest.approx(published_friction(np.zeros(6)) / G, rel=1e-9)  # f_asym / G
     assert np.abs(at_rest).min() > 1e-3
-    for speed in (2e-5, 1e-4, -3e-4, 0.05, -0.4):   # joint side [rad/s]: across the sharp second step
+    for speed in (2e-5, 1e-4, -3e-4, 0.05, -0.4):  # joint side [rad/s]: across the sharp second step
         qd = np.full(6, speed)
         assert friction(qd) == pytest.approx(published_friction(qd) / G, rel=1e-9, abs=1e-12)
     # Axis 2 half way up its second step: f_asym + f_a / 2 + f_vis qd + f_coul tanh(qd), over G.
     qd = np.zeros(6)
     qd[1] = np.arctanh(0.5) / 47299.33221584944
-    assert friction(qd)[1] == pytest.approx((-16.60150924209389 + 0.5 * 420.6960488127307 + 1729.851974049744 * qd[1]
-                                             + 117.46495708887339 * np.tanh(qd[1])) / G[1], rel=1e-9)
+    assert friction(qd)[1] == pytest.approx(
+        (-16.60150924209389 + 0.5 * 420.6960488127307 + 1729.851974049744 * qd[1] + 117.46495708887339 * np.tanh(qd[1]))
+        / G[1],
+        rel=1e-9,
+    )
 
 
 @pytest.mark.parametrize("name", ["A", "B"])
 def test_predicted_motor_torque_matches_the_published_baseline(kr300, name):
     t, q, measured = recording(name)
-    qd, qdd = savgol_derivatives(np.arange(len(t)) * 0.004, q, [41, 41, 41, 11, 11, 11])   # t_s is single precision
+    qd, qdd = savgol_derivatives(np.arange(len(t)) * 0.004, q, [41, 41, 41, 11, 11, 11])  # t_s is single precision
     bundled = motor_torque_along(kr300, q, qd, qdd)
     published = kr300.dynamics.payload
-    point_mass = motor_torque_along(kr300.with_payload(BodyInertia.point_mass(published.mass, published.com)),
-                                    q, qd, qdd)    # the source's point mass
-    moving = (t >= 1.8) & (t <= 8.2)    # on the file's t_s, as the README's baseline
+    point_mass = motor_torque_along(
+        kr300.with_payload(BodyInertia.point_mass(published.mass, published.com)), q, qd, qdd
+    )  # the source's point mass
+    moving = (t >= 1.8) & (t <= 8.2)  # on the file's t_s, as the README's baseline
     for window, rows in (("moving", moving), ("full", slice(None))):
         rmse, r2 = BASELINE[(name, window)]
         fit = fit_errors(point_mass[rows], measured[rows])
-        assert fit["rmse"] == pytest.approx(rmse, abs=0.0015), window   # the README prints 3 decimals
+        assert fit["rmse"] == pytest.approx(rmse, abs=0.0015), window  # the README prints 3 decimals
         assert fit["r2"] == pytest.approx(r2, abs=0.0015), window
         # The bundled file's estimated payload inertia changes the fit only a little.
         ours = fit_errors(bundled[rows], measured[rows])

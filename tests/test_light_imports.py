@@ -20,16 +20,20 @@ print(json.dumps(sorted({name.split(".")[0] for name in sys.modules})))
 """
 
 
-@pytest.mark.parametrize("command", [
-    ["fk", "comau-nj130", "0", "0", "0", "0", "0", "0"],
-    ["ik", "comau-nj130", "1.37158", "0", "1.62", "0", "1.5708", "0"],
-    ["holding", "comau-nj130", "0", "0.3", "0.2", "0", "0", "0"],
-    ["show", "comau-nj130"],
-    ["paper", "--json"],  # a whole closed-loop run that writes nothing
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["fk", "comau-nj130", "0", "0", "0", "0", "0", "0"],
+        ["ik", "comau-nj130", "1.37158", "0", "1.62", "0", "1.5708", "0"],
+        ["holding", "comau-nj130", "0", "0.3", "0.2", "0", "0", "0"],
+        ["show", "comau-nj130"],
+        ["paper", "--json"],  # a whole closed-loop run that writes nothing
+    ],
+)
 def test_commands_that_draw_nothing_import_no_plotting(command):
-    proc = subprocess.run([sys.executable, "-c", SCRIPT, json.dumps(command)], capture_output=True, text=True,
-                          timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-c", SCRIPT, json.dumps(command)], capture_output=True, text=True, timeout=300
+    )
     assert proc.returncode == 0, proc.stderr
     imported = set(json.loads(proc.stdout.splitlines()[-1]))
     assert "servoarm" in imported

@@ -4,8 +4,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from servoarm.io.errors import ServoarmError
-from servoarm.kinematics.poses import (ANGLE_SETS, Pose, angles_from_rotation, matrices_from_xyzabc, quaternion_from_rotation,
-                            rotation_angle, rotation_from_angles, rotation_from_quaternion, xyzabc_from_matrices)
+from servoarm.kinematics.poses import (
+    ANGLE_SETS,
+    Pose,
+    angles_from_rotation,
+    matrices_from_xyzabc,
+    quaternion_from_rotation,
+    rotation_angle,
+    rotation_from_angles,
+    rotation_from_quaternion,
+    xyzabc_from_matrices,
+)
 
 
 def rx(a):
@@ -28,9 +37,11 @@ def test_rotations_from_angles_are_scipys_to_the_bit(angle_set):
     # servoarm builds them without scipy (whose import costs most of a short command); every
     # result it gave with scipy's Rotation.from_euler must stay as it was, to the last bit.
     from scipy.spatial.transform import Rotation
+
     rng = np.random.default_rng(7)
-    angles = np.concatenate([rng.uniform(-7, 7, (20000, 3)),
-                             np.round(rng.uniform(-7, 7, (2000, 3)) / (np.pi / 4)) * (np.pi / 4)])
+    angles = np.concatenate(
+        [rng.uniform(-7, 7, (20000, 3)), np.round(rng.uniform(-7, 7, (2000, 3)) / (np.pi / 4)) * (np.pi / 4)]
+    )
     seq = "ZYZ" if angle_set == "zyz" else "ZYX"
     values = angles[:, ::-1] if angle_set == "paper" else angles
     assert np.array_equal(rotation_from_angles(angles, angle_set), Rotation.from_euler(seq, values).as_matrix())
@@ -116,16 +127,19 @@ def test_pose_algebra():
     assert d_pos == 0 and d_rot < 1e-15
 
 
-@pytest.mark.parametrize("call,needle", [
-    (lambda: rotation_from_angles([0, 0, 0], "xyz"), "angle set 'xyz' is unknown; allowed: paper, kuka, zyz"),
-    (lambda: rotation_from_angles([0, np.nan, 0], "paper"), "non-finite"),
-    (lambda: rotation_from_angles([0, 0], "paper"), "shape (2,)"),
-    (lambda: angles_from_rotation(np.diag([1, 1, -1]), "paper"), "not a rotation matrix"),
-    (lambda: angles_from_rotation(2 * np.eye(3), "kuka"), "not a rotation matrix"),
-    (lambda: rotation_from_quaternion([0, 0, 0, 0]), "zero length"),
-    (lambda: Pose.from_matrix(np.ones((4, 4))), "last row"),
-    (lambda: Pose([0, 0, "x"], np.eye(3)), "position"),
-])
+@pytest.mark.parametrize(
+    "call,needle",
+    [
+        (lambda: rotation_from_angles([0, 0, 0], "xyz"), "angle set 'xyz' is unknown; allowed: paper, kuka, zyz"),
+        (lambda: rotation_from_angles([0, np.nan, 0], "paper"), "non-finite"),
+        (lambda: rotation_from_angles([0, 0], "paper"), "shape (2,)"),
+        (lambda: angles_from_rotation(np.diag([1, 1, -1]), "paper"), "not a rotation matrix"),
+        (lambda: angles_from_rotation(2 * np.eye(3), "kuka"), "not a rotation matrix"),
+        (lambda: rotation_from_quaternion([0, 0, 0, 0]), "zero length"),
+        (lambda: Pose.from_matrix(np.ones((4, 4))), "last row"),
+        (lambda: Pose([0, 0, "x"], np.eye(3)), "position"),
+    ],
+)
 def test_bad_input_gives_a_clear_error(call, needle):
     with pytest.raises(ServoarmError) as info:
         call()

@@ -35,8 +35,16 @@ def test_published_gains_as_the_cascade_holds_them():
     c = read_controllers(CONTROLLER, robot)
     G = robot.dynamics.drive.gear_ratio
     # tau = K_P (K_v G e + G e') reproduces K_pos_eff = 572.96 Nm/rad and K_vel_eff of the source.
-    k_vel = np.array([1046.4183617769154, 1137.6396970961193, 1073.4246358462135, 63.12320263748607,
-                      68.44127465456364, 44.07859945638432])
+    k_vel = np.array(
+        [
+            1046.4183617769154,
+            1137.6396970961193,
+            1073.4246358462135,
+            63.12320263748607,
+            68.44127465456364,
+            44.07859945638432,
+        ]
+    )
     assert [a.K_P * g for a, g in zip(c, G)] == pytest.approx(k_vel, rel=1e-12)
     assert [a.K_P * a.K_v * g for a, g in zip(c, G)] == pytest.approx([10 * 180 / np.pi] * 6, rel=1e-12)
     assert all(a.T_n is None and a.T_Gn == 0 for a in c)
@@ -53,8 +61,21 @@ def test_the_twin_follows_the_recording(replays):
 
 
 def test_replay_command(tmp_path):
-    proc = servoarm_cli("replay", "kuka-kr300-r2500-ultra", DATA / "trajectory-B.csv", "--columns", COLUMNS,
-                        "--controller", CONTROLLER, "--substeps", "3", "--rigid", "--out", tmp_path, "--quiet")
+    proc = servoarm_cli(
+        "replay",
+        "kuka-kr300-r2500-ultra",
+        DATA / "trajectory-B.csv",
+        "--columns",
+        COLUMNS,
+        "--controller",
+        CONTROLLER,
+        "--substeps",
+        "3",
+        "--rigid",
+        "--out",
+        tmp_path,
+        "--quiet",
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary) == {"elastic", "rigid"}
@@ -63,9 +84,18 @@ def test_replay_command(tmp_path):
     assert (tmp_path / "report.html").stat().st_size > 1e5
     header = (tmp_path / "series.csv").read_text().splitlines()[0]
     assert "link_minus_motor_1_measured_rad" in header and "motor_torque_6_rigid_Nm" in header
-    bad = servoarm_cli("replay", "kuka-kr300-r2500-ultra", DATA / "trajectory-B.csv", "--columns",
-                       ROOT / "examples" / "columns" / "ur10-laser-tracker.yaml", "--out", tmp_path / "x")
+    bad = servoarm_cli(
+        "replay",
+        "kuka-kr300-r2500-ultra",
+        DATA / "trajectory-B.csv",
+        "--columns",
+        ROOT / "examples" / "columns" / "ur10-laser-tracker.yaml",
+        "--out",
+        tmp_path / "x",
+    )
     assert bad.returncode == 2 and "servoarm replay: error" in bad.stderr
+
+
 def test_elastic_twin_predicts_the_link_motor_difference_better_than_the_rigid_one(replays):
     elastic = replays["elastic"].channels["link_minus_motor"]
     rigid = replays["rigid"].channels["link_minus_motor"]
@@ -74,5 +104,3 @@ def test_elastic_twin_predicts_the_link_motor_difference_better_than_the_rigid_o
     assert np.allclose(rigid.predicted, 0, atol=1e-12)
     assert rigid.errors["rmse"] == pytest.approx(np.std(rigid.measured, axis=0), rel=1e-9)
     assert np.all(elastic.errors["rmse"] < rigid.errors["rmse"]), (elastic.errors["rmse"], rigid.errors["rmse"])
-
-

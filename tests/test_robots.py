@@ -22,19 +22,29 @@ def opw_forward(p: dict, sign, offset, q_controller) -> np.ndarray:
     c = np.array([cx1 * np.cos(q[0]) - cy1 * np.sin(q[0]), cx1 * np.sin(q[0]) + cy1 * np.cos(q[0]), cz1 + p["c1"]])
     s1, s2, s3, s4, s5, s6 = np.sin(q)
     c1, c2, c3, c4, c5, c6 = np.cos(q)
-    r_0c = np.array([[c1 * c2 * c3 - c1 * s2 * s3, -s1, c1 * c2 * s3 + c1 * s2 * c3],
-                     [s1 * c2 * c3 - s1 * s2 * s3, c1, s1 * c2 * s3 + s1 * s2 * c3],
-                     [-s2 * c3 - c2 * s3, 0, -s2 * s3 + c2 * c3]])
-    r_ce = np.array([[c4 * c5 * c6 - s4 * s6, -c4 * c5 * s6 - s4 * c6, c4 * s5],
-                     [s4 * c5 * c6 + c4 * s6, -s4 * c5 * s6 + c4 * c6, s4 * s5],
-                     [-s5 * c6, s5 * s6, c5]])
+    r_0c = np.array(
+        [
+            [c1 * c2 * c3 - c1 * s2 * s3, -s1, c1 * c2 * s3 + c1 * s2 * c3],
+            [s1 * c2 * c3 - s1 * s2 * s3, c1, s1 * c2 * s3 + s1 * s2 * c3],
+            [-s2 * c3 - c2 * s3, 0, -s2 * s3 + c2 * c3],
+        ]
+    )
+    r_ce = np.array(
+        [
+            [c4 * c5 * c6 - s4 * s6, -c4 * c5 * s6 - s4 * c6, c4 * s5],
+            [s4 * c5 * c6 + c4 * s6, -s4 * c5 * s6 + c4 * c6, s4 * s5],
+            [-s5 * c6, s5 * s6, c5],
+        ]
+    )
     t = np.eye(4)
     t[:3, :3] = r_0c @ r_ce
     t[:3, 3] = c + p["c4"] * t[:3, 2]
     return t
 
 
-@pytest.mark.parametrize("name", [n for n in BUNDLED if not n.startswith(("comau-nj130", "kuka-kr300", "ur10"))])  # the OPW robots
+@pytest.mark.parametrize(
+    "name", [n for n in BUNDLED if not n.startswith(("comau-nj130", "kuka-kr300", "ur10"))]
+)  # the OPW robots
 def test_opw_robots_convert_exactly(robots, name):
     robot = robots[name]
     opw = robot.spec.kinematics.opw
@@ -115,34 +125,54 @@ def test_units_of_the_file_apply_to_every_value(nj130):
     assert np.allclose(robot.fk(q).position, flange[:3, 3] + 0.1 * flange[:3, 2], atol=1e-12)
 
 
-@pytest.mark.parametrize("edit,needles", [
-    (lambda t: t.replace("  - {a: 0, d: 210, alpha: 0}\n", ""), ["good.yaml:5", "kinematics.dh", "at least 6"]),
-    (lambda t: t.replace("alpha: -90}\n    - {a: 860", "alpha: lots}\n    - {a: 860"),
-     ["good.yaml:6", "kinematics.dh[0].alpha", "'lots'"]),
-    (lambda t: t.replace("velocity: 100, acceleration: 500}\n  - {name: J2",
-                         "velocity: -3, acceleration: 500}\n  - {name: J2"),
-     ["good.yaml:14", "joints[0].velocity", "-3", "greater than 0"]),
-    (lambda t: t.replace("[-60, 125]", "[125, -60]"), ["joints[1]", "lower must be below upper"]),
-    (lambda t: t.replace("length: mm", "length: inch"), ["units.length", "'inch'", "'m' or 'mm'"]),
-    (lambda t: t.replace("name: good", "nmae: good"), ["field 'name' is required", "field 'nmae' is not allowed"]),
-    (lambda t: t.replace("angle_set: paper", "angle_set: xyz"), ["tool.rotation.angle_set", "'xyz'"]),
-    (lambda t: t.replace("format: servoarm-robot/1", "format: robot/7"), ["not a robot file", "servoarm-robot/1"]),
-    (lambda t: t.replace("d: 550", "d: .nan"), ["kinematics.dh[0].d", "finite"]),
-    (lambda t: t.replace("position_dh: [-180, 180]", "position_controller: [-1, 1], position_dh: [-180, 180]"),
-     ["joints[0]", "exactly one of 'position_dh' or 'position_controller'"]),
-    (lambda t: t + "controller_joints: {sign: [1, 1, 2, 1, 1, 1], offset: [0, 0, 0, 0, 0, 0]}\n",
-     ["controller_joints.sign[2]", "= 2"]),
-    (lambda t: t.replace("kinematics:\n  dh:", "kinematics:\n  opw: {}\n  dh:"), ["kinematics.opw"]),
-    (lambda t: "format: [unclosed\n", ["good.yaml:2", "not valid YAML"]),
-    (lambda t: t.replace("d: 550", "d: yes"), ["kinematics.dh[0].d", "'yes'"]),
-    (lambda t: t.replace("name: good", "name: good\nname: twice"), ["good.yaml:3", "duplicate key 'name'"]),
-    (lambda t: t.replace("velocity: 100, acceleration: 500}\n  - {name: J2",
-                         "velocity: 100, acceleration: 500, jerk: 5}\n  - {name: J2"),
-     ["'jerk' is given for joints ['J1'] only"]),
-    (lambda t: t.replace("rotation: {angle_set: paper, angles: [0, 0, 180]}", "rotation: {quaternion_wxyz: [0, 0, 0, 0]}"),
-     ["tool.rotation", "zero length"]),
-    (lambda t: "- just\n- a list\n", ["good.yaml", "not a robot file"]),
-])
+@pytest.mark.parametrize(
+    "edit,needles",
+    [
+        (lambda t: t.replace("  - {a: 0, d: 210, alpha: 0}\n", ""), ["good.yaml:5", "kinematics.dh", "at least 6"]),
+        (
+            lambda t: t.replace("alpha: -90}\n    - {a: 860", "alpha: lots}\n    - {a: 860"),
+            ["good.yaml:6", "kinematics.dh[0].alpha", "'lots'"],
+        ),
+        (
+            lambda t: t.replace(
+                "velocity: 100, acceleration: 500}\n  - {name: J2", "velocity: -3, acceleration: 500}\n  - {name: J2"
+            ),
+            ["good.yaml:14", "joints[0].velocity", "-3", "greater than 0"],
+        ),
+        (lambda t: t.replace("[-60, 125]", "[125, -60]"), ["joints[1]", "lower must be below upper"]),
+        (lambda t: t.replace("length: mm", "length: inch"), ["units.length", "'inch'", "'m' or 'mm'"]),
+        (lambda t: t.replace("name: good", "nmae: good"), ["field 'name' is required", "field 'nmae' is not allowed"]),
+        (lambda t: t.replace("angle_set: paper", "angle_set: xyz"), ["tool.rotation.angle_set", "'xyz'"]),
+        (lambda t: t.replace("format: servoarm-robot/1", "format: robot/7"), ["not a robot file", "servoarm-robot/1"]),
+        (lambda t: t.replace("d: 550", "d: .nan"), ["kinematics.dh[0].d", "finite"]),
+        (
+            lambda t: t.replace("position_dh: [-180, 180]", "position_controller: [-1, 1], position_dh: [-180, 180]"),
+            ["joints[0]", "exactly one of 'position_dh' or 'position_controller'"],
+        ),
+        (
+            lambda t: t + "controller_joints: {sign: [1, 1, 2, 1, 1, 1], offset: [0, 0, 0, 0, 0, 0]}\n",
+            ["controller_joints.sign[2]", "= 2"],
+        ),
+        (lambda t: t.replace("kinematics:\n  dh:", "kinematics:\n  opw: {}\n  dh:"), ["kinematics.opw"]),
+        (lambda t: "format: [unclosed\n", ["good.yaml:2", "not valid YAML"]),
+        (lambda t: t.replace("d: 550", "d: yes"), ["kinematics.dh[0].d", "'yes'"]),
+        (lambda t: t.replace("name: good", "name: good\nname: twice"), ["good.yaml:3", "duplicate key 'name'"]),
+        (
+            lambda t: t.replace(
+                "velocity: 100, acceleration: 500}\n  - {name: J2",
+                "velocity: 100, acceleration: 500, jerk: 5}\n  - {name: J2",
+            ),
+            ["'jerk' is given for joints ['J1'] only"],
+        ),
+        (
+            lambda t: t.replace(
+                "rotation: {angle_set: paper, angles: [0, 0, 180]}", "rotation: {quaternion_wxyz: [0, 0, 0, 0]}"
+            ),
+            ["tool.rotation", "zero length"],
+        ),
+        (lambda t: "- just\n- a list\n", ["good.yaml", "not a robot file"]),
+    ],
+)
 def test_malformed_files_name_the_field(edit, needles):
     with pytest.raises(ServoarmError) as info:
         Robot(parse_robot_spec(edit(GOOD), "good.yaml"))
@@ -168,9 +198,21 @@ def test_bad_opw_offset_expression():
 
 def test_controller_map_is_refused_with_opw():
     import yaml
+
     data = yaml.safe_load(GOOD)
-    data["kinematics"] = {"opw": {"opw_kinematics_geometric_parameters":
-                                  {"a1": 100, "a2": 0, "b": 0, "c1": 500, "c2": 600, "c3": 600, "c4": 100}}}
+    data["kinematics"] = {
+        "opw": {
+            "opw_kinematics_geometric_parameters": {
+                "a1": 100,
+                "a2": 0,
+                "b": 0,
+                "c1": 500,
+                "c2": 600,
+                "c3": 600,
+                "c4": 100,
+            }
+        }
+    }
     data["controller_joints"] = {"sign": [1] * 6, "offset": [0] * 6}
     text = yaml.safe_dump(data)
     with pytest.raises(ServoarmError, match="'controller_joints' must be left out with 'opw' kinematics"):

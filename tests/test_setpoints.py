@@ -40,18 +40,18 @@ def test_the_papers_lin_move(nj130):
     p = plan.pose[:, :3, 3]
     a, b = P1_POSE.position, P2_POSE.position
     d = (b - a) / np.linalg.norm(b - a)
-    assert np.linalg.norm(np.cross(p - a, d), axis=1).max() < 1e-9                 # on the straight line
+    assert np.linalg.norm(np.cross(p - a, d), axis=1).max() < 1e-9  # on the straight line
     turned = plan.pose[:, :3, :3] @ P1_POSE.rotation.T
-    assert np.abs(turned[:, :, 2] - [0, 0, 1]).max() < 1e-12                        # a turn about the base z axis
-    assert np.abs(plan.pose[0] - P1_POSE.matrix).max() < 1e-12                       # exact end poses
+    assert np.abs(turned[:, :, 2] - [0, 0, 1]).max() < 1e-12  # a turn about the base z axis
+    assert np.abs(plan.pose[0] - P1_POSE.matrix).max() < 1e-12  # exact end poses
     assert np.abs(plan.pose[-1] - P2_POSE.matrix).max() < 1e-12
-    tcp = nj130.fk_batch(plan.q)                                                     # the joints give the poses
+    tcp = nj130.fk_batch(plan.q)  # the joints give the poses
     assert np.abs(tcp - plan.pose).max() < 1e-9
     assert np.degrees(plan.q[0, 0]) == pytest.approx(0, abs=1e-9)
-    assert np.degrees(plan.q[-1, 0]) == pytest.approx(90, abs=5e-4)                  # C = 1.5708 is rounded
+    assert np.degrees(plan.q[-1, 0]) == pytest.approx(90, abs=5e-4)  # C = 1.5708 is rounded
     assert np.degrees(nj130.controller_from_dh(plan.q[-1])[0]) == pytest.approx(-90, abs=5e-4)
-    assert np.all(np.diff(plan.q[:, 0]) >= -1e-12)                                   # theta1 turns one way
-    assert plan.s_dot.max() <= 0.5 + 1e-12 and plan.events == []                     # no slow-down, no flips
+    assert np.all(np.diff(plan.q[:, 0]) >= -1e-12)  # theta1 turns one way
+    assert plan.s_dot.max() <= 0.5 + 1e-12 and plan.events == []  # no slow-down, no flips
     assert np.all(plan.configuration == P0_CONFIG)
     assert_within_joint_limits(nj130, plan, planner)
     assert np.allclose(np.diff(plan.t), 4e-3)
@@ -85,6 +85,7 @@ def test_trapezoid_profile():
 
 def test_quintic_profile_meets_its_tightest_limit():
     from servoarm.motion.profiles import quintic_profile
+
     for v, a, j in ((0.5, 100, 1e4), (100, 1.0, 1e4), (100, 100, 5.0)):
         p = quintic_profile(1.0, v, a, j)
         t = np.linspace(0, p.duration, 200001)
@@ -105,10 +106,14 @@ def test_profiles_sample_exactly():
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6), st.floats(0.1, 1.0),
-       st.sampled_from(["ruckig", "trapezoid", "quintic"]))
+@given(
+    st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6),
+    st.floats(0.1, 1.0),
+    st.sampled_from(["ruckig", "trapezoid", "quintic"]),
+)
 def test_random_ptp_moves_keep_the_limits_and_arrive(target, factor, profile):
     from servoarm.model.robot import Robot
+
     robot = Robot.load("comau-nj130")
     planner = Planner(robot, profile=profile)
     goal = np.clip(np.array(target), robot.lower, robot.upper)
@@ -124,6 +129,7 @@ def test_random_ptp_moves_keep_the_limits_and_arrive(target, factor, profile):
 @given(st.lists(st.floats(-0.3, 0.3), min_size=3, max_size=3), st.floats(-0.5, 0.5), st.floats(0.05, 2.0))
 def test_random_lin_moves_keep_the_limits_and_arrive(offset, turn, speed):
     from servoarm.model.robot import Robot
+
     robot = Robot.load("comau-nj130")
     planner = Planner(robot, CartesianLimits(speed=speed, acceleration=3.0, jerk=30.0))
     start = start_at_p1(robot)
@@ -147,7 +153,9 @@ def test_a_move_too_fast_for_the_joints_is_slowed_or_refused(nj130):
     plan = Planner(nj130, fast).plan([Lin(P2_POSE)], start_at_p1(nj130))
     assert any("slowed down" in e for e in plan.events)
     assert_within_joint_limits(nj130, plan, Planner(nj130, fast), slack=1.0 + 1e-6)
-    with pytest.raises(ServoarmError, match=r"move 1 at t = .* joint J\d (speed|acceleration|jerk) .* exceeds its limit"):
+    with pytest.raises(
+        ServoarmError, match=r"move 1 at t = .* joint J\d (speed|acceleration|jerk) .* exceeds its limit"
+    ):
         Planner(nj130, fast, on_joint_limit="refuse").plan([Lin(P2_POSE)], start_at_p1(nj130))
 
 
@@ -170,8 +178,8 @@ def test_circ_runs_on_its_circle_through_the_via_point(nj130):
     seg = build_segment(Planner(nj130), 0, Circ(via, Pose(end, P1_POSE.rotation)), 0, start, 1.0)
     r = np.linalg.norm(p - seg.path.centre, axis=1)
     assert np.abs(r - seg.path.radius).max() < 1e-9
-    assert np.abs((p - seg.path.centre) @ seg.path.normal).max() < 1e-9         # in its plane
-    assert np.linalg.norm(p - via, axis=1).min() < 0.3 * 4e-3                   # passes the via point
+    assert np.abs((p - seg.path.centre) @ seg.path.normal).max() < 1e-9  # in its plane
+    assert np.linalg.norm(p - via, axis=1).min() < 0.3 * 4e-3  # passes the via point
     assert np.abs(plan.pose[-1, :3, 3] - end).max() < 1e-12
     with pytest.raises(ServoarmError, match="lie on a line"):
         Planner(nj130).plan([Circ(a + [0.1, 0, 0], Pose(a + [0.2, 0, 0], P1_POSE.rotation))], start)
@@ -183,9 +191,9 @@ def test_sequences_with_dwell_share_one_time_grid(nj130):
     assert np.allclose(np.diff(plan.t), 4e-3)
     assert list(np.unique(plan.move)) == [0, 1, 2]
     held = (plan.move == 1) & (plan.s_dot == 0) & (plan.t > plan.t[plan.move == 1][0] + 0.1)
-    assert held.sum() >= 0.25 / 4e-3 - 2                                        # the dwell
+    assert held.sum() >= 0.25 / 4e-3 - 2  # the dwell
     assert np.abs(plan.pose[-1] - P2_POSE.matrix).max() < 1e-12
-    assert np.abs(np.diff(plan.q, axis=0)).max() < 0.05                          # continuous joints
+    assert np.abs(np.diff(plan.q, axis=0)).max() < 0.05  # continuous joints
 
 
 TASK = """\
@@ -203,8 +211,9 @@ moves:
 
 def test_task_file_with_a_csv_path(nj130, tmp_path):
     (tmp_path / "task.yaml").write_text(TASK)
-    (tmp_path / "path.csv").write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n1397.5,250,1346.9,0,90,0\n"
-                                       "1350,300,1346.9,0,90,0\n1300,300,1400,0,90,0\n")
+    (tmp_path / "path.csv").write_text(
+        "x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n1397.5,250,1346.9,0,90,0\n1350,300,1346.9,0,90,0\n1300,300,1400,0,90,0\n"
+    )
     task = read_task(tmp_path / "task.yaml", nj130)
     assert task.limits.speed == pytest.approx(0.5) and task.limits.orientation_speed == pytest.approx(np.pi / 3)
     plan = Planner(nj130, task.limits).plan(task.moves, task.start)
@@ -219,10 +228,12 @@ def test_time_stamped_path_is_followed_as_stamped(nj130, tmp_path):
     a, b, c = (repr(float(v)) for v in here.angles("paper"))
     stamps = np.linspace(0, 1, 251)  # every 4 ms, the sample time
     ys = y + 0.1 * (stamps - np.sin(2 * np.pi * stamps) / (2 * np.pi))  # starts and ends at rest
-    rows = ["t_s,x_m,y_m,z_m,a_rad,b_rad,c_rad"] + [f"{float(t)!r},{x!r},{float(v)!r},{z!r},{a},{b},{c}"
-                                                    for t, v in zip(stamps, ys)]
+    rows = ["t_s,x_m,y_m,z_m,a_rad,b_rad,c_rad"] + [
+        f"{float(t)!r},{x!r},{float(v)!r},{z!r},{a},{b},{c}" for t, v in zip(stamps, ys)
+    ]
     (tmp_path / "p.csv").write_text("\n".join(rows) + "\n")
     from servoarm.motion.task import read_path_csv
+
     poses, times = read_path_csv(tmp_path / "p.csv", "paper")
     plan = Planner(nj130).plan([PathMove(poses, times)], start)
     assert plan.events == [] and plan.t[-1] == pytest.approx(1.0)
@@ -230,15 +241,21 @@ def test_time_stamped_path_is_followed_as_stamped(nj130, tmp_path):
         assert plan.pose[k, 1, 3] == pytest.approx(ys[k], abs=1e-12)
 
 
-@pytest.mark.parametrize("edit,needle", [
-    (lambda t: t.replace("angle_set: paper\n", ""), "field 'angle_set' is required"),
-    (lambda t: t.replace("type: lin, to:", "type: lin, via: [1, 2, 3], to:"), "'via' does not belong to a 'lin' move"),
-    (lambda t: t.replace("speed_factor: 0.5", "speed_factor: 2"), "moves[2].speed_factor"),
-    (lambda t: t.replace("config: [-1, -1, 1]", "config: [-1, 0, 1]"), "start.config[1]"),
-    (lambda t: t.replace("path.csv", "missing.csv"), "cannot read the CSV file"),
-    (lambda t: "robot: kuka-kr6-r700-sixx\n" + t, "field 'robot' = 'kuka-kr6-r700-sixx', but the robot given is"),
-    (lambda t: t.replace("to: [1397.5, 200", "to: [1e12, 200"), "beyond +-1e+09"),
-])
+@pytest.mark.parametrize(
+    "edit,needle",
+    [
+        (lambda t: t.replace("angle_set: paper\n", ""), "field 'angle_set' is required"),
+        (
+            lambda t: t.replace("type: lin, to:", "type: lin, via: [1, 2, 3], to:"),
+            "'via' does not belong to a 'lin' move",
+        ),
+        (lambda t: t.replace("speed_factor: 0.5", "speed_factor: 2"), "moves[2].speed_factor"),
+        (lambda t: t.replace("config: [-1, -1, 1]", "config: [-1, 0, 1]"), "start.config[1]"),
+        (lambda t: t.replace("path.csv", "missing.csv"), "cannot read the CSV file"),
+        (lambda t: "robot: kuka-kr6-r700-sixx\n" + t, "field 'robot' = 'kuka-kr6-r700-sixx', but the robot given is"),
+        (lambda t: t.replace("to: [1397.5, 200", "to: [1e12, 200"), "beyond +-1e+09"),
+    ],
+)
 def test_bad_task_files(nj130, tmp_path, edit, needle):
     (tmp_path / "task.yaml").write_text(edit(TASK))
     (tmp_path / "path.csv").write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n1397.5,250,1346.9,0,90,0\n")
@@ -247,14 +264,18 @@ def test_bad_task_files(nj130, tmp_path, edit, needle):
     assert needle in str(info.value)
 
 
-@pytest.mark.parametrize("csv,needle", [
-    ("x,y,z,a,b,c\n1,2,3,0,0,0\n", "its first line names none of the columns t_s, x_m|x_mm"),
-    ("x_m,y_m,z_m,a_rad,b_rad\n1,2,3,0,0\n", "columns for c are missing"),
-    ("x_m,y_m,z_m,a_rad,b_rad,c_rad\n1,2,3,0,zero,0\n", "column 'b_rad' holds 'zero', not a number"),
-    ("t_s,x_m,y_m,z_m,a_rad,b_rad,c_rad\n1,1,2,3,0,0,0\n0,1,2,3,0,0,0\n", "the times in t_s must increase"),
-])
+@pytest.mark.parametrize(
+    "csv,needle",
+    [
+        ("x,y,z,a,b,c\n1,2,3,0,0,0\n", "its first line names none of the columns t_s, x_m|x_mm"),
+        ("x_m,y_m,z_m,a_rad,b_rad\n1,2,3,0,0\n", "columns for c are missing"),
+        ("x_m,y_m,z_m,a_rad,b_rad,c_rad\n1,2,3,0,zero,0\n", "column 'b_rad' holds 'zero', not a number"),
+        ("t_s,x_m,y_m,z_m,a_rad,b_rad,c_rad\n1,1,2,3,0,0,0\n0,1,2,3,0,0,0\n", "the times in t_s must increase"),
+    ],
+)
 def test_bad_path_csv(tmp_path, csv, needle):
     from servoarm.motion.task import read_path_csv
+
     (tmp_path / "p.csv").write_text(csv)
     with pytest.raises(ServoarmError, match=needle):
         read_path_csv(tmp_path / "p.csv", "paper")
@@ -262,6 +283,7 @@ def test_bad_path_csv(tmp_path, csv, needle):
 
 def test_plan_cli_writes_setpoints_and_plots(tmp_path, capsys):
     import pyarrow.parquet as pq
+
     (tmp_path / "task.yaml").write_text(TASK)
     (tmp_path / "path.csv").write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n1397.5,250,1346.9,0,90,0\n")
     out = tmp_path / "out"
@@ -306,8 +328,10 @@ def test_blended_lins_round_the_corner_without_stopping(nj130):
 
 
 def test_limits_left_out_are_si_defaults_whatever_the_units(nj130, tmp_path):
-    text = TASK.replace("limits: {path_speed: 500, path_acceleration: 2000, path_jerk: 20000, orientation_speed: 60}\n",
-                        "limits: {path_speed: 250}\n")
+    text = TASK.replace(
+        "limits: {path_speed: 500, path_acceleration: 2000, path_jerk: 20000, orientation_speed: 60}\n",
+        "limits: {path_speed: 250}\n",
+    )
     (tmp_path / "task.yaml").write_text(text)
     (tmp_path / "path.csv").write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n\n1397.5,250,1346.9,0,90,0\n\n")
     task = read_task(tmp_path / "task.yaml", nj130)

@@ -15,7 +15,7 @@ from servoarm.drives.tuning import tune_axis, tune_robot
 from servoarm.model.dynamics import SampleTimes
 
 TIMES = SampleTimes()  # Table 1: 125 us, 125 us, 4 ms
-J1 = 7.8e-3            # Table 2's axis-1 inertia at the motor shaft
+J1 = 7.8e-3  # Table 2's axis-1 inertia at the motor shaft
 
 
 def printed(value, digits):
@@ -25,8 +25,16 @@ def printed(value, digits):
 
 def test_paper_preset_reproduces_table_2(nj130):
     a = tune_robot(nj130, "paper")[0]
-    table2 = {"T_Ei": (3.6e-4, 2), "T_En": (0.0012, 2), "T_N": (6.1e-4, 2), "K_P": (6.3934, 5), "T_n": (0.0024, 2),
-              "T_Gn": (0.0024, 2), "T_x": (0.0096, 2), "K_v": (0.5210, 4)}
+    table2 = {
+        "T_Ei": (3.6e-4, 2),
+        "T_En": (0.0012, 2),
+        "T_N": (6.1e-4, 2),
+        "K_P": (6.3934, 5),
+        "T_n": (0.0024, 2),
+        "T_Gn": (0.0024, 2),
+        "T_x": (0.0096, 2),
+        "K_v": (0.5210, 4),
+    }
     for name, (value, digits) in table2.items():
         assert printed(getattr(a, name), digits) == value, name
     assert any("52.08" in note for note in a.notes)  # formula 1 against the table's K_v
@@ -68,6 +76,7 @@ def test_position_loop_at_damping_0707():
     # The lumped model K_v / (s (1 + s T_x)) with D = 0.707 overshoots 4.3 % ...
     t = np.linspace(0, 0.3, 30001)
     from scipy.signal import lti, step
+
     _, y = step(lti([a.K_v], [a.T_x, 1, a.K_v]), T=t)
     assert y.max() - 1 == pytest.approx(0.0432, abs=0.001)
     # ... and so does the discrete cascade, whose lag T_x = T_En + 1.5 T_Ax lumps (a little
@@ -112,8 +121,9 @@ def test_integrator_error_is_below_a_micrometre_at_the_tcp(nj130):
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
 def test_holding_settles_to_the_holding_torques(nj130, integrator):
     q0 = np.array([0.2, 0.3, -0.2, 0.1, -0.5, 0.3])
-    res = simulate(nj130, None, np.tile(q0, (500, 1)),
-                   options=SimulationOptions(start_from_holding=False, integrator=integrator))
+    res = simulate(
+        nj130, None, np.tile(q0, (500, 1)), options=SimulationOptions(start_from_holding=False, integrator=integrator)
+    )
     hold = nj130.dynamics.motor_holding_torque(q0)
     assert np.abs(res.motor_torque[-1] - hold).max() < 1e-6  # Nm
     assert np.abs(res.following_error[-1]).max() < 1e-9
@@ -135,8 +145,11 @@ def _quintic_move(robot, seconds=1.0, total=1.3):
 def test_feedforward_tracks_a_fast_move(nj130):
     q, v, a = _quintic_move(nj130)
     errors = {}
-    for name, kw in (("none", {}), ("speed", dict(velocity_feedforward=1.0)),
-                     ("speed+torque", dict(velocity_feedforward=1.0, torque_feedforward=1.0, fine_interpolation=True))):
+    for name, kw in (
+        ("none", {}),
+        ("speed", dict(velocity_feedforward=1.0)),
+        ("speed+torque", dict(velocity_feedforward=1.0, torque_feedforward=1.0, fine_interpolation=True)),
+    ):
         res = simulate(nj130, None, q, v_targets=v, a_targets=a, options=SimulationOptions(**kw))
         errors[name] = np.abs(res.following_error).max()
     # Without feedforward the axes lag by v / K_v (tens of mrad); the speed feedforward takes
@@ -148,7 +161,9 @@ def test_feedforward_tracks_a_fast_move(nj130):
 def test_explicit_current_loop_behaves_like_its_equivalent(nj130):
     q, v, _ = _smooth_move(nj130, seconds=1.0, total=1.5)
     eq = simulate(nj130, None, q, v_targets=v, options=SimulationOptions(velocity_feedforward=1.0))
-    ex = simulate(nj130, None, q, v_targets=v, options=SimulationOptions(velocity_feedforward=1.0, current_model="explicit"))
+    ex = simulate(
+        nj130, None, q, v_targets=v, options=SimulationOptions(velocity_feedforward=1.0, current_model="explicit")
+    )
     # The explicit loop, tuned by the magnitude optimum, is about as fast as the 2 T_si lag
     # that stands for it: the joints move alike to a few microradians.
     assert np.abs(ex.q - eq.q).max() < 2e-5
@@ -186,6 +201,7 @@ def test_too_stiff_friction_is_refused():
     import yaml
     from servoarm.model.robot import Robot, bundled_robot_files
     from servoarm.model.robotfile import parse_robot_spec
+
     spec = yaml.safe_load(open(bundled_robot_files()["comau-nj130"]).read())
     spec["dynamics"]["drives"][5]["friction"]["smoothing_speed"] = 1e-4
     robot = Robot(parse_robot_spec(yaml.safe_dump(spec), "stiff"))
@@ -232,11 +248,14 @@ def test_threads_on_one_robot_with_different_payloads_give_the_serial_results(nj
     from concurrent.futures import ThreadPoolExecutor
 
     from servoarm.model.dynamics import BodyInertia
+
     q, v, a = _quintic_move(nj130, seconds=0.3, total=0.4)
     opts = SimulationOptions(velocity_feedforward=1.0, torque_feedforward=1.0)
     tuning = tune_robot(nj130, "consistent")
-    robots = [nj130.with_payload(None if mass == 0 else BodyInertia.point_mass(mass, nj130.tool[:3, 3]))
-              for mass in (0.0, 60.0, 130.0)]
+    robots = [
+        nj130.with_payload(None if mass == 0 else BodyInertia.point_mass(mass, nj130.tool[:3, 3]))
+        for mass in (0.0, 60.0, 130.0)
+    ]
     assert all(r.dynamics.model is nj130.dynamics.model for r in robots)
 
     def run(robot):

@@ -49,8 +49,9 @@ def test_ik_of_poses_and_arrays_equals_the_general_path(robots, name):
     for k, qk in enumerate(q):
         pose = robot.fk(qk)
         reference = None if k % 2 else q[(k + 1) % len(q)]
-        general = robot.ik(pose.matrix.tolist(), None if reference is None else reference.tolist(),
-                           include_unusable=k % 3 == 0)
+        general = robot.ik(
+            pose.matrix.tolist(), None if reference is None else reference.tolist(), include_unusable=k % 3 == 0
+        )
         same_solutions(robot.ik(pose, reference, include_unusable=k % 3 == 0), general)
         same_solutions(robot.ik(pose.matrix, reference, include_unusable=k % 3 == 0), general)
     unreachable = Pose(np.array([9.0, 0.0, 0.0]), np.eye(3))
@@ -101,7 +102,9 @@ def test_an_ik_result_is_read_only_and_makes_its_solutions_once(robots):
     assert result.solutions is result.solutions and len(result.solutions) == 2
     for s in result.solutions:
         assert np.array_equal(s.controller_joints, robot.controller_from_dh(s.joints))
-        assert np.abs(robot.fk(s.joints).matrix - robot.fk(np.array([0.3, 0.4, 0.5, 0.6, -0.7, 0.8])).matrix).max() < 1e-12
+        assert (
+            np.abs(robot.fk(s.joints).matrix - robot.fk(np.array([0.3, 0.4, 0.5, 0.6, -0.7, 0.8])).matrix).max() < 1e-12
+        )
     assert np.array_equal(result.reference, np.zeros(6))
     with pytest.raises(AttributeError, match="read-only"):
         result.reach = "beyond_reach"

@@ -26,15 +26,15 @@ EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "sweep-kv-speed.
 JOB = yaml.safe_load(EXAMPLE.read_text())["job"]
 REACHABLE, UNREACHABLE = [1397.5, 300, 1346.9, 0, 90, 0], [3000, 0, 1346.9, 0, 90, 0]
 # 10 runs: 5 gains (the last one with a target out of reach, so its runs fail) x 2 path speeds.
-VARY = [{"zip": {"controller.axes.0.K_v": [10, 20, 40, 80, 30],
-                 "task.moves.0.to": [REACHABLE] * 4 + [UNREACHABLE]}},
-        {"grid": {"task.limits.path_speed": [400, 800]}}]
+VARY = [
+    {"zip": {"controller.axes.0.K_v": [10, 20, 40, 80, 30], "task.moves.0.to": [REACHABLE] * 4 + [UNREACHABLE]}},
+    {"grid": {"task.limits.path_speed": [400, 800]}},
+]
 
 
 def write_sweep(folder, vary=VARY, job=JOB, name="sweep.yaml", **extra):
     path = folder / name
-    path.write_text(yaml.safe_dump({"format": "servoarm-sweep/1", "vary": vary, "job": job, **extra},
-                                   sort_keys=False))
+    path.write_text(yaml.safe_dump({"format": "servoarm-sweep/1", "vary": vary, "job": job, **extra}, sort_keys=False))
     return path
 
 
@@ -46,14 +46,24 @@ def records(out, sweep):
 
 # ----------------------------------------------------------------------------- variations, paths
 
+
 def test_grid_zip_and_random_blocks_multiply(tmp_path):
-    vary = [{"grid": {"controller.axes.0.K_v": [10, 20, 40], "task.limits.path_speed": [250, 500]}},
-            {"zip": {"payload.mass": [0, 50], "payload.com": [[0, 0, 0.1], [0, 0, 0.2]]}},
-            {"random": {"seed": 7, "samples": 3, "fields": {
-                "controller.axes[1].K_v": {"log_uniform": [5, 50]},
-                "task.start.pose": {"uniform": [[1390, -10, 1340, 0, 90, 0], [1400, 10, 1350, 0, 90, 0]]},
-                "simulation.substeps": {"integers": [1, 3]},
-                "controller.preset": {"choice": ["paper", "consistent"]}}}}]
+    vary = [
+        {"grid": {"controller.axes.0.K_v": [10, 20, 40], "task.limits.path_speed": [250, 500]}},
+        {"zip": {"payload.mass": [0, 50], "payload.com": [[0, 0, 0.1], [0, 0, 0.2]]}},
+        {
+            "random": {
+                "seed": 7,
+                "samples": 3,
+                "fields": {
+                    "controller.axes[1].K_v": {"log_uniform": [5, 50]},
+                    "task.start.pose": {"uniform": [[1390, -10, 1340, 0, 90, 0], [1400, 10, 1350, 0, 90, 0]]},
+                    "simulation.substeps": {"integers": [1, 3]},
+                    "controller.preset": {"choice": ["paper", "consistent"]},
+                },
+            }
+        },
+    ]
     sweep = read_sweep(write_sweep(tmp_path, vary))
     assert len(sweep.runs) == 3 * 2 * 2 * 3 and len({r.id for r in sweep.runs}) == len(sweep.runs)
     first = sweep.runs[0]
@@ -102,31 +112,55 @@ def test_job_file_with_a_task_file_relative_to_the_sweep(tmp_path):
 
 
 BAD = [
-    ([{"grid": {"controller.axes.0.K_x": [1, 2]}}],
-     ["sweep.yaml:4: field 'vary[0].grid.controller.axes.0.K_x'", "'K_x' is no field of controller.axes.0",
-      "allowed: K_v, K_P, T_n, T_Gn"]),
+    (
+        [{"grid": {"controller.axes.0.K_x": [1, 2]}}],
+        [
+            "sweep.yaml:4: field 'vary[0].grid.controller.axes.0.K_x'",
+            "'K_x' is no field of controller.axes.0",
+            "allowed: K_v, K_P, T_n, T_Gn",
+        ],
+    ),
     ([{"grid": {"controller.axes.6.K_v": [1]}}], ["controller.axes has 6 entries: index 6 is beyond them"]),
     ([{"grid": {"task.moves.1.to": [[0, 0, 0, 0, 0, 0]]}}], ["task.moves has 1 entries: index 1"]),
     ([{"grid": {"simulation.settle_time.x": [1]}}], ["simulation.settle_time is a single value"]),
-    ([{"grid": {"controller.axes.0.K_v": [10, -3]}}],
-     ["sweep.yaml:4: field 'vary[0].grid.controller.axes.0.K_v' = -3: the job refuses it",
-      "field 'controller.axes[0].K_v' = -3: Input should be greater than 0"]),
-    ([{"grid": {"simulation.integrator": ["rk4", "euler2"]}}],
-     ["= \"euler2\": the job refuses it", "Input should be 'euler' or 'rk4'"]),
+    (
+        [{"grid": {"controller.axes.0.K_v": [10, -3]}}],
+        [
+            "sweep.yaml:4: field 'vary[0].grid.controller.axes.0.K_v' = -3: the job refuses it",
+            "field 'controller.axes[0].K_v' = -3: Input should be greater than 0",
+        ],
+    ),
+    (
+        [{"grid": {"simulation.integrator": ["rk4", "euler2"]}}],
+        ['= "euler2": the job refuses it', "Input should be 'euler' or 'rk4'"],
+    ),
     ([{"zip": {"payload.mass": [1, 2], "controller.damping": [1]}}], ["lists of a 'zip' must have one length"]),
     ([{"grid": {"payload.mass": [1]}}, {"grid": {"payload.mass": [2]}}], ["varied in two blocks"]),
-    ([{"grid": {"task.start": [{"joints": [0] * 6}]}}, {"grid": {"task.start.pose": [[0] * 6]}}],
-     ["varied already as part of 'task.start'"]),
+    (
+        [{"grid": {"task.start": [{"joints": [0] * 6}]}}, {"grid": {"task.start.pose": [[0] * 6]}}],
+        ["varied already as part of 'task.start'"],
+    ),
     ([{"grid": {"payload.mass": [1, 1]}}], ["runs 1 and 2 are the same job"]),
-    ([{"random": {"seed": 1, "samples": 2, "fields": {"payload.mass": {"uniform": [5, 1]}}}}],
-     ["low must not be above high"]),
-    ([{"random": {"seed": 1, "samples": 2, "fields": {"payload.mass": {"uniform": [1, 5], "normal": [1, 2]}}}}],
-     ["give exactly one of uniform, log_uniform, normal, integers, choice"]),
-    ([{"grid": {"payload.mass": [1]}, "zip": {"payload.mass": [1]}}], ["give exactly one of 'grid', 'zip' or 'random'"]),
-    ([{"random": {"seed": 1, "samples": 2, "fields": {"task.start.pose": {"uniform": [[0, 0], [1, 1, 1]]}}}}],
-     ["give two numbers, or two lists of one length"]),
-    ([{"random": {"seed": 1, "samples": 2, "fields": {"payload.mass": {"log_uniform": [0, 1]}}}}],
-     ["log_uniform [0.0, 1.0]: low must be above 0"]),
+    (
+        [{"random": {"seed": 1, "samples": 2, "fields": {"payload.mass": {"uniform": [5, 1]}}}}],
+        ["low must not be above high"],
+    ),
+    (
+        [{"random": {"seed": 1, "samples": 2, "fields": {"payload.mass": {"uniform": [1, 5], "normal": [1, 2]}}}}],
+        ["give exactly one of uniform, log_uniform, normal, integers, choice"],
+    ),
+    (
+        [{"grid": {"payload.mass": [1]}, "zip": {"payload.mass": [1]}}],
+        ["give exactly one of 'grid', 'zip' or 'random'"],
+    ),
+    (
+        [{"random": {"seed": 1, "samples": 2, "fields": {"task.start.pose": {"uniform": [[0, 0], [1, 1, 1]]}}}}],
+        ["give two numbers, or two lists of one length"],
+    ),
+    (
+        [{"random": {"seed": 1, "samples": 2, "fields": {"payload.mass": {"log_uniform": [0, 1]}}}}],
+        ["log_uniform [0.0, 1.0]: low must be above 0"],
+    ),
     ([], ["field 'vary': List should have at least 1 item"]),
 ]
 
@@ -141,9 +175,11 @@ def test_bad_sweep_files_are_refused_before_any_run(tmp_path, vary, expected):
 
 
 def test_bad_base_job_and_file_fields(tmp_path):
-    for job, expected in ((dict(JOB, robot="no-such-robot"), "no-such-robot"),
-                          (dict(JOB, simulation={"settle_time": -1}), "sweep.yaml: job: field 'simulation.settle_time'"),
-                          ("missing.yaml", "missing.yaml: cannot read job file")):
+    for job, expected in (
+        (dict(JOB, robot="no-such-robot"), "no-such-robot"),
+        (dict(JOB, simulation={"settle_time": -1}), "sweep.yaml: job: field 'simulation.settle_time'"),
+        ("missing.yaml", "missing.yaml: cannot read job file"),
+    ):
         with pytest.raises(ServoarmError) as exc:
             read_sweep(write_sweep(tmp_path, [{"grid": {"payload.mass": [1]}}], job=job))
         assert expected in str(exc.value)
@@ -155,6 +191,7 @@ def test_bad_base_job_and_file_fields(tmp_path):
 
 def test_batches_shrink_towards_the_end():
     from servoarm.studies.sweep_runner import MAX_BATCH, batches
+
     sizes = [len(b) for b in batches(list(range(200)), 2)]
     assert sum(sizes) == 200 and max(sizes) == MAX_BATCH and sizes == sorted(sizes, reverse=True) and sizes[-1] == 1
     assert [len(b) for b in batches(list(range(7)), 2, size=3)] == [3, 3, 1]
@@ -170,12 +207,18 @@ def test_a_failing_run_gives_its_error_as_its_record(tmp_path):
 
 # ----------------------------------------------------------------------------- on a Dask cluster
 
+
 @pytest.fixture(scope="module")
 def cluster():
     import logging
     from distributed import Client, LocalCluster
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.CRITICAL) as c, Client(c) as client:
+
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL
+        ) as c,
+        Client(c) as client,
+    ):
         yield c, client
 
 
@@ -202,8 +245,10 @@ def test_the_sweep_records_every_run_with_its_values(reference):
     assert all(0 < r["max_distance_mm"] < 0.1 and r["peak_motor_torque2_Nm"] > 1 for r in ok)
     # A stiffer position loop follows the path more closely, at either path speed.
     for speed in (400, 800):
-        d = [next(r["max_distance_mm"] for r in by_gain[k] if r["task.limits.path_speed"] == speed)
-             for k in (10, 20, 40, 80)]
+        d = [
+            next(r["max_distance_mm"] for r in by_gain[k] if r["task.limits.path_speed"] == speed)
+            for k in (10, 20, 40, 80)
+        ]
         assert d == sorted(d, reverse=True)
 
 
@@ -223,8 +268,9 @@ def test_a_worker_killed_in_the_middle_loses_nothing(cluster, reference, tmp_pat
         os.kill(next(iter(pids.values())), signal.SIGKILL)
         killed.append(pids)
 
-    outcome = run_sweep(sweep, out, local_cluster.scheduler_address, show_progress=False, on_record=kill_a_busy_worker,
-                        batch=3)  # the first record arrives (as an event) while the rest of its batch runs
+    outcome = run_sweep(
+        sweep, out, local_cluster.scheduler_address, show_progress=False, on_record=kill_a_busy_worker, batch=3
+    )  # the first record arrives (as an event) while the rest of its batch runs
     assert killed and before and outcome.lost == [] and outcome.done + outcome.failed == 10
     assert all((out / "runs" / name).read_bytes() == data for name, data in before.items())
     assert records(out, sweep) == reference[1]
@@ -255,7 +301,10 @@ def test_resume_after_an_interruption_gives_the_same_dataset(cluster, reference,
     table = pacsv.read_csv(out / "summary.csv")
     assert table.num_rows == 10 and table.column("run_id").to_pylist() == [r.id for r in sweep.runs]
     assert table.column("status").to_pylist().count("failed") == 2
-    assert {p.name for p in out.glob("*.png")} == {"sweep-controller.axes.0.K_v.png", "sweep-task.limits.path_speed.png"}
+    assert {p.name for p in out.glob("*.png")} == {
+        "sweep-controller.axes.0.K_v.png",
+        "sweep-task.limits.path_speed.png",
+    }
     # A dataset that other tools read as one: a Parquet file per run, one schema.
     dataset = pq.read_table(out / "runs")
     assert dataset.num_rows == 10 and "max_deviation_y_mm" in dataset.column_names
@@ -273,6 +322,7 @@ def test_command_line_on_its_own_local_cluster(tmp_path, capsys):
 
 def test_command_line_errors(tmp_path, capsys):
     import dask
+
     path = write_sweep(tmp_path, [{"grid": {"controller.axes.0.K_x": [20]}}])
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
@@ -287,11 +337,16 @@ def test_the_example_sweep_file_and_the_benchmark_smoke(tmp_path):
     import subprocess
     import sys
     from pathlib import Path
+
     root = Path(__file__).resolve().parent.parent
     assert len(read_sweep(root / "examples" / "sweep-kv-speed.yaml").runs) == 30
     out = tmp_path / "RESULTS-sweep.md"
-    proc = subprocess.run([sys.executable, str(root / "bench" / "sweep_bench.py"), "--smoke", "--output", str(out)],
-                          capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, str(root / "bench" / "sweep_bench.py"), "--smoke", "--output", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "parallel efficiency = serial / (2 x cluster)" in out.read_text()
 
@@ -300,6 +355,7 @@ def test_the_command_killed_while_it_runs_then_resumed(cluster, tmp_path):
     import subprocess
     import time
     from conftest import SCRIPT
+
     job = copy.deepcopy(JOB)
     job["simulation"]["settle_time"] = 1.5  # about a quarter of a second a run
     path = write_sweep(tmp_path, [{"grid": {"controller.axes.0.K_v": [10, 20, 30, 40, 50, 60, 70, 80]}}], job)

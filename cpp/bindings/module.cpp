@@ -1,7 +1,7 @@
 // Thin nanobind layer over the C++ core: arrays in, arrays out, no logic of its own beyond
 // shape checks and the loops of the batch forms (which run without the GIL).
-#include <nanobind/nanobind.h>
 #include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
@@ -18,8 +18,8 @@
 #include "servoarm/dynamics.hpp"
 #include "servoarm/ik.hpp"
 #include "servoarm/ik_ur.hpp"
-#include "servoarm/simulator.hpp"
 #include "servoarm/kinematics.hpp"
+#include "servoarm/simulator.hpp"
 #include "single_calls.hpp"
 
 namespace nb = nanobind;
@@ -59,8 +59,8 @@ Eigen::Isometry3d pose_at(const PoseArray& poses, std::size_t k) {
 
 void check_poses(const PoseArray& poses) {
     if (poses.shape(1) != 4 || poses.shape(2) != 4)
-        throw std::invalid_argument("poses must have shape (N, 4, 4), got (" + std::to_string(poses.shape(0)) +
-                                    ", " + std::to_string(poses.shape(1)) + ", " + std::to_string(poses.shape(2)) + ")");
+        throw std::invalid_argument("poses must have shape (N, 4, 4), got (" + std::to_string(poses.shape(0)) + ", " +
+                                    std::to_string(poses.shape(1)) + ", " + std::to_string(poses.shape(2)) + ")");
     for (std::size_t i = 0; i < poses.size(); ++i)
         if (!std::isfinite(poses.data()[i]))
             throw std::invalid_argument("pose " + std::to_string(i / 16) + " has a non-finite entry");
@@ -155,8 +155,8 @@ nb::tuple track_of(const Solver& ik, const PoseArray& poses, const Vector6d& sta
     std::size_t solved;
     {
         nb::gil_scoped_release release;
-        solved = ik.track(transforms.data(), n, checked_vector(start, "start"), max_step, q.data(),
-                          branch.data(), status.data());
+        solved = ik.track(transforms.data(), n, checked_vector(start, "start"), max_step, q.data(), branch.data(),
+                          status.data());
     }
     return nb::make_tuple(q, branch, status, solved);
 }
@@ -165,10 +165,10 @@ nb::tuple track_of(const Solver& ik, const PoseArray& poses, const Vector6d& sta
 template <class Solver>
 void bind_solver_methods(nb::class_<Solver>& cls) {
     cls.def("solve_batch", &solve_batch_of<Solver>, "poses"_a, "reference"_a,
-             "All 8 branches for poses (N, 4, 4): returns q (N, 8, 6) rad, status (N, 8) bit flags and\n"
-             "reach (N,) (0 reachable, 1 beyond reach, 2 inside reach, 3 inside the shoulder offset).\n"
-             "Branch b has ARM = +1 if b & 4, ELBOW = +1 if b & 2, FLIP = +1 if b & 1, else -1.")
-       .def("track", &track_of<Solver>, "poses"_a, "start"_a, "max_step"_a,
+            "All 8 branches for poses (N, 4, 4): returns q (N, 8, 6) rad, status (N, 8) bit flags and\n"
+            "reach (N,) (0 reachable, 1 beyond reach, 2 inside reach, 3 inside the shoulder offset).\n"
+            "Branch b has ARM = +1 if b & 4, ELBOW = +1 if b & 2, FLIP = +1 if b & 1, else -1.")
+        .def("track", &track_of<Solver>, "poses"_a, "start"_a, "max_step"_a,
              "IK along a path with configuration continuity: returns q (N, 6) rad, branch (N,), status (N,)\n"
              "and the number of poses solved (the rest stay 0).");
 }
@@ -176,54 +176,71 @@ void bind_solver_methods(nb::class_<Solver>& cls) {
 }  // namespace
 
 NB_MODULE(_core, m) {
-    m.doc() = "servoarm C++ core: kinematics, IK, dynamics on Pinocchio, drive cascade and closed-loop simulator "
-              "(SI units, DH joint angles).";
+    m.doc() =
+        "servoarm C++ core: kinematics, IK, dynamics on Pinocchio, drive cascade and closed-loop simulator "
+        "(SI units, DH joint angles).";
 
     nb::class_<DHChain>(m, "DHChain")
         .def(nb::new_(&make_chain), "rows"_a, "base"_a, "tool"_a,
              "rows: (6, 4) array of [a (m), d (m), alpha (rad), theta_offset (rad)];\n"
              "base: world -> DH frame 0 and tool: flange -> TCP, as 4x4 transforms.")
-        .def("tcp", [](const DHChain& c, const Vector6d& q) -> Eigen::Matrix4d {
-                 return c.tcp(checked_vector(q, "q")).matrix();
-             }, "q"_a, "TCP pose (4x4) for DH joint angles q (rad).")
-        .def("frames", [](const DHChain& c, const Vector6d& q) {
-                 const auto f = c.frames(checked_vector(q, "q"));
-                 auto out = new_array<double, 3>({f.size(), 4, 4});
-                 for (std::size_t i = 0; i < f.size(); ++i)
-                     Eigen::Map<RowMajor4d>(out.data() + 16 * i) = f[i].matrix();
-                 return out;
-             }, "q"_a, "World poses (8, 4, 4) of DH frames 0..6 and the TCP.")
-        .def("link", [](const DHChain& c, int i, double theta) -> Eigen::Matrix4d {
-                 if (i < 0 || i >= kJoints) throw std::invalid_argument("link index " + std::to_string(i) + " not in 0..5");
-                 return c.link(i, theta).matrix();
-             }, "i"_a, "theta"_a, "Transform (4x4) of DH row i (0-based) at joint angle theta (rad).")
-        .def("jacobian", [](const DHChain& c, const Vector6d& q) -> Matrix6d {
-                 return c.jacobian(checked_vector(q, "q"));
-             }, "q"_a, "Geometric Jacobian (6, 6) at the TCP, world frame: rows [v (m/s); w (rad/s)].")
-        .def("tcp_batch", [](const DHChain& c, const JointArray& q) {
-                 check_joints(q, "q");
-                 const std::size_t n = q.shape(0);
-                 auto out = new_array<double, 3>({n, 4, 4});
-                 double* dst = out.data();
-                 {
-                     nb::gil_scoped_release release;
-                     for (std::size_t k = 0; k < n; ++k)
-                         Eigen::Map<RowMajor4d>(dst + 16 * k) = c.tcp(joints_at(q, k)).matrix();
-                 }
-                 return out;
-             }, "q"_a, "TCP poses (N, 4, 4) for joint vectors q (N, 6), rad.");
+        .def(
+            "tcp",
+            [](const DHChain& c, const Vector6d& q) -> Eigen::Matrix4d {
+                return c.tcp(checked_vector(q, "q")).matrix();
+            },
+            "q"_a, "TCP pose (4x4) for DH joint angles q (rad).")
+        .def(
+            "frames",
+            [](const DHChain& c, const Vector6d& q) {
+                const auto f = c.frames(checked_vector(q, "q"));
+                auto out = new_array<double, 3>({f.size(), 4, 4});
+                for (std::size_t i = 0; i < f.size(); ++i) Eigen::Map<RowMajor4d>(out.data() + 16 * i) = f[i].matrix();
+                return out;
+            },
+            "q"_a, "World poses (8, 4, 4) of DH frames 0..6 and the TCP.")
+        .def(
+            "link",
+            [](const DHChain& c, int i, double theta) -> Eigen::Matrix4d {
+                if (i < 0 || i >= kJoints)
+                    throw std::invalid_argument("link index " + std::to_string(i) + " not in 0..5");
+                return c.link(i, theta).matrix();
+            },
+            "i"_a, "theta"_a, "Transform (4x4) of DH row i (0-based) at joint angle theta (rad).")
+        .def(
+            "jacobian",
+            [](const DHChain& c, const Vector6d& q) -> Matrix6d { return c.jacobian(checked_vector(q, "q")); }, "q"_a,
+            "Geometric Jacobian (6, 6) at the TCP, world frame: rows [v (m/s); w (rad/s)].")
+        .def(
+            "tcp_batch",
+            [](const DHChain& c, const JointArray& q) {
+                check_joints(q, "q");
+                const std::size_t n = q.shape(0);
+                auto out = new_array<double, 3>({n, 4, 4});
+                double* dst = out.data();
+                {
+                    nb::gil_scoped_release release;
+                    for (std::size_t k = 0; k < n; ++k)
+                        Eigen::Map<RowMajor4d>(dst + 16 * k) = c.tcp(joints_at(q, k)).matrix();
+                }
+                return out;
+            },
+            "q"_a, "TCP poses (N, 4, 4) for joint vectors q (N, 6), rad.");
 
     m.def("analytic_ik_incompatibility", &analytic_ik_incompatibility, "chain"_a,
           "Empty string if the analytic IK handles the chain, else the reason.");
 
-    m.def("dead_zone_inverse", [](double backlash, const Values& y) {
-              JointElasticity e;
-              e.backlash = backlash;
-              auto out = new_array<double, 1>({y.shape(0)});
-              for (std::size_t k = 0; k < y.shape(0); ++k) out.data()[k] = e.dead_zone_inverse(y(k));
-              return out;
-          }, "backlash"_a, "y"_a,
-          "The spring deflections x [rad] with phi(x) = y (N,) of a joint with this total play [rad].");
+    m.def(
+        "dead_zone_inverse",
+        [](double backlash, const Values& y) {
+            JointElasticity e;
+            e.backlash = backlash;
+            auto out = new_array<double, 1>({y.shape(0)});
+            for (std::size_t k = 0; k < y.shape(0); ++k) out.data()[k] = e.dead_zone_inverse(y(k));
+            return out;
+        },
+        "backlash"_a, "y"_a,
+        "The spring deflections x [rad] with phi(x) = y (N,) of a joint with this total play [rad].");
 
     m.attr("WRIST_SINGULAR") = int(kWristSingular);
     m.attr("SHOULDER_SINGULAR") = int(kShoulderSingular);
@@ -232,34 +249,42 @@ NB_MODULE(_core, m) {
     m.attr("BRANCH_UNREACHABLE") = int(kBranchUnreachable);
 
     nb::class_<AnalyticIK> analytic_ik(m, "AnalyticIK");
-    analytic_ik
-        .def("__init__", [](AnalyticIK* self, const DHChain& chain, const Vector6d& lower, const Vector6d& upper,
-                            double singular_tol, double reach_tol, double limits_tol) {
-                 new (self) AnalyticIK(chain, make_limits(lower, upper), IKTolerances{singular_tol, reach_tol, limits_tol});
-             }, "chain"_a, "lower"_a, "upper"_a, "singular_tol"_a = 1e-6, "reach_tol"_a = 1e-10, "limits_tol"_a = 1e-9);
+    analytic_ik.def(
+        "__init__",
+        [](AnalyticIK* self, const DHChain& chain, const Vector6d& lower, const Vector6d& upper, double singular_tol,
+           double reach_tol, double limits_tol) {
+            new (self) AnalyticIK(chain, make_limits(lower, upper), IKTolerances{singular_tol, reach_tol, limits_tol});
+        },
+        "chain"_a, "lower"_a, "upper"_a, "singular_tol"_a = 1e-6, "reach_tol"_a = 1e-10, "limits_tol"_a = 1e-9);
     bind_solver_methods(analytic_ik);
 
     m.def("ur_ik_incompatibility", &ur_ik_incompatibility, "chain"_a,
           "Empty string if the UR closed form handles the chain, else the reason.");
     nb::class_<URIK> ur_ik(m, "URIK");
-    ur_ik.def("__init__", [](URIK* self, const DHChain& chain, const Vector6d& lower, const Vector6d& upper,
-                             double singular_tol, double reach_tol, double limits_tol) {
-                  new (self) URIK(chain, make_limits(lower, upper), IKTolerances{singular_tol, reach_tol, limits_tol});
-              }, "chain"_a, "lower"_a, "upper"_a, "singular_tol"_a = 1e-6, "reach_tol"_a = 1e-10, "limits_tol"_a = 1e-9,
-              "Closed-form IK of the UR class (ARM = shoulder, ELBOW, FLIP = wrist flags).");
+    ur_ik.def(
+        "__init__",
+        [](URIK* self, const DHChain& chain, const Vector6d& lower, const Vector6d& upper, double singular_tol,
+           double reach_tol, double limits_tol) {
+            new (self) URIK(chain, make_limits(lower, upper), IKTolerances{singular_tol, reach_tol, limits_tol});
+        },
+        "chain"_a, "lower"_a, "upper"_a, "singular_tol"_a = 1e-6, "reach_tol"_a = 1e-10, "limits_tol"_a = 1e-9,
+        "Closed-form IK of the UR class (ARM = shoulder, ELBOW, FLIP = wrist flags).");
     bind_solver_methods(ur_ik);
     nb::class_<RefinedIK> refined_ik(m, "RefinedIK");
-    refined_ik.def("__init__", [](RefinedIK* self, const DHChain& chain, const DHChain& nominal, const std::string& kind,
-                                  const Vector6d& lower, const Vector6d& upper, double tolerance, int max_iterations) {
-                       if (kind != "opw" && kind != "ur")
-                           throw std::invalid_argument("kind must be 'opw' or 'ur', got '" + kind + "'");
-                       new (self) RefinedIK(chain, nominal, kind == "ur" ? IKClass::kUR : IKClass::kOPW,
-                                            make_limits(lower, upper), IKTolerances{},
-                                            NumericIKOptions{max_iterations, tolerance, NumericIKOptions{}.damping});
-                   }, "chain"_a, "nominal"_a, "kind"_a, "lower"_a, "upper"_a, "tolerance"_a = 1e-12,
-                   "max_iterations"_a = NumericIKOptions{}.max_iterations,
-                   "IK of a chain near a closed-form class: the closed form of `nominal` (kind 'opw' or 'ur')\n"
-                   "seeds Newton refinement on `chain` to `tolerance` (m and rad) on every branch.");
+    refined_ik.def(
+        "__init__",
+        [](RefinedIK* self, const DHChain& chain, const DHChain& nominal, const std::string& kind,
+           const Vector6d& lower, const Vector6d& upper, double tolerance, int max_iterations) {
+            if (kind != "opw" && kind != "ur")
+                throw std::invalid_argument("kind must be 'opw' or 'ur', got '" + kind + "'");
+            new (self)
+                RefinedIK(chain, nominal, kind == "ur" ? IKClass::kUR : IKClass::kOPW, make_limits(lower, upper),
+                          IKTolerances{}, NumericIKOptions{max_iterations, tolerance, NumericIKOptions{}.damping});
+        },
+        "chain"_a, "nominal"_a, "kind"_a, "lower"_a, "upper"_a, "tolerance"_a = 1e-12,
+        "max_iterations"_a = NumericIKOptions{}.max_iterations,
+        "IK of a chain near a closed-form class: the closed form of `nominal` (kind 'opw' or 'ur')\n"
+        "seeds Newton refinement on `chain` to `tolerance` (m and rad) on every branch.");
     bind_solver_methods(refined_ik);
 
     bind_single_calls(m);
@@ -285,8 +310,8 @@ NB_MODULE(_core, m) {
         .def_rw("second_smoothing_speed", &GearFriction::second_smoothing_speed, "[rad/s]")
         .def("max_slope", &GearFriction::max_slope, "The law's largest slope [Nm s/rad].")
         .def("torque", &GearFriction::torque, "w"_a, "Friction torque [Nm] at motor speed w [rad/s].");
-    nb::class_<JointElasticity>(m, "JointElasticity",
-                                "The gear as a spring and damper with backlash between motor and link (elasticity.hpp).")
+    nb::class_<JointElasticity>(
+        m, "JointElasticity", "The gear as a spring and damper with backlash between motor and link (elasticity.hpp).")
         .def(nb::init<>())
         .def_rw("stiffness", &JointElasticity::stiffness, "c [Nm/rad]; 0: a rigid joint")
         .def_rw("damping", &JointElasticity::damping, "d [Nm s/rad]")
@@ -307,9 +332,10 @@ NB_MODULE(_core, m) {
     nb::enum_<SpringBalancer::Law>(m, "BalancerLaw")
         .value("linear", SpringBalancer::kLinear)
         .value("gas", SpringBalancer::kGas);
-    nb::class_<SpringBalancer>(m, "SpringBalancer",
-                               "A spring (linear, or a gas-loaded cylinder) from a point on link 1 to a point on link 2 "
-                               "(axis 2).")
+    nb::class_<SpringBalancer>(
+        m, "SpringBalancer",
+        "A spring (linear, or a gas-loaded cylinder) from a point on link 1 to a point on link 2 "
+        "(axis 2).")
         .def(nb::init<>())
         .def_rw("enabled", &SpringBalancer::enabled)
         .def_rw("point_on_link1", &SpringBalancer::point_on_link1, "in DH frame 1 (3,) [m]")
@@ -333,40 +359,64 @@ NB_MODULE(_core, m) {
         .def_prop_ro("gravity", &DynamicsModel::gravity)
         .def_prop_ro("drives", &DynamicsModel::drives)
         .def_prop_ro("balancer", &DynamicsModel::balancer)
-        .def("balancer_torque", [](const DynamicsModel& d, const Vector6d& q) -> Vector6d {
-                 return d.balancer_torque(checked_vector(q, "q"));
-             }, "q"_a, "Torque [Nm] of the spring balancer on the joints (only axis 2 is non-zero).");
+        .def(
+            "balancer_torque",
+            [](const DynamicsModel& d, const Vector6d& q) -> Vector6d {
+                return d.balancer_torque(checked_vector(q, "q"));
+            },
+            "q"_a, "Torque [Nm] of the spring balancer on the joints (only axis 2 is non-zero).");
 
     nb::class_<Dynamics>(m, "Dynamics", "A workspace on a DynamicsModel with a payload: one thread at a time.")
         .def(nb::init<const DynamicsModel&, const BodyInertia&>(), "model"_a, "payload"_a = BodyInertia{},
              nb::keep_alive<1, 2>(), "payload: a BodyInertia in the flange frame (DH frame 6); mass 0: none.")
         .def_prop_ro("payload", &Dynamics::payload)
-        .def("inverse_dynamics", [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& a) -> Vector6d {
-                 return d.inverse_dynamics(checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(a, "a"));
-             }, "q"_a, "v"_a, "a"_a, "Joint torques [Nm] for (q rad, v rad/s, a rad/s^2), link side.")
-        .def("forward_dynamics", [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& tau) -> Vector6d {
-                 return d.forward_dynamics(checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(tau, "tau"));
-             }, "q"_a, "v"_a, "tau"_a, "Joint accelerations [rad/s^2] under joint torques [Nm], link side.")
-        .def("mass_matrix", [](Dynamics& d, const Vector6d& q) -> Matrix6d { return d.mass_matrix(checked_vector(q, "q")); },
-             "q"_a, "Joint-space mass matrix [kg m^2], link side.")
-        .def("holding_torque", [](Dynamics& d, const Vector6d& q) -> Vector6d {
-                 return d.holding_torque(checked_vector(q, "q"));
-             }, "q"_a, "Joint torques [Nm] that hold the robot at q (gravity less balancer).")
-        .def("balancer_torque", [](const Dynamics& d, const Vector6d& q) -> Vector6d {
-                 return d.balancer_torque(checked_vector(q, "q"));
-             }, "q"_a)
-        .def("kinetic_energy", [](Dynamics& d, const Vector6d& q, const Vector6d& v) {
-                 return d.kinetic_energy(checked_vector(q, "q"), checked_vector(v, "v"));
-             }, "q"_a, "v"_a, "Kinetic energy [J] of the links (without rotors).")
-        .def("potential_energy", [](Dynamics& d, const Vector6d& q) { return d.potential_energy(checked_vector(q, "q")); },
-             "q"_a, "Gravity and spring potential energy [J].")
-        .def("motor_torque", [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& a) -> Vector6d {
-                 return d.motor_torque(checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(a, "a"));
-             }, "q"_a, "v"_a, "a"_a, "Motor torques [Nm] at the gearbox inputs for joint motion (q, v, a).")
-        .def("forward_dynamics_motor", [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& tau) -> Vector6d {
-                 return d.forward_dynamics_motor(checked_vector(q, "q"), checked_vector(v, "v"),
-                                                 checked_vector(tau, "tau_motor"));
-             }, "q"_a, "v"_a, "tau_motor"_a, "Joint accelerations [rad/s^2] under motor torques [Nm].");
+        .def(
+            "inverse_dynamics",
+            [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& a) -> Vector6d {
+                return d.inverse_dynamics(checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(a, "a"));
+            },
+            "q"_a, "v"_a, "a"_a, "Joint torques [Nm] for (q rad, v rad/s, a rad/s^2), link side.")
+        .def(
+            "forward_dynamics",
+            [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& tau) -> Vector6d {
+                return d.forward_dynamics(checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(tau, "tau"));
+            },
+            "q"_a, "v"_a, "tau"_a, "Joint accelerations [rad/s^2] under joint torques [Nm], link side.")
+        .def(
+            "mass_matrix",
+            [](Dynamics& d, const Vector6d& q) -> Matrix6d { return d.mass_matrix(checked_vector(q, "q")); }, "q"_a,
+            "Joint-space mass matrix [kg m^2], link side.")
+        .def(
+            "holding_torque",
+            [](Dynamics& d, const Vector6d& q) -> Vector6d { return d.holding_torque(checked_vector(q, "q")); }, "q"_a,
+            "Joint torques [Nm] that hold the robot at q (gravity less balancer).")
+        .def(
+            "balancer_torque",
+            [](const Dynamics& d, const Vector6d& q) -> Vector6d { return d.balancer_torque(checked_vector(q, "q")); },
+            "q"_a)
+        .def(
+            "kinetic_energy",
+            [](Dynamics& d, const Vector6d& q, const Vector6d& v) {
+                return d.kinetic_energy(checked_vector(q, "q"), checked_vector(v, "v"));
+            },
+            "q"_a, "v"_a, "Kinetic energy [J] of the links (without rotors).")
+        .def(
+            "potential_energy",
+            [](Dynamics& d, const Vector6d& q) { return d.potential_energy(checked_vector(q, "q")); }, "q"_a,
+            "Gravity and spring potential energy [J].")
+        .def(
+            "motor_torque",
+            [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& a) -> Vector6d {
+                return d.motor_torque(checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(a, "a"));
+            },
+            "q"_a, "v"_a, "a"_a, "Motor torques [Nm] at the gearbox inputs for joint motion (q, v, a).")
+        .def(
+            "forward_dynamics_motor",
+            [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& tau) -> Vector6d {
+                return d.forward_dynamics_motor(checked_vector(q, "q"), checked_vector(v, "v"),
+                                                checked_vector(tau, "tau_motor"));
+            },
+            "q"_a, "v"_a, "tau_motor"_a, "Joint accelerations [rad/s^2] under motor torques [Nm].");
 
     // Seconds per call of a forward dynamics of `dyn`, timed in C++ over `calls` calls (benchmarks);
     // each call's input depends on the last result, so that none is optimised away.
@@ -380,18 +430,23 @@ NB_MODULE(_core, m) {
         const auto t1 = std::chrono::steady_clock::now();
         return std::chrono::duration<double>(t1 - t0).count() / calls + 0.0 * sink.sum();
     };
-    m.def("time_forward_dynamics_motor", [seconds_per_call](Dynamics& dyn, const Vector6d& q, const Vector6d& v,
-                                                            const Vector6d& tau, int calls) {
-              return seconds_per_call(dyn, &Dynamics::forward_dynamics_motor, q, v, tau, calls);
-          }, "dynamics"_a, "q"_a, "v"_a, "tau"_a, "calls"_a,
-          "Seconds per call of the motor-side forward dynamics (the chain's ABA with the rotor inertias as armature, "
-          "and the gear friction), timed in C++ (benchmarks).");
-    m.def("time_forward_dynamics", [seconds_per_call](Dynamics& dyn, const Vector6d& q, const Vector6d& v,
-                                                      const Vector6d& tau, int calls) {
-              return seconds_per_call(dyn, &Dynamics::forward_dynamics, q, v, tau, calls);
-          }, "dynamics"_a, "q"_a, "v"_a, "tau"_a, "calls"_a,
-          "Seconds per call of the link-side forward dynamics (the chain's ABA, chain_dynamics.hpp: no rotors, no friction; "
-          "the balancer torque if the robot has one), timed in C++ (benchmarks).");
+    m.def(
+        "time_forward_dynamics_motor",
+        [seconds_per_call](Dynamics& dyn, const Vector6d& q, const Vector6d& v, const Vector6d& tau, int calls) {
+            return seconds_per_call(dyn, &Dynamics::forward_dynamics_motor, q, v, tau, calls);
+        },
+        "dynamics"_a, "q"_a, "v"_a, "tau"_a, "calls"_a,
+        "Seconds per call of the motor-side forward dynamics (the chain's ABA with the rotor inertias as armature, "
+        "and the gear friction), timed in C++ (benchmarks).");
+    m.def(
+        "time_forward_dynamics",
+        [seconds_per_call](Dynamics& dyn, const Vector6d& q, const Vector6d& v, const Vector6d& tau, int calls) {
+            return seconds_per_call(dyn, &Dynamics::forward_dynamics, q, v, tau, calls);
+        },
+        "dynamics"_a, "q"_a, "v"_a, "tau"_a, "calls"_a,
+        "Seconds per call of the link-side forward dynamics (the chain's ABA, chain_dynamics.hpp: no rotors, no "
+        "friction; "
+        "the balancer torque if the robot has one), timed in C++ (benchmarks).");
     // The drive cascade and the closed loop, bound field by field (drive.hpp, simulator.hpp). The
     // controllers' sample times, current model and velocity feedforward come from SampleTimes and
     // SimulationOptions.
@@ -405,7 +460,8 @@ NB_MODULE(_core, m) {
         .def_rw("T_n", &SpeedController::T_n, "reset time [s]; 0 = P only")
         .def_rw("T_Gn", &SpeedController::T_Gn, "setpoint filter [s]; 0 = none")
         .def_rw("torque_limit", &SpeedController::torque_limit, "|torque| limit [Nm]; 0 = none");
-    nb::class_<CurrentLoop>(m, "CurrentLoop", "The current loop: its first-order equivalent, or an R-L motor with a PI.")
+    nb::class_<CurrentLoop>(m, "CurrentLoop",
+                            "The current loop: its first-order equivalent, or an R-L motor with a PI.")
         .def(nb::init<>())
         .def_rw("K_m", &CurrentLoop::K_m, "torque constant [Nm/A]")
         .def_rw("T_Ei", &CurrentLoop::T_Ei, "equivalent time constant [s]")
@@ -452,20 +508,21 @@ NB_MODULE(_core, m) {
         .def_rw("torque_feedforward_lead", &SimulationOptions::torque_feedforward_lead, "[s]")
         .def_rw("fine_interpolation", &SimulationOptions::fine_interpolation)
         .def_rw("max_substeps", &SimulationOptions::max_substeps)
-        .def_prop_rw("initial_deflection",
-                     [](const SimulationOptions& o) -> std::optional<Vector6d> {
-                         if (!o.preset_deflection) return std::nullopt;
-                         return Eigen::Map<const Vector6d>(o.initial_deflection.data());
-                     },
-                     [](SimulationOptions& o, const std::optional<Vector6d>& x) {
-                         o.preset_deflection = x.has_value();
-                         if (x) {
-                             const Vector6d d = checked_vector(*x, "initial_deflection");
-                             std::copy(d.data(), d.data() + kJoints, o.initial_deflection.begin());
-                         }
-                     },
-                     nb::arg("initial_deflection").none(),
-                     "theta - q [rad] of the elastic joints at the start (None: the springs carry the holding torques)");
+        .def_prop_rw(
+            "initial_deflection",
+            [](const SimulationOptions& o) -> std::optional<Vector6d> {
+                if (!o.preset_deflection) return std::nullopt;
+                return Eigen::Map<const Vector6d>(o.initial_deflection.data());
+            },
+            [](SimulationOptions& o, const std::optional<Vector6d>& x) {
+                o.preset_deflection = x.has_value();
+                if (x) {
+                    const Vector6d d = checked_vector(*x, "initial_deflection");
+                    std::copy(d.data(), d.data() + kJoints, o.initial_deflection.begin());
+                }
+            },
+            nb::arg("initial_deflection").none(),
+            "theta - q [rad] of the elastic joints at the start (None: the springs carry the holding torques)");
 
     m.attr("TORQUE_LIMIT") = int(kTorqueLimit);
     m.attr("VOLTAGE_LIMIT") = int(kVoltageLimit);
@@ -480,16 +537,22 @@ NB_MODULE(_core, m) {
         .def_ro("substeps", &SimulationLog::substeps, "the integration steps per T_Ai that were taken")
         .def_ro("error", &SimulationLog::error, "empty, or why the run stopped early")
         .def_ro("interrupted", &SimulationLog::interrupted)
-        .def_prop_ro("t", [](SimulationLog& log) {
-                 const std::size_t shape[1] = {log.samples};
-                 return nb::ndarray<nb::numpy, double, nb::ndim<1>>(log.t.data(), 1, shape, nb::handle());
-             }, nb::rv_policy::reference_internal);
+        .def_prop_ro(
+            "t",
+            [](SimulationLog& log) {
+                const std::size_t shape[1] = {log.samples};
+                return nb::ndarray<nb::numpy, double, nb::ndim<1>>(log.t.data(), 1, shape, nb::handle());
+            },
+            nb::rv_policy::reference_internal);
     auto channel = [&log_class](const char* name, auto member) {
-        log_class.def_prop_ro(name, [member](SimulationLog& log) {
-            using T = typename std::remove_reference_t<decltype(log.*member)>::value_type;
-            const std::size_t shape[2] = {log.samples, std::size_t(kJoints)};
-            return nb::ndarray<nb::numpy, T, nb::ndim<2>>((log.*member).data(), 2, shape, nb::handle());
-        }, nb::rv_policy::reference_internal);
+        log_class.def_prop_ro(
+            name,
+            [member](SimulationLog& log) {
+                using T = typename std::remove_reference_t<decltype(log.*member)>::value_type;
+                const std::size_t shape[2] = {log.samples, std::size_t(kJoints)};
+                return nb::ndarray<nb::numpy, T, nb::ndim<2>>((log.*member).data(), 2, shape, nb::handle());
+            },
+            nb::rv_policy::reference_internal);
     };
     channel("q", &SimulationLog::q);
     channel("v", &SimulationLog::v);
@@ -503,13 +566,16 @@ NB_MODULE(_core, m) {
     channel("torque_command", &SimulationLog::torque_command);
     channel("saturation", &SimulationLog::saturation);
     // The channels of elastic joints (None without them).
-    auto elastic_channel = [&log_class](const char* name, std::vector<double> SimulationLog::*member) {
+    auto elastic_channel = [&log_class](const char* name, std::vector<double> SimulationLog::* member) {
         using Channel = nb::ndarray<nb::numpy, double, nb::ndim<2>>;
-        log_class.def_prop_ro(name, [member](SimulationLog& log) -> std::optional<Channel> {
-            if ((log.*member).empty()) return std::nullopt;
-            const std::size_t shape[2] = {log.samples, std::size_t(kJoints)};
-            return Channel((log.*member).data(), 2, shape, nb::handle());
-        }, nb::rv_policy::reference_internal);
+        log_class.def_prop_ro(
+            name,
+            [member](SimulationLog& log) -> std::optional<Channel> {
+                if ((log.*member).empty()) return std::nullopt;
+                const std::size_t shape[2] = {log.samples, std::size_t(kJoints)};
+                return Channel((log.*member).data(), 2, shape, nb::handle());
+            },
+            nb::rv_policy::reference_internal);
     };
     elastic_channel("motor_angle", &SimulationLog::motor_angle);
     elastic_channel("motor_velocity", &SimulationLog::motor_velocity);
@@ -520,51 +586,56 @@ NB_MODULE(_core, m) {
                       const JointLimits&>(),
              "dynamics"_a, "axes"_a, "times"_a, "options"_a, "limits"_a, nb::keep_alive<1, 2>(),
              "dynamics: the run's workspace (with its payload); axes: six AxisCascade.")
-        .def("run", [](Simulator& sim, const JointArray& q_targets, const std::optional<JointArray>& v_targets,
-                       const std::optional<JointArray>& a_targets, nb::object progress,
-                       const std::optional<JointArray>& wrench, const std::optional<JointArray>& motor_torque_feedforward) {
-                 check_joints(q_targets, "q_targets");
-                 const std::size_t n = q_targets.shape(0);
-                 const double* v = optional_targets(v_targets, n, "v_targets");
-                 const double* a = optional_targets(a_targets, n, "a_targets");
-                 const ProcessInputs inputs{optional_targets(wrench, n, "wrench"),
-                                            optional_targets(motor_torque_feedforward, n, "motor_torque_feedforward")};
-                 // Every few samples: take the GIL, let Ctrl-C through, and tell `progress` (if given) the
-                 // simulated time; a Python exception there stops the run and is raised here.
-                 const ProgressFunction keep_going = [&progress](double t) {
-                     nb::gil_scoped_acquire acquire;
-                     if (PyErr_CheckSignals() != 0) return false;
-                     if (progress.is_none()) return true;
-                     try {
-                         progress(t);
-                     } catch (nb::python_error& e) {
-                         e.restore();
-                         return false;
-                     }
-                     return true;
-                 };
-                 SimulationLog log;
-                 {
-                     nb::gil_scoped_release release;
-                     log = sim.run(q_targets.data(), v, a, n, keep_going, inputs);
-                 }
-                 if (PyErr_Occurred()) throw nb::python_error();
-                 return log;
-             }, "q_targets"_a, "v_targets"_a.none() = nb::none(), "a_targets"_a.none() = nb::none(),
-             "progress"_a = nb::none(), "wrench"_a.none() = nb::none(), "motor_torque_feedforward"_a.none() = nb::none(),
-             "Run on joint targets (N, 6) at T_Ax [rad] (speeds and accelerations for the feedforward, optional);\n"
-             "progress(t) is called every few samples. The process inputs (N, 6) on the targets' grid (optional):\n"
-             "the wrench on the TCP [N, Nm] (world frame, moment about the TCP) and a motor torque feedforward\n"
-             "[Nm]. Returns the SimulationLog.");
+        .def(
+            "run",
+            [](Simulator& sim, const JointArray& q_targets, const std::optional<JointArray>& v_targets,
+               const std::optional<JointArray>& a_targets, nb::object progress, const std::optional<JointArray>& wrench,
+               const std::optional<JointArray>& motor_torque_feedforward) {
+                check_joints(q_targets, "q_targets");
+                const std::size_t n = q_targets.shape(0);
+                const double* v = optional_targets(v_targets, n, "v_targets");
+                const double* a = optional_targets(a_targets, n, "a_targets");
+                const ProcessInputs inputs{optional_targets(wrench, n, "wrench"),
+                                           optional_targets(motor_torque_feedforward, n, "motor_torque_feedforward")};
+                // Every few samples: take the GIL, let Ctrl-C through, and tell `progress` (if given) the
+                // simulated time; a Python exception there stops the run and is raised here.
+                const ProgressFunction keep_going = [&progress](double t) {
+                    nb::gil_scoped_acquire acquire;
+                    if (PyErr_CheckSignals() != 0) return false;
+                    if (progress.is_none()) return true;
+                    try {
+                        progress(t);
+                    } catch (nb::python_error& e) {
+                        e.restore();
+                        return false;
+                    }
+                    return true;
+                };
+                SimulationLog log;
+                {
+                    nb::gil_scoped_release release;
+                    log = sim.run(q_targets.data(), v, a, n, keep_going, inputs);
+                }
+                if (PyErr_Occurred()) throw nb::python_error();
+                return log;
+            },
+            "q_targets"_a, "v_targets"_a.none() = nb::none(), "a_targets"_a.none() = nb::none(),
+            "progress"_a = nb::none(), "wrench"_a.none() = nb::none(), "motor_torque_feedforward"_a.none() = nb::none(),
+            "Run on joint targets (N, 6) at T_Ax [rad] (speeds and accelerations for the feedforward, optional);\n"
+            "progress(t) is called every few samples. The process inputs (N, 6) on the targets' grid (optional):\n"
+            "the wrench on the TCP [N, Nm] (world frame, moment about the TCP) and a motor torque feedforward\n"
+            "[Nm]. Returns the SimulationLog.");
 
-    m.def("solve_numeric", [](const DHChain& chain, const Vector6d& lower, const Vector6d& upper,
-                              const Eigen::Matrix4d& pose, const Vector6d& q0, int max_iterations,
-                              double tolerance, double damping) {
-              const NumericIKResult r = solve_numeric(chain, make_limits(lower, upper), to_isometry(pose, "pose"),
-                                                      checked_vector(q0, "q0"),
-                                                      NumericIKOptions{max_iterations, tolerance, damping});
-              return nb::make_tuple(r.q, r.converged, r.iterations, r.position_error, r.rotation_error);
-          }, "chain"_a, "lower"_a, "upper"_a, "pose"_a, "q0"_a, "max_iterations"_a = 200, "tolerance"_a = 1e-12,
-          "damping"_a = 1e-3,
-          "Damped least squares IK from q0: returns (q, converged, iterations, position_error m, rotation_error rad).");
+    m.def(
+        "solve_numeric",
+        [](const DHChain& chain, const Vector6d& lower, const Vector6d& upper, const Eigen::Matrix4d& pose,
+           const Vector6d& q0, int max_iterations, double tolerance, double damping) {
+            const NumericIKResult r =
+                solve_numeric(chain, make_limits(lower, upper), to_isometry(pose, "pose"), checked_vector(q0, "q0"),
+                              NumericIKOptions{max_iterations, tolerance, damping});
+            return nb::make_tuple(r.q, r.converged, r.iterations, r.position_error, r.rotation_error);
+        },
+        "chain"_a, "lower"_a, "upper"_a, "pose"_a, "q0"_a, "max_iterations"_a = 200, "tolerance"_a = 1e-12,
+        "damping"_a = 1e-3,
+        "Damped least squares IK from q0: returns (q, converged, iterations, position_error m, rotation_error rad).");
 }

@@ -166,39 +166,49 @@ private:
 }  // namespace
 
 void bind_single_calls(nb::module_& m) {
-    m.def("fk_single", [](const DHChain& chain, nb::handle q, double max_angle) -> nb::object {
-              Vector6d joints;
-              if (!read_joints(q, max_angle, joints)) return nb::none();
-              const Eigen::Isometry3d t = chain.tcp(joints);
-              return nb::make_tuple(vector3_of(t.translation()), matrix_of<3, 3>(t.linear()));
-          }, "chain"_a, "q"_a, "max_angle"_a,
-          "(position (3,) [m], rotation (3, 3)) of the TCP for DH angles q, a float64 array (6,) of\n"
-          "finite angles of magnitude <= max_angle [rad]; None for any other q.");
-    m.def("jacobian_single", [](const DHChain& chain, nb::handle q, double max_angle) -> nb::object {
-              Vector6d joints;
-              if (!read_joints(q, max_angle, joints)) return nb::none();
-              return nb::cast(matrix_of<6, 6>(chain.jacobian(joints)));
-          }, "chain"_a, "q"_a, "max_angle"_a,
-          "The TCP Jacobian (6, 6) as DHChain.jacobian for q as in fk_single; None for any other q.");
-    m.def("pose_parts_are_proper", [](nb::handle position, nb::handle rotation, double tol) {
-              Vector3 p;
-              Matrix3 r;
-              Eigen::Matrix3d rot;
-              if (!nb::try_cast(position, p, false) || !nb::try_cast(rotation, r, false)) return false;
-              const auto pv = p.view();
-              for (int i = 0; i < 3; ++i)
-                  if (!std::isfinite(pv(i))) return false;
-              return proper_rotation(r.view(), tol, rot);
-          }, "position"_a, "rotation"_a, "tol"_a,
-          "True if position is a finite float64 array (3,) and rotation a float64 array (3, 3) that\n"
-          "passes servoarm.kinematics.poses.check_rotation with the orthonormality tolerance tol.");
-    nb::class_<SingleIK>(m, "SingleIK",
-                         "Robot.ik's call: SingleIK(solver, tol, max_angle, sign, offset)(position, rotation,\n"
-                         "reference) gives (q (2, 8, 6) [rad]: the 8 branches' DH angles and controller angles\n"
-                         "sign * q + offset, status bits (8 bytes), reach code) with q None if unreachable, checking the\n"
-                         "pose (position None and a 4x4 transform as rotation, or a Pose's position and rotation) and\n"
-                         "the reference as Robot.ik does (orthonormality tol, angles up to max_angle [rad]); None if\n"
-                         "an argument is not a plain float64 array that passes the checks.")
+    m.def(
+        "fk_single",
+        [](const DHChain& chain, nb::handle q, double max_angle) -> nb::object {
+            Vector6d joints;
+            if (!read_joints(q, max_angle, joints)) return nb::none();
+            const Eigen::Isometry3d t = chain.tcp(joints);
+            return nb::make_tuple(vector3_of(t.translation()), matrix_of<3, 3>(t.linear()));
+        },
+        "chain"_a, "q"_a, "max_angle"_a,
+        "(position (3,) [m], rotation (3, 3)) of the TCP for DH angles q, a float64 array (6,) of\n"
+        "finite angles of magnitude <= max_angle [rad]; None for any other q.");
+    m.def(
+        "jacobian_single",
+        [](const DHChain& chain, nb::handle q, double max_angle) -> nb::object {
+            Vector6d joints;
+            if (!read_joints(q, max_angle, joints)) return nb::none();
+            return nb::cast(matrix_of<6, 6>(chain.jacobian(joints)));
+        },
+        "chain"_a, "q"_a, "max_angle"_a,
+        "The TCP Jacobian (6, 6) as DHChain.jacobian for q as in fk_single; None for any other q.");
+    m.def(
+        "pose_parts_are_proper",
+        [](nb::handle position, nb::handle rotation, double tol) {
+            Vector3 p;
+            Matrix3 r;
+            Eigen::Matrix3d rot;
+            if (!nb::try_cast(position, p, false) || !nb::try_cast(rotation, r, false)) return false;
+            const auto pv = p.view();
+            for (int i = 0; i < 3; ++i)
+                if (!std::isfinite(pv(i))) return false;
+            return proper_rotation(r.view(), tol, rot);
+        },
+        "position"_a, "rotation"_a, "tol"_a,
+        "True if position is a finite float64 array (3,) and rotation a float64 array (3, 3) that\n"
+        "passes servoarm.kinematics.poses.check_rotation with the orthonormality tolerance tol.");
+    nb::class_<SingleIK>(
+        m, "SingleIK",
+        "Robot.ik's call: SingleIK(solver, tol, max_angle, sign, offset)(position, rotation,\n"
+        "reference) gives (q (2, 8, 6) [rad]: the 8 branches' DH angles and controller angles\n"
+        "sign * q + offset, status bits (8 bytes), reach code) with q None if unreachable, checking the\n"
+        "pose (position None and a 4x4 transform as rotation, or a Pose's position and rotation) and\n"
+        "the reference as Robot.ik does (orthonormality tol, angles up to max_angle [rad]); None if\n"
+        "an argument is not a plain float64 array that passes the checks.")
         .def(nb::init<nb::object, double, double, const Joints&, const Joints&>(), "solver"_a, "tol"_a, "max_angle"_a,
              "sign"_a, "offset"_a)
         .def("__call__", &SingleIK::operator(), "position"_a.none(), "rotation"_a, "reference"_a.none());

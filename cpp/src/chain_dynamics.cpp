@@ -33,15 +33,19 @@ ChainDynamics::ChainDynamics(const std::array<JointPlacement, kJoints>& joints,
     for (int i = 0; i < kJoints; ++i) {
         const std::string joint = "chain dynamics, joint " + std::to_string(i + 1) + ": ";
         const JointPlacement& p = joints[i];
-        const double off_orthonormal = (p.rotation.transpose() * p.rotation - Matrix3d::Identity()).cwiseAbs().maxCoeff();
+        const double off_orthonormal =
+            (p.rotation.transpose() * p.rotation - Matrix3d::Identity()).cwiseAbs().maxCoeff();
         if (!p.translation.allFinite() || !(off_orthonormal <= 1e-9) || !(p.rotation.determinant() > 0.0))
-            throw std::invalid_argument(joint + "the placement needs a finite translation and a rotation matrix "
+            throw std::invalid_argument(joint +
+                                        "the placement needs a finite translation and a rotation matrix "
                                         "(orthonormal to 1e-9, determinant 1)");
         const SpatialInertia& b = bodies[i];
         if (!(b.mass >= 0.0 && std::isfinite(b.mass)) || !b.first_moment.allFinite() || !b.rotational.allFinite())
-            throw std::invalid_argument(joint + "the body needs a finite mass >= 0, first moment and rotational inertia");
+            throw std::invalid_argument(joint +
+                                        "the body needs a finite mass >= 0, first moment and rotational inertia");
         if (!(armature[i] >= 0.0 && std::isfinite(armature[i])))
-            throw std::invalid_argument(joint + "the armature must be finite and >= 0, got " + std::to_string(armature[i]));
+            throw std::invalid_argument(joint + "the armature must be finite and >= 0, got " +
+                                        std::to_string(armature[i]));
     }
     if (!gravity.allFinite()) throw std::invalid_argument("chain dynamics: gravity must be finite");
 }

@@ -57,8 +57,10 @@ Matrix6d full_mass_matrix(const pinocchio::Model& model, pinocchio::Data& data, 
 
 void check_elasticity(const JointElasticity& e, double rotor_inertia, int i) {
     const std::string axis = "drive " + std::to_string(i + 1) + ": ";
-    if (!(e.stiffness >= 0.0 && e.damping >= 0.0 && e.backlash >= 0.0) || !std::isfinite(e.stiffness + e.damping + e.backlash))
-        throw std::invalid_argument(axis + "stiffness, damping and backlash must be finite and >= 0 (stiffness 0: rigid)");
+    if (!(e.stiffness >= 0.0 && e.damping >= 0.0 && e.backlash >= 0.0) ||
+        !std::isfinite(e.stiffness + e.damping + e.backlash))
+        throw std::invalid_argument(axis +
+                                    "stiffness, damping and backlash must be finite and >= 0 (stiffness 0: rigid)");
     if (e.elastic() && !(rotor_inertia > 0.0))
         throw std::invalid_argument(axis + "an elastic joint needs a rotor inertia > 0");
     if (e.link_feedback && !e.elastic())
@@ -127,7 +129,11 @@ struct DynamicsModel::Impl {
 DynamicsModel::DynamicsModel(const DHChain& chain, const std::array<BodyInertia, kJoints>& links,
                              const Eigen::Vector3d& gravity, const std::array<Drive, kJoints>& drives,
                              const SpringBalancer& balancer)
-    : impl_(std::make_unique<Impl>()), chain_(chain), links_(links), gravity_(gravity), drives_(drives),
+    : impl_(std::make_unique<Impl>()),
+      chain_(chain),
+      links_(links),
+      gravity_(gravity),
+      drives_(drives),
       balancer_(balancer) {
     for (int i = 0; i < kJoints; ++i) {
         check_finite(finite(links[i]), "link " + std::to_string(i + 1));
@@ -142,9 +148,10 @@ DynamicsModel::DynamicsModel(const DHChain& chain, const std::array<BodyInertia,
         const double longest = std::hypot(std::hypot(a.x(), a.y()) + std::hypot(b.x(), b.y()), a.z() - b.z());
         if (!(balancer.piston_area > 0.0 && balancer.gas_charge > 0.0 &&
               balancer.gas_volume - balancer.piston_area * (longest - balancer.reference_length) > 0.0))
-            throw std::invalid_argument("gas balancer: the piston area and the gas charge must be positive, and the "
-                                        "gas volume must stay positive up to the longest cylinder length " +
-                                        std::to_string(longest) + " m");
+            throw std::invalid_argument(
+                "gas balancer: the piston area and the gas charge must be positive, and the "
+                "gas volume must stay positive up to the longest cylinder length " +
+                std::to_string(longest) + " m");
     }
     pinocchio::Model& model = impl_->model;
     pinocchio::JointIndex parent = 0;
@@ -161,7 +168,8 @@ DynamicsModel::DynamicsModel(const DHChain& chain, const std::array<BodyInertia,
     for (int i = 0; i < kJoints; ++i) {
         const Drive& d = drives[i];
         if (!(d.gear_ratio != 0.0) || !(d.rotor_inertia >= 0.0))
-            throw std::invalid_argument("drive " + std::to_string(i + 1) + ": gear ratio must be non-zero and rotor "
+            throw std::invalid_argument("drive " + std::to_string(i + 1) +
+                                        ": gear ratio must be non-zero and rotor "
                                         "inertia non-negative");
         impl_->motor_model.armature[i] = d.gear_ratio * d.gear_ratio * d.rotor_inertia;
         check_elasticity(d.elasticity, d.rotor_inertia, i);
@@ -209,8 +217,11 @@ struct Dynamics::Impl {
     ChainDynamics chain, motor_chain, elastic_chain;
 
     Impl(const DynamicsModel::Impl& m, const pinocchio::Inertia& link6)
-        : model(with_link6(m.model, link6)), elastic_model(with_link6(m.elastic_model, link6)), data(model),
-          elastic_data(elastic_model), chain(chain_dynamics_of(model)),
+        : model(with_link6(m.model, link6)),
+          elastic_model(with_link6(m.elastic_model, link6)),
+          data(model),
+          elastic_data(elastic_model),
+          chain(chain_dynamics_of(model)),
           motor_chain(chain_dynamics_of(with_link6(m.motor_model, link6))),
           elastic_chain(chain_dynamics_of(elastic_model)) {}
 

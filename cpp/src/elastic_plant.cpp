@@ -38,13 +38,15 @@ double friction_slope(const GearFriction& f, double w) {
     const double x = w / f.smoothing_speed, y = w / f.second_smoothing_speed, z = w / f.stribeck_speed;
     const double stribeck = f.stribeck * std::exp(-z * z);
     const double t = std::tanh(x), u = std::tanh(y);
-    return f.viscous - 2.0 * z / f.stribeck_speed * stribeck * t + (f.coulomb + stribeck) * (1.0 - t * t) / f.smoothing_speed +
+    return f.viscous - 2.0 * z / f.stribeck_speed * stribeck * t +
+           (f.coulomb + stribeck) * (1.0 - t * t) / f.smoothing_speed +
            f.second_coulomb * (1.0 - u * u) / f.second_smoothing_speed;
 }
 
 }  // namespace
 
-Vector6d plant_euler_step(Dynamics& dynamics, PlantState& s, double h, const Vector6d& tau_motor, const Vector6d* wrench) {
+Vector6d plant_euler_step(Dynamics& dynamics, PlantState& s, double h, const Vector6d& tau_motor,
+                          const Vector6d* wrench) {
     PlantRates r = plant_rates(dynamics, s, tau_motor, wrench);
     const auto& drives = dynamics.drives();
     // The gear friction of an elastic axis meets the rotor alone, or the link alone, and its
@@ -90,8 +92,8 @@ PlantState advanced(const PlantState& base, const PlantState& along, const Plant
 
 }  // namespace
 
-Vector6d plant_rk4_step(Dynamics& dynamics, PlantState& s, double h, const Vector6d& tau_start, const Vector6d& tau_middle,
-                        const Vector6d& tau_end, const Vector6d* wrench) {
+Vector6d plant_rk4_step(Dynamics& dynamics, PlantState& s, double h, const Vector6d& tau_start,
+                        const Vector6d& tau_middle, const Vector6d& tau_end, const Vector6d* wrench) {
     const PlantRates r1 = plant_rates(dynamics, s, tau_start, wrench);
     const PlantState s2 = advanced(s, s, r1, 0.5 * h);
     const PlantRates r2 = plant_rates(dynamics, s2, tau_middle, wrench);

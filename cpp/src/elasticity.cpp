@@ -6,9 +6,7 @@ namespace servoarm {
 namespace {
 
 /// The integral of sqrt(u^2 + e^2) du from 0 to u.
-double hyperbola_area(double u, double e) {
-    return 0.5 * (u * std::sqrt(u * u + e * e) + e * e * std::asinh(u / e));
-}
+double hyperbola_area(double u, double e) { return 0.5 * (u * std::sqrt(u * u + e * e) + e * e * std::asinh(u / e)); }
 
 }  // namespace
 

@@ -22,7 +22,6 @@ bool is_zero(double v) { return std::abs(v) <= kGeometryTol; }
 bool is_quarter_turn(double alpha) { return std::abs(std::cos(alpha)) <= kGeometryTol; }
 int sign_of_sin(double alpha) { return std::sin(alpha) > 0.0 ? 1 : -1; }
 
-
 // std::floor, std::ceil and std::nearbyint are library calls on the x86-64 baseline the module
 // is built for (SSE4.1's roundsd is not in it, see CMakeLists.txt); these give the same values
 // inline. Doubles of magnitude 2^52 and above (and inf, NaN) are integers already.
@@ -52,10 +51,12 @@ std::string describe(int row, const char* field, double value, const char* neede
 
 std::string analytic_ik_incompatibility(const DHChain& chain) {
     const auto& r = chain.rows();
-    if (!is_quarter_turn(r[0].alpha)) return describe(1, "alpha", r[0].alpha, "+-pi/2 (axis 2 perpendicular to axis 1)");
+    if (!is_quarter_turn(r[0].alpha))
+        return describe(1, "alpha", r[0].alpha, "+-pi/2 (axis 2 perpendicular to axis 1)");
     if (!is_zero(std::sin(r[1].alpha)) || std::cos(r[1].alpha) < 0.0)
         return describe(2, "alpha", r[1].alpha, "0 (axes 2 and 3 parallel)");
-    if (!is_quarter_turn(r[2].alpha)) return describe(3, "alpha", r[2].alpha, "+-pi/2 (axis 4 perpendicular to axis 3)");
+    if (!is_quarter_turn(r[2].alpha))
+        return describe(3, "alpha", r[2].alpha, "+-pi/2 (axis 4 perpendicular to axis 3)");
     if (!is_quarter_turn(r[3].alpha)) return describe(4, "alpha", r[3].alpha, "+-pi/2 (spherical wrist)");
     if (!is_quarter_turn(r[4].alpha)) return describe(5, "alpha", r[4].alpha, "+-pi/2 (spherical wrist)");
     if (!is_zero(r[3].a)) return describe(4, "a", r[3].a, "0 (spherical wrist)");
@@ -143,7 +144,10 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
     const double y1 = -s1_ * lateral_;
     const double rho2 = wc.x() * wc.x() + wc.y() * wc.y();
     double x1_sq = rho2 - y1 * y1;
-    if (x1_sq < -2.0 * std::abs(y1) * tol_.reach) { out.reach = Reach::kInsideShoulderOffset; return; }
+    if (x1_sq < -2.0 * std::abs(y1) * tol_.reach) {
+        out.reach = Reach::kInsideShoulderOffset;
+        return;
+    }
     x1_sq = std::max(x1_sq, 0.0);
     const double x1_abs = std::sqrt(x1_sq);
     const bool shoulder_singular = x1_abs < tol_.singular;
@@ -162,8 +166,8 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
         cos1[a] = (wc.x() * x1 + wc.y() * y1) * inv_norm;
         sin1[a] = (wc.y() * x1 - wc.x() * y1) * inv_norm;
         u[a] = x1 - r[0].a;
-        cos_gamma[a] = (u[a] * u[a] + v * v - upper_arm_ * upper_arm_ - forearm_ * forearm_) /
-                       (2.0 * upper_arm_ * forearm_);
+        cos_gamma[a] =
+            (u[a] * u[a] + v * v - upper_arm_ * upper_arm_ - forearm_ * forearm_) / (2.0 * upper_arm_ * forearm_);
     }
     Pair phi1 = atan2_pair(sin1, cos1);
     if (rho2 < kDegenerate * kDegenerate) {  // on axis 1: keep the reference turn
@@ -228,7 +232,8 @@ void AnalyticIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, 
             // dist = |(u, v)|. The sum of the two angles is normalised below, so the common
             // factor 1/dist of both is left out.
             double c23, s23;
-            if (u[a] * u[a] + v * v <= kDegenerate * kDegenerate) {  // wrist centre on joint 2 (only reachable if a2 = L)
+            if (u[a] * u[a] + v * v <=
+                kDegenerate * kDegenerate) {  // wrist centre on joint 2 (only reachable if a2 = L)
                 c23 = std::cos(phi2[e] + phi3[e]);
                 s23 = std::sin(phi2[e] + phi3[e]);
             } else {
@@ -310,9 +315,8 @@ std::size_t AnalyticIK::track(const Eigen::Isometry3d* poses, std::size_t n, con
     return track_path(*this, poses, n, start, max_step, q_out, branch_out, status_out);
 }
 
-NumericIKResult solve_numeric(const DHChain& chain, const JointLimits& limits,
-                              const Eigen::Isometry3d& tcp, const Vector6d& q0,
-                              const NumericIKOptions& options) {
+NumericIKResult solve_numeric(const DHChain& chain, const JointLimits& limits, const Eigen::Isometry3d& tcp,
+                              const Vector6d& q0, const NumericIKOptions& options) {
     NumericIKResult res;
     res.q = q0.cwiseMax(limits.lower).cwiseMin(limits.upper);
     double lambda = options.damping;

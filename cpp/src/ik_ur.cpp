@@ -39,11 +39,14 @@ bool clamp_unit(double& v, double slack) {
 
 std::string ur_ik_incompatibility(const DHChain& chain) {
     const auto& r = chain.rows();
-    if (!is_quarter_turn(r[0].alpha)) return describe(1, "alpha", r[0].alpha, "+-pi/2 (axis 2 perpendicular to axis 1)");
+    if (!is_quarter_turn(r[0].alpha))
+        return describe(1, "alpha", r[0].alpha, "+-pi/2 (axis 2 perpendicular to axis 1)");
     if (!is_no_turn(r[1].alpha)) return describe(2, "alpha", r[1].alpha, "0 (axes 2 and 3 parallel)");
     if (!is_no_turn(r[2].alpha)) return describe(3, "alpha", r[2].alpha, "0 (axes 3 and 4 parallel)");
-    if (!is_quarter_turn(r[3].alpha)) return describe(4, "alpha", r[3].alpha, "+-pi/2 (axis 5 perpendicular to axis 4)");
-    if (!is_quarter_turn(r[4].alpha)) return describe(5, "alpha", r[4].alpha, "+-pi/2 (axis 6 perpendicular to axis 5)");
+    if (!is_quarter_turn(r[3].alpha))
+        return describe(4, "alpha", r[3].alpha, "+-pi/2 (axis 5 perpendicular to axis 4)");
+    if (!is_quarter_turn(r[4].alpha))
+        return describe(5, "alpha", r[4].alpha, "+-pi/2 (axis 6 perpendicular to axis 5)");
     if (!is_no_turn(r[5].alpha)) return describe(6, "alpha", r[5].alpha, "0 (flange normal along axis 6)");
     if (!is_zero(r[0].a)) return describe(1, "a", r[0].a, "0 (axis 2 meets axis 1)");
     for (int i : {3, 4, 5})
@@ -110,7 +113,8 @@ void URIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, IKSolu
                                    : reference[5] + r[5].theta_offset;
             const Eigen::Matrix3d rz234 = t16.linear() * rot_z(th6).transpose() * m.transpose();
             const double th234 = std::atan2(rz234(1, 0), rz234(0, 0));
-            const Eigen::Isometry3d t56 = chain_.link(4, th5 - r[4].theta_offset) * chain_.link(5, th6 - r[5].theta_offset);
+            const Eigen::Isometry3d t56 =
+                chain_.link(4, th5 - r[4].theta_offset) * chain_.link(5, th6 - r[5].theta_offset);
             const Eigen::Vector3d p14 = (t16 * t56.inverse()).translation();
             const double x = p14.x(), y = p14.y();
             const double dist2 = x * x + y * y;
@@ -138,8 +142,8 @@ void URIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, IKSolu
                 if (std::abs(std::sin(th3)) <= tol_.singular) status |= kElbowSingular;
                 for (int j = 0; j < kJoints; ++j) {
                     bool inside = true;
-                    sol.q[j] = nearest_turn_inside(limits_, tol_.limits, j, phi[j] - r[j].theta_offset, reference[j],
-                                                   inside);
+                    sol.q[j] =
+                        nearest_turn_inside(limits_, tol_.limits, j, phi[j] - r[j].theta_offset, reference[j], inside);
                     if (!inside) status |= kOutOfLimits;
                 }
                 sol.status = status;
@@ -169,8 +173,11 @@ std::variant<AnalyticIK, URIK> make_seed(const DHChain& nominal, IKClass kind, c
 
 RefinedIK::RefinedIK(const DHChain& chain, const DHChain& nominal, IKClass kind, const JointLimits& limits,
                      const IKTolerances& tol, const NumericIKOptions& newton)
-    : chain_(chain), seed_(make_seed(nominal, kind, limits, IKTolerances{tol.singular, seed_reach, tol.limits})),
-      limits_(limits), tol_(tol), newton_(newton) {}
+    : chain_(chain),
+      seed_(make_seed(nominal, kind, limits, IKTolerances{tol.singular, seed_reach, tol.limits})),
+      limits_(limits),
+      tol_(tol),
+      newton_(newton) {}
 
 void RefinedIK::solve(const Eigen::Isometry3d& tcp, const Vector6d& reference, IKSolutions& out) const {
     const auto seed_solve = [&](const Eigen::Isometry3d& pose, const Vector6d& ref, IKSolutions& sols) {

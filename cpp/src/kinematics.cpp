@@ -10,10 +10,8 @@ Eigen::Isometry3d dh_transform(const DHRow& row, double theta, double ca, double
     const double ct = std::cos(theta + row.theta_offset);
     const double st = std::sin(theta + row.theta_offset);
     Eigen::Isometry3d t;
-    t.matrix() << ct, -st * ca, st * sa, row.a * ct,
-                  st, ct * ca, -ct * sa, row.a * st,
-                  0.0, sa, ca, row.d,
-                  0.0, 0.0, 0.0, 1.0;
+    t.matrix() << ct, -st * ca, st * sa, row.a * ct, st, ct * ca, -ct * sa, row.a * st, 0.0, sa, ca, row.d, 0.0, 0.0,
+        0.0, 1.0;
     return t;
 }
 
@@ -33,8 +31,7 @@ void append_link(Eigen::Matrix3d& rot, Eigen::Vector3d& p, const DHRow& row, dou
 
 }  // namespace
 
-DHChain::DHChain(const std::array<DHRow, kJoints>& rows, const Eigen::Isometry3d& base,
-                 const Eigen::Isometry3d& tool)
+DHChain::DHChain(const std::array<DHRow, kJoints>& rows, const Eigen::Isometry3d& base, const Eigen::Isometry3d& tool)
     : rows_(rows), base_(base), tool_(tool) {
     for (int i = 0; i < kJoints; ++i) {
         cos_alpha_[i] = std::cos(rows[i].alpha);

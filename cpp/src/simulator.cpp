@@ -76,10 +76,19 @@ public:
     ClosedLoop(Dynamics& dyn, std::array<AxisCascade, kJoints>& axes, const SampleTimes& times,
                const SimulationOptions& opt, const JointLimits& limits, const JointTargets& targets,
                const ProcessInputs& inputs, int substeps)
-        : dyn_(dyn), drives_(dyn.drives()), axes_(axes), times_(times), opt_(opt), limits_(limits), targets_(targets),
-          inputs_(inputs), substeps_(substeps), h_(times.current / substeps),
+        : dyn_(dyn),
+          drives_(dyn.drives()),
+          axes_(axes),
+          times_(times),
+          opt_(opt),
+          limits_(limits),
+          targets_(targets),
+          inputs_(inputs),
+          substeps_(substeps),
+          h_(times.current / substeps),
           feedforward_(opt.torque_feedforward > 0.0 && targets.v != nullptr && targets.a != nullptr),
-          elastic_(dyn.any_elastic()), coupled_(elastic_ || inputs.wrench != nullptr) {
+          elastic_(dyn.any_elastic()),
+          coupled_(elastic_ || inputs.wrench != nullptr) {
         plant_.q = plant_.theta = Eigen::Map<const Vector6d>(targets.q);
         if (coupled_) start_at_rest();
         // Start at rest, the controllers holding the robot (or from zero torque): the motors hold
@@ -149,8 +158,8 @@ public:
         TorqueCommand next;
         for (int j = 0; j < kJoints; ++j) {
             const double* extra = inputs_.motor_torque_feedforward;
-            const double ff = extra ? torque_feedforward_.active[j] + targets_.at(extra, now, j)
-                                    : torque_feedforward_.active[j];
+            const double ff =
+                extra ? torque_feedforward_.active[j] + targets_.at(extra, now, j) : torque_feedforward_.active[j];
             next.torque[j] = axes_[j].speed.update(speed_ref[j], motor_speed_[j], ff);
             next.limited[j] = axes_[j].speed.saturated;
         }
@@ -163,7 +172,8 @@ public:
         Vector6d voltage = voltage_.pending;
         for (int j = 0; j < kJoints; ++j) {
             CurrentLoop& cl = axes_[j].current;
-            if (cl.model == CurrentLoop::kExplicit) voltage[j] = cl.update(torque_.active.torque[j] / cl.K_m, current_[j]);
+            if (cl.model == CurrentLoop::kExplicit)
+                voltage[j] = cl.update(torque_.active.torque[j] / cl.K_m, current_[j]);
         }
         voltage_.advance(voltage);
     }
@@ -185,7 +195,8 @@ public:
                 for (int j = 0; j < kJoints; ++j) t[j] = axes_[j].current.K_m * relax[j].at(s);
                 return t;
             };
-            const Vector6d* w = coupled_ ? wrench_at(now + (double(sub) / substeps_) * times_.current / times_.position) : nullptr;
+            const Vector6d* w =
+                coupled_ ? wrench_at(now + (double(sub) / substeps_) * times_.current / times_.position) : nullptr;
             if (opt_.integrator == SimulationOptions::kEuler) {
                 Vector6d torque;
                 for (int j = 0; j < kJoints; ++j) torque[j] = axes_[j].current.K_m * relax[j].mean(h);
@@ -249,8 +260,8 @@ public:
     /// Empty while the state is physical, else why not (at time t [s]).
     std::string divergence(double t) const {
         for (int j = 0; j < kJoints; ++j) {
-            if (!std::isfinite(q_[j]) || !std::isfinite(v_[j]) || std::abs(v_[j]) > 1e4 || !std::isfinite(plant_.theta[j]) ||
-                !(std::abs(plant_.omega[j]) <= 1e4)) {
+            if (!std::isfinite(q_[j]) || !std::isfinite(v_[j]) || std::abs(v_[j]) > 1e4 ||
+                !std::isfinite(plant_.theta[j]) || !(std::abs(plant_.omega[j]) <= 1e4)) {
                 std::ostringstream msg;
                 msg << "the simulation diverged at t = " << t << " s on axis " << j + 1 << " (q = " << q_[j]
                     << " rad, v = " << v_[j] << " rad/s)";
@@ -370,7 +381,8 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
     for (int j = 0; j < kJoints; ++j) {
         const CurrentLoop& c = axes_[j].current;
         if (c.model == CurrentLoop::kEquivalent ? !(c.T_Ei > 0.0) : !(c.R > 0.0 && c.L > 0.0))
-            throw std::invalid_argument("axis " + std::to_string(j + 1) + ": the current loop needs T_Ei > 0, or R > 0 "
+            throw std::invalid_argument("axis " + std::to_string(j + 1) +
+                                        ": the current loop needs T_Ei > 0, or R > 0 "
                                         "and L > 0 for the explicit model");
         if (!(c.K_m > 0.0)) throw std::invalid_argument("axis " + std::to_string(j + 1) + ": K_m must be > 0");
         // Explicit Euler on the friction law is stable for h * slope / inertia < 2; the rotor
@@ -381,8 +393,8 @@ Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>&
         const double h = times_.current / opt_.substeps;
         // (The semi-implicit Euler takes an elastic axis' friction linearly implicitly, and with
         // link-side friction its rotor meets none: no bound here.)
-        const bool implicit = d.elasticity.elastic() &&
-                              (opt_.integrator == SimulationOptions::kEuler || d.elasticity.link_friction);
+        const bool implicit =
+            d.elasticity.elastic() && (opt_.integrator == SimulationOptions::kEuler || d.elasticity.link_friction);
         if (!implicit && d.rotor_inertia > 0.0 && h * slope / d.rotor_inertia > 1.0)
             throw std::invalid_argument(
                 "axis " + std::to_string(j + 1) + ": the gear friction is too stiff for the step of " + number(h) +
@@ -417,8 +429,8 @@ int Simulator::elastic_substeps(const double* q_targets, std::size_t n_targets) 
             << worst.motor_inertia << " kg m^2 at the joint) gives the robot a fastest mode of " << worst.rate
             << " 1/s (" << worst.rate / (2.0 * M_PI) << " Hz) at target " << worst_target << "; "
             << (rk4 ? "rk4" : "euler") << " needs h * rate <= " << step_rate_limit(rk4) << ", so "
-            << whole_number(needed) << " substeps of T_Ai = " << times_.current << " s, more than max_substeps = "
-            << opt_.max_substeps << ". Lower the stiffness or raise max_substeps";
+            << whole_number(needed) << " substeps of T_Ai = " << times_.current
+            << " s, more than max_substeps = " << opt_.max_substeps << ". Lower the stiffness or raise max_substeps";
         throw std::invalid_argument(msg.str());
     }
     return std::max(opt_.substeps, static_cast<int>(needed));
@@ -430,8 +442,8 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
     const bool elastic = dyn_.any_elastic();
     const int substeps = elastic ? elastic_substeps(q_targets, n_targets) : opt_.substeps;
     const std::size_t ticks_per_position = std::size_t(current_per_speed_) * speed_per_position_;
-    const std::size_t total_ticks = (n_targets - 1) * ticks_per_position +
-                                    std::size_t(std::ceil(opt_.settle_time / times_.current - 1e-9));
+    const std::size_t total_ticks =
+        (n_targets - 1) * ticks_per_position + std::size_t(std::ceil(opt_.settle_time / times_.current - 1e-9));
     const std::size_t speed_ticks = total_ticks / current_per_speed_;
 
     SimulationLog log;
@@ -441,12 +453,13 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                           &log.speed_ref, &log.motor_speed, &log.torque_command})
         channel->resize(capacity * kJoints);
     if (elastic)
-        for (auto* channel : {&log.motor_angle, &log.motor_velocity, &log.spring_torque}) channel->resize(capacity * kJoints);
+        for (auto* channel : {&log.motor_angle, &log.motor_velocity, &log.spring_torque})
+            channel->resize(capacity * kJoints);
     log.t.resize(capacity);
     log.saturation.resize(capacity * kJoints);
 
-    ClosedLoop loop(dyn_, axes_, times_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets}, inputs,
-                    substeps);
+    ClosedLoop loop(dyn_, axes_, times_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets},
+                    inputs, substeps);
     std::size_t row = 0;
     for (std::size_t k = 0;; ++k) {  // k counts the samples of T_Ai
         if (k % current_per_speed_ == 0) {

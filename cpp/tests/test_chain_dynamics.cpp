@@ -109,8 +109,9 @@ int main() {
             std::fprintf(stderr, "unexpected message: %s\n", e.what());
         }
     }
-    std::printf("chain dynamics against pinocchio::aba: %d checks, %d failures; worst relative difference %.2e "
-                "(tolerance %.0e)\n",
-                checks, failures, worst, kTolerance);
+    std::printf(
+        "chain dynamics against pinocchio::aba: %d checks, %d failures; worst relative difference %.2e "
+        "(tolerance %.0e)\n",
+        checks, failures, worst, kTolerance);
     return failures == 0 ? 0 : 1;
 }

@@ -26,12 +26,12 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include "../src/atan2_pair.hpp"
 #include "servoarm/chain_dynamics.hpp"
 #include "servoarm/dynamics.hpp"
 #include "servoarm/ik.hpp"
 #include "servoarm/kinematics.hpp"
 #include "servoarm/simulator.hpp"
-#include "../src/atan2_pair.hpp"
 
 using namespace servoarm;
 
@@ -50,34 +50,34 @@ void report_failure(const char* file, int line, const char* what, const std::str
 }
 
 // CHECK(condition, message << with << values): counts, and reports a failure with the message.
-#define CHECK(cond, ...)                                                                  \
-    do {                                                                                  \
-        ++g_checks;                                                                       \
-        if (!(cond)) {                                                                    \
-            std::ostringstream check_msg_;                                                \
-            check_msg_.precision(17);                                                     \
-            check_msg_ << __VA_ARGS__;                                                    \
+#define CHECK(cond, ...)                                                                     \
+    do {                                                                                     \
+        ++g_checks;                                                                          \
+        if (!(cond)) {                                                                       \
+            std::ostringstream check_msg_;                                                   \
+            check_msg_.precision(17);                                                        \
+            check_msg_ << __VA_ARGS__;                                                       \
             report_failure(__FILE__, __LINE__, "CHECK(" #cond ") failed", check_msg_.str()); \
-        }                                                                                 \
+        }                                                                                    \
     } while (0)
 
 // CHECK_THROWS(statement, "text"): the statement throws std::invalid_argument whose message
 // contains the text.
-#define CHECK_THROWS(stmt, text)                                                                    \
-    do {                                                                                            \
-        ++g_checks;                                                                                 \
-        bool thrown_ = false;                                                                       \
-        std::string what_;                                                                          \
-        try {                                                                                       \
-            stmt;                                                                                   \
-        } catch (const std::invalid_argument& e) {                                                  \
-            thrown_ = true;                                                                         \
-            what_ = e.what();                                                                       \
-        }                                                                                           \
-        if (!thrown_ || what_.find(text) == std::string::npos)                                      \
-            report_failure(__FILE__, __LINE__, "CHECK_THROWS(" #stmt ")",                           \
-                           std::string("expected std::invalid_argument containing '") + (text) +    \
-                               "', got " + (thrown_ ? "'" + what_ + "'" : std::string("no exception"))); \
+#define CHECK_THROWS(stmt, text)                                                                             \
+    do {                                                                                                     \
+        ++g_checks;                                                                                          \
+        bool thrown_ = false;                                                                                \
+        std::string what_;                                                                                   \
+        try {                                                                                                \
+            stmt;                                                                                            \
+        } catch (const std::invalid_argument& e) {                                                           \
+            thrown_ = true;                                                                                  \
+            what_ = e.what();                                                                                \
+        }                                                                                                    \
+        if (!thrown_ || what_.find(text) == std::string::npos)                                               \
+            report_failure(__FILE__, __LINE__, "CHECK_THROWS(" #stmt ")",                                    \
+                           std::string("expected std::invalid_argument containing '") + (text) + "', got " + \
+                               (thrown_ ? "'" + what_ + "'" : std::string("no exception")));                 \
     } while (0)
 
 constexpr double kPi = 3.14159265358979323846;
@@ -141,7 +141,9 @@ JointLimits nj130_limits() {
 }
 
 std::array<BodyInertia, kJoints> nj130_links() {
-    struct Row { double mass, cx, cy, cz, ixx, iyy, izz; };
+    struct Row {
+        double mass, cx, cy, cz, ixx, iyy, izz;
+    };
     const Row rows[kJoints] = {{300, -0.25, 0.15, 0, 18.3, 24.0, 18.3}, {136, -0.43, 0.05, 0, 1.73, 9.4, 9.4},
                                {203, 0, 0, 0, 8.5, 8.5, 8.5},           {140, 0, -0.31158, 0, 7.55, 1.6, 7.55},
                                {40, 0, 0, 0.1, 0.42, 0.42, 0.42},       {8, 0, 0, -0.02, 0.0217, 0.0217, 0.04}};
@@ -154,7 +156,9 @@ std::array<BodyInertia, kJoints> nj130_links() {
     return links;
 }
 
-struct Circuit { double R, L, k_e, voltage_limit; };
+struct Circuit {
+    double R, L, k_e, voltage_limit;
+};
 const Circuit kCircuits[kJoints] = {{0.6, 6e-3, 0.82, 390}, {0.6, 6e-3, 0.82, 390}, {0.6, 6e-3, 0.82, 390},
                                     {2.0, 10e-3, 0.4, 390}, {2.0, 10e-3, 0.4, 390}, {2.0, 10e-3, 0.4, 390}};
 
@@ -191,7 +195,7 @@ SpringBalancer test_balancer() {
 /// The drive cascades of the `consistent` preset, with the explicit current loop's data (which
 /// SimulationOptions::current_model = kExplicit uses).
 std::array<AxisCascade, kJoints> nj130_cascades(double T_Ai = 125e-6) {
-    const double K_P[kJoints] = {6.240002039457874, 15.093115801606716, 4.057262942494793,
+    const double K_P[kJoints] = {6.240002039457874,  15.093115801606716, 4.057262942494793,
                                  1.4339683408745765, 1.0021670668735974, 0.245};
     const auto drives = nj130_drives();
     std::array<AxisCascade, kJoints> axes;
@@ -219,7 +223,8 @@ std::array<AxisCascade, kJoints> nj130_cascades(double T_Ai = 125e-6) {
 
 Vector6d random_joints(std::mt19937_64& rng, const JointLimits& limits) {
     Vector6d q;
-    for (int j = 0; j < kJoints; ++j) q[j] = std::uniform_real_distribution<double>(limits.lower[j], limits.upper[j])(rng);
+    for (int j = 0; j < kJoints; ++j)
+        q[j] = std::uniform_real_distribution<double>(limits.lower[j], limits.upper[j])(rng);
     return q;
 }
 Vector6d random_vector(std::mt19937_64& rng, double scale) {
@@ -280,7 +285,8 @@ void test_jacobian() {
         const double err = (j - fd).cwiseAbs().maxCoeff();
         worst = std::max(worst, err);
         CHECK(err < 1e-7, "Jacobian against central differences: error " << err << " at q = " << str(q) << "\n"
-                                                                          << j << "\n vs\n" << fd);
+                                                                         << j << "\n vs\n"
+                                                                         << fd);
         // The angular rows are the joint axes: unit vectors.
         for (int i = 0; i < kJoints; ++i)
             CHECK(std::abs(j.block<3, 1>(3, i).norm() - 1.0) < 1e-14, "axis " << i + 1 << " not a unit vector");
@@ -312,12 +318,12 @@ int check_branches(const DHChain& chain, const JointLimits& limits, const IKSolu
         const Eigen::Isometry3d t = chain.tcp(s.q);
         const double dp = position_error(t, pose), dr = rotation_angle(t.linear(), pose.linear());
         if (worst) *worst = std::max(*worst, std::max(dp, dr));
-        CHECK(dp <= 1e-9 && dr <= 1e-9, where << ": branch " << b << " (status " << int(s.status) << ") q = " << str(s.q)
-                                              << " misses the pose by " << dp << " m, " << dr << " rad");
+        CHECK(dp <= 1e-9 && dr <= 1e-9, where << ": branch " << b << " (status " << int(s.status) << ") q = "
+                                              << str(s.q) << " misses the pose by " << dp << " m, " << dr << " rad");
         if (!(s.status & kWristSingular)) {
             const double sin5 = std::sin(s.q[4] + chain.rows()[4].theta_offset);
-            CHECK((s.flip > 0) == (sin5 <= 0.0), where << ": branch " << b << " FLIP " << s.flip << " with sin(theta5) "
-                                                       << sin5);
+            CHECK((s.flip > 0) == (sin5 <= 0.0),
+                  where << ": branch " << b << " FLIP " << s.flip << " with sin(theta5) " << sin5);
         }
     }
     return reaching;
@@ -379,7 +385,11 @@ void test_atan2_pair() {
         const double expected[2] = {std::atan2(y0, x0), std::atan2(y1, x1)};
         for (int i = 0; i < 2; ++i) {
             const long long d = ulps_apart(a[i], expected[i]);
-            if (d > worst) { worst = d; worst_y = i ? y1 : y0; worst_x = i ? x1 : x0; }
+            if (d > worst) {
+                worst = d;
+                worst_y = i ? y1 : y0;
+                worst_x = i ? x1 : x0;
+            }
         }
     };
     for (int k = 0; k < 400000; ++k) {
@@ -417,15 +427,17 @@ void test_ik_singular_poses() {
         const Eigen::Isometry3d pose = chain.tcp(q);
         ik.solve(pose, reference, sols);
         CHECK(sols.reach == Reach::kReachable, "wrist singular: reach " << int(sols.reach));
-        CHECK(check_branches(chain, limits, sols, pose, "wrist singular") >= 4, "wrist singular: the front branches reach");
+        CHECK(check_branches(chain, limits, sols, pose, "wrist singular") >= 4,
+              "wrist singular: the front branches reach");
         for (int b : {0, 1})  // q's ARM and ELBOW (the other branches' theta5 differ)
             CHECK(sols.branch[b].status & kWristSingular,
                   "wrist singular: branch " << b << " without the flag, status " << int(sols.branch[b].status));
-        const int ref_flip = std::sin(reference[4]) <= 0.0 ? 1 : -1;  // -1 here
+        const int ref_flip = std::sin(reference[4]) <= 0.0 ? 1 : -1;           // -1 here
         const IKSolution& same = sols.branch[4 * 0 + 2 * 0 + (ref_flip > 0)];  // q is ARM = ELBOW = -1
         CHECK(std::abs(same.q[3] - reference[3]) < 1e-12, "wrist singular: theta4 " << same.q[3] << " is not the "
-                                                                                  << "reference's " << reference[3]);
-        for (int j : {0, 1, 2, 4}) CHECK(std::abs(same.q[j] - q[j]) < 1e-9, "wrist singular: joint " << j + 1 << " " << str(same.q));
+                                                                                    << "reference's " << reference[3]);
+        for (int j : {0, 1, 2, 4})
+            CHECK(std::abs(same.q[j] - q[j]) < 1e-9, "wrist singular: joint " << j + 1 << " " << str(same.q));
 
         ik.solve(chain.tcp(Vector6d::Zero()), Vector6d::Zero(), sols);
         CHECK(sols.branch[1].q.cwiseAbs().maxCoeff() < 1e-9 && (sols.branch[1].status & kWristSingular),
@@ -484,7 +496,8 @@ void test_ik_singular_poses() {
 
     // The wrist centre on joint 2 of the front shoulder: only the back (ARM +1) branches reach.
     {
-        const Eigen::Isometry3d pose = pose_with_wrist_centre(Eigen::Vector3d(0.4, 0, 0.55), paper_rotation(0, kPi / 2, 0));
+        const Eigen::Isometry3d pose =
+            pose_with_wrist_centre(Eigen::Vector3d(0.4, 0, 0.55), paper_rotation(0, kPi / 2, 0));
         ik.solve(pose, Vector6d::Zero(), sols);
         CHECK(sols.reach == Reach::kReachable, "wrist centre on the front shoulder: reach " << int(sols.reach));
         check_branches(chain, limits, sols, pose, "wrist centre on the front shoulder");
@@ -504,8 +517,10 @@ void test_ik_singular_poses() {
         rows[1].d = 0.2;
         const DHChain offset_chain = nj130_chain(rows);
         const AnalyticIK offset_ik(offset_chain, limits);
-        offset_ik.solve(pose_with_wrist_centre(Eigen::Vector3d(0, 0, 1.5), paper_rotation(0, kPi, 0)), Vector6d::Zero(), sols);
-        CHECK(sols.reach == Reach::kInsideShoulderOffset, "wrist centre on axis 1 with d2 = 0.2: reach " << int(sols.reach));
+        offset_ik.solve(pose_with_wrist_centre(Eigen::Vector3d(0, 0, 1.5), paper_rotation(0, kPi, 0)), Vector6d::Zero(),
+                        sols);
+        CHECK(sols.reach == Reach::kInsideShoulderOffset,
+              "wrist centre on axis 1 with d2 = 0.2: reach " << int(sols.reach));
         // The same chain still round-trips.
         const Vector6d q = (Vector6d() << 0.4, -0.3, 0.5, 1.0, -0.8, 0.3).finished();
         offset_ik.solve(offset_chain.tcp(q), q, sols);
@@ -519,7 +534,8 @@ void test_ik_singular_poses() {
         const DHChain bent = nj130_chain(rows);
         CHECK(analytic_ik_incompatibility(bent).find("DH row 4: a") != std::string::npos,
               "incompatibility: '" << analytic_ik_incompatibility(bent) << "'");
-        CHECK(analytic_ik_incompatibility(chain).empty(), "the NJ130 is analytic: '" << analytic_ik_incompatibility(chain) << "'");
+        CHECK(analytic_ik_incompatibility(chain).empty(),
+              "the NJ130 is analytic: '" << analytic_ik_incompatibility(chain) << "'");
         CHECK_THROWS(AnalyticIK(bent, limits), "DH row 4: a");
         rows = nj130_rows();
         rows[4].alpha = 0.3;
@@ -547,8 +563,8 @@ void test_ik_track() {
     double worst = 0.0;
     for (std::size_t k = 0; k < solved; ++k) {
         worst = std::max(worst, (Eigen::Map<const Vector6d>(q.data() + kJoints * k) - path[k]).cwiseAbs().maxCoeff());
-        CHECK(branch[k] == branch[0] && status[k] == kIKOk, "track pose " << k << ": branch " << int(branch[k])
-                                                                          << " status " << int(status[k]));
+        CHECK(branch[k] == branch[0] && status[k] == kIKOk,
+              "track pose " << k << ": branch " << int(branch[k]) << " status " << int(status[k]));
     }
     CHECK(worst < 1e-9, "track: worst joint error " << worst);
 
@@ -573,7 +589,8 @@ void test_numeric_ik() {
             const Eigen::Isometry3d t = chain.tcp(r.q);
             CHECK(r.converged && position_error(t, pose) < 1e-9 && rotation_angle(t.linear(), pose.linear()) < 1e-9,
                   "numeric IK " << k << " from near q = " << str(q) << ": converged " << r.converged << " after "
-                                << r.iterations << ", errors " << r.position_error << " m " << r.rotation_error << " rad");
+                                << r.iterations << ", errors " << r.position_error << " m " << r.rotation_error
+                                << " rad");
         }
         // Unreachable: stops after max_iterations, finite and inside the limits.
         Eigen::Isometry3d far = chain.tcp(Vector6d::Zero());
@@ -582,8 +599,9 @@ void test_numeric_ik() {
         options.max_iterations = 60;
         const NumericIKResult r = solve_numeric(chain, limits, far, Vector6d::Zero(), options);
         CHECK(!r.converged && r.iterations == 60 && finite(r.q) && r.position_error > 2.0,
-              "numeric IK of an unreachable pose: converged " << r.converged << ", " << r.iterations << " iterations, q "
-                                                              << str(r.q) << ", error " << r.position_error);
+              "numeric IK of an unreachable pose: converged " << r.converged << ", " << r.iterations
+                                                              << " iterations, q " << str(r.q) << ", error "
+                                                              << r.position_error);
         for (int j = 0; j < kJoints; ++j)
             CHECK(r.q[j] >= limits.lower[j] && r.q[j] <= limits.upper[j], "numeric IK leaves the limits: " << str(r.q));
     }
@@ -626,7 +644,8 @@ void check_dynamics_identities(Dynamics& dyn, const std::string& name, bool bala
         const std::string where = name + " q = " + str(q) + " v = " + str(v);
         // ABA and RNEA are inverse to each other.
         const Vector6d a = dyn.forward_dynamics(q, v, tau);
-        const double e_id = (dyn.inverse_dynamics(q, v, a) - tau).cwiseAbs().maxCoeff() / (1.0 + tau.cwiseAbs().maxCoeff());
+        const double e_id =
+            (dyn.inverse_dynamics(q, v, a) - tau).cwiseAbs().maxCoeff() / (1.0 + tau.cwiseAbs().maxCoeff());
         const Vector6d a_back = dyn.forward_dynamics(q, v, dyn.inverse_dynamics(q, v, a0));
         const double e_fd = (a_back - a0).cwiseAbs().maxCoeff() / (1.0 + a0.cwiseAbs().maxCoeff());
         worst_id = std::max(worst_id, e_id);
@@ -736,8 +755,8 @@ void test_chain_dynamics_errors() {
     std::array<JointPlacement, kJoints> joints;
     std::array<SpatialInertia, kJoints> bodies;
     const Vector6d armature = Vector6d::Constant(0.1);
-    CHECK(finite(ChainDynamics(joints, bodies, armature, kGravity).forward_dynamics(
-              Vector6d::Zero(), Vector6d::Zero(), Vector6d::Ones())),
+    CHECK(finite(ChainDynamics(joints, bodies, armature, kGravity)
+                     .forward_dynamics(Vector6d::Zero(), Vector6d::Zero(), Vector6d::Ones())),
           "massless bodies with armature");
     joints[2].rotation(0, 1) = 0.1;
     CHECK_THROWS(ChainDynamics(joints, bodies, armature, kGravity), "joint 3: the placement needs");
@@ -841,7 +860,11 @@ void test_simulator_moves() {
     for (std::size_t k = 0; k < n; ++k)
         for (int j = 0; j < kJoints; ++j) speeds[k * kJoints + j] = k + 1 < n ? (q1[j] - kHoldPose[j]) / 0.1 : 0.0;
 
-    struct Case { const char* name; SimulationOptions opt; bool feedforward; };
+    struct Case {
+        const char* name;
+        SimulationOptions opt;
+        bool feedforward;
+    };
     std::vector<Case> cases;
     SimulationOptions base;
     base.settle_time = 0.3;
@@ -868,7 +891,8 @@ void test_simulator_moves() {
                                           c.feedforward ? accelerations.data() : nullptr, n);
         CHECK(log.error.empty(), c.name << ": " << log.error);
         const std::size_t steps = (n - 1) * 32 + 2400;
-        const Vector6d worst = check_log(log, steps / c.opt.log_every + 1, SampleTimes{}.speed * c.opt.log_every, c.name);
+        const Vector6d worst =
+            check_log(log, steps / c.opt.log_every + 1, SampleTimes{}.speed * c.opt.log_every, c.name);
         CHECK(worst.maxCoeff() < 0.05, c.name << ": largest following error " << str(worst));
         CHECK(last_error(log).maxCoeff() < 1e-5, c.name << ": final following error " << str(last_error(log)));
         std::printf("  simulator, %s: largest following error %.2e rad, final %.2e rad\n", c.name, worst.maxCoeff(),
@@ -889,7 +913,8 @@ void test_simulator_flags() {
     CHECK(log.error.empty(), "joint limit: " << log.error);
     bool flagged = true;
     for (std::size_t k = 0; k < log.samples; ++k)
-        flagged = flagged && (log.saturation[k * kJoints] & kJointLimit) && !(log.saturation[k * kJoints + 1] & kJointLimit);
+        flagged =
+            flagged && (log.saturation[k * kJoints] & kJointLimit) && !(log.saturation[k * kJoints + 1] & kJointLimit);
     CHECK(flagged, "joint limit: axis 1 is not flagged in every sample (or axis 2 is)");
     // A torque limit below the holding torque saturates (and the arm sags).
     auto axes = nj130_cascades();
@@ -897,13 +922,15 @@ void test_simulator_flags() {
     Simulator weak(dyn, axes, SampleTimes{}, SimulationOptions{}, nj130_limits());
     log = weak.run(targets.data(), nullptr, nullptr, n);
     bool saturated = false;
-    for (std::size_t k = 1; k < log.samples; ++k) saturated = saturated || (log.saturation[k * kJoints + 1] & kTorqueLimit);
+    for (std::size_t k = 1; k < log.samples; ++k)
+        saturated = saturated || (log.saturation[k * kJoints + 1] & kTorqueLimit);
     CHECK(saturated, "torque limit: axis 2 never flagged");
     CHECK(log.samples > 0 && last_error(log)[1] > 1e-3, "torque limit: axis 2 does not sag: " << str(last_error(log)));
     // A single target with no settle time: one sample.
     Simulator single(dyn, nj130_cascades(), SampleTimes{}, SimulationOptions{}, nj130_limits());
     log = single.run(targets.data(), nullptr, nullptr, 1);
-    CHECK(log.samples == 1 && log.error.empty(), "one target: " << log.samples << " samples, error '" << log.error << "'");
+    CHECK(log.samples == 1 && log.error.empty(),
+          "one target: " << log.samples << " samples, error '" << log.error << "'");
 }
 
 void test_simulator_progress() {
@@ -938,14 +965,17 @@ void test_simulator_divergence() {
     opt.settle_time = 1.0;
     Simulator sim(dyn, axes, SampleTimes{}, opt, nj130_limits());
     const SimulationLog log = sim.run(targets.data(), nullptr, nullptr, n);
-    CHECK(log.error.find("the simulation diverged at t = ") != std::string::npos && log.error.find(" on axis ") != std::string::npos,
+    CHECK(log.error.find("the simulation diverged at t = ") != std::string::npos &&
+              log.error.find(" on axis ") != std::string::npos,
           "divergence: error '" << log.error << "'");
     CHECK(log.samples > 10 && log.samples < 8641, "divergence: " << log.samples << " samples kept");
     // The log up to the divergence is kept: times and the first samples as they were.
     for (std::size_t k = 0; k < log.samples; ++k)
-        CHECK(std::abs(log.t[k] - double(k) * SampleTimes{}.speed) < 1e-12, "divergence: t[" << k << "] = " << log.t[k]);
+        CHECK(std::abs(log.t[k] - double(k) * SampleTimes{}.speed) < 1e-12,
+              "divergence: t[" << k << "] = " << log.t[k]);
     for (std::size_t c = 0; c + kJoints < log.samples * kJoints; ++c)
-        CHECK(std::isfinite(log.q[c]) && std::isfinite(log.v[c]), "divergence: non-finite state before the stop at " << c);
+        CHECK(std::isfinite(log.q[c]) && std::isfinite(log.v[c]),
+              "divergence: non-finite state before the stop at " << c);
 }
 
 void test_simulator_errors() {
@@ -1001,7 +1031,8 @@ void test_simulator_errors() {
     };
     CHECK_THROWS(with_axes([](auto& a) { a[3].current.T_Ei = 0.0; }), "axis 4: the current loop needs T_Ei > 0");
     CHECK_THROWS(with_axes([](auto& a) { a[0].current.K_m = 0.0; }), "axis 1: K_m must be > 0");
-    CHECK_THROWS(with_axes([](auto& a) { a[2].current.R = 0.0; }, CurrentLoop::kExplicit), "axis 3: the current loop needs");
+    CHECK_THROWS(with_axes([](auto& a) { a[2].current.R = 0.0; }, CurrentLoop::kExplicit),
+                 "axis 3: the current loop needs");
 
     // Friction too stiff for the step: the message says how many substeps it needs.
     auto stiff = [&](double smoothing_speed) {
@@ -1020,7 +1051,10 @@ void test_simulator_errors() {
     CHECK_THROWS(sim.run(nullptr, nullptr, nullptr, 0), "at least one joint target is needed");
 }
 
-struct Test { const char* name; void (*run)(); };
+struct Test {
+    const char* name;
+    void (*run)();
+};
 
 }  // namespace
 
@@ -1075,15 +1109,16 @@ void test_elastic_simulator() {
         Dynamics dyn(model);
         Simulator sim(dyn, nj130_cascades(), SampleTimes{}, SimulationOptions{}, limits);
         const SimulationLog log = sim.run(targets.data(), nullptr, nullptr, n);
-        CHECK(log.error.empty() && log.samples == 6401, "elastic hold: " << log.error << ", " << log.samples << " rows");
+        CHECK(log.error.empty() && log.samples == 6401,
+              "elastic hold: " << log.error << ", " << log.samples << " rows");
         const std::size_t last = (log.samples - 1) * kJoints;
         const Vector6d theta = Eigen::Map<const Vector6d>(log.motor_angle.data() + last);
         const Vector6d q = Eigen::Map<const Vector6d>(log.q.data() + last);
         const Vector6d held = dyn.holding_torque(q);
         for (int j = 0; j < kJoints; ++j) {
             const double c = dyn.drives()[j].elasticity.stiffness;
-            CHECK(std::abs(theta[j] - kHoldPose[j]) < 1e-9, "axis " << j + 1 << ": motor off its target by "
-                                                                    << theta[j] - kHoldPose[j]);
+            CHECK(std::abs(theta[j] - kHoldPose[j]) < 1e-9,
+                  "axis " << j + 1 << ": motor off its target by " << theta[j] - kHoldPose[j]);
             CHECK(std::abs((theta[j] - q[j]) - held[j] / c) < 1e-6 * std::abs(held[j] / c) + 1e-12,
                   "axis " << j + 1 << ": deflection " << theta[j] - q[j] << ", holding torque / c " << held[j] / c);
             CHECK(std::abs(log.spring_torque[last + j] - held[j]) < 1e-6 * std::abs(held[j]) + 1e-6,
@@ -1109,7 +1144,8 @@ void test_elastic_simulator() {
         const DynamicsModel model(nj130_chain(), links, kGravity, drives, SpringBalancer{});
         Dynamics dyn(model);
         Simulator sim(dyn, nj130_cascades(), SampleTimes{}, SimulationOptions{}, limits);
-        CHECK_THROWS(sim.run(targets.data(), nullptr, nullptr, n), "axis 6: the elastic joint has no link-side inertia");
+        CHECK_THROWS(sim.run(targets.data(), nullptr, nullptr, n),
+                     "axis 6: the elastic joint has no link-side inertia");
     }
     // The drives' elasticity is checked where the dynamics are built.
     auto drives = nj130_drives();
@@ -1122,7 +1158,8 @@ void test_elastic_simulator() {
                  "drive 2: an elastic joint needs a rotor inertia > 0");
     drives = elastic_nj130_drives(1.0);
     drives[0].elasticity.backlash = -1e-5;
-    CHECK_THROWS(DynamicsModel(nj130_chain(), nj130_links(), kGravity, drives, SpringBalancer{}), "drive 1: stiffness, damping");
+    CHECK_THROWS(DynamicsModel(nj130_chain(), nj130_links(), kGravity, drives, SpringBalancer{}),
+                 "drive 1: stiffness, damping");
 }
 
 int main() {

@@ -34,8 +34,10 @@ for _ in range(ITERATIONS):
             a[i, j] = w * s**j
         b[i] = w * target(s)
     coefficients = mp.lu_solve(a.T * a, a.T * b)
-    error = [abs(weight[i] * (sum(coefficients[j] * s**j for j in range(DEGREE + 1)) - target(s)))
-             for i, s in enumerate(nodes)]
+    error = [
+        abs(weight[i] * (sum(coefficients[j] * s**j for j in range(DEGREE + 1)) - target(s)))
+        for i, s in enumerate(nodes)
+    ]
     total = sum(lawson[i] * error[i] for i in range(NODES))
     lawson = [lawson[i] * error[i] / total * NODES for i in range(NODES)]
 print("largest relative error of atan:", mp.nstr(max(error), 3))

@@ -30,8 +30,22 @@ out = Path(tempfile.mkdtemp()) / "replay-B"
 
 from servoarm.cli.main import main
 
-main(["replay", "kuka-kr300-r2500-ultra", str(recording), "--columns", str(columns), "--controller",
-      str(controller), "--substeps", "3", "--rigid", "--out", str(out)])
+main(
+    [
+        "replay",
+        "kuka-kr300-r2500-ultra",
+        str(recording),
+        "--columns",
+        str(columns),
+        "--controller",
+        str(controller),
+        "--substeps",
+        "3",
+        "--rigid",
+        "--out",
+        str(out),
+    ]
+)
 
 # %%
 # The summary: per channel and axis the RMSE (in the channel's unit), the NRMSE (over the

@@ -25,15 +25,34 @@ out = Path(tempfile.mkdtemp()) / "kr300-A"
 
 from servoarm.cli.main import main
 
-main(["identify", "kuka-kr300-r2500-ultra", str(data / "trajectory-A.csv"), "--columns", str(columns),
-      "--validate", str(data / "trajectory-B.csv"), "--out", str(out)])
+main(
+    [
+        "identify",
+        "kuka-kr300-r2500-ultra",
+        str(data / "trajectory-A.csv"),
+        "--columns",
+        str(columns),
+        "--validate",
+        str(data / "trajectory-B.csv"),
+        "--out",
+        str(out),
+    ]
+)
 
 # %%
 # The summary: per axis RMSE, NRMSE and R² of the motor torque on the fitted and on the held-out
 # recording, every parameter with its standard deviation, the condition number.
 summary = json.loads((out / "summary.json").read_text())
-print("method", summary["method"], "| condition number", f"{summary['condition_number']:.4g}",
-      "|", len(summary["base_parameters"]), "base parameters, e.g.", summary["base_parameters"][0]["grouping"])
+print(
+    "method",
+    summary["method"],
+    "| condition number",
+    f"{summary['condition_number']:.4g}",
+    "|",
+    len(summary["base_parameters"]),
+    "base parameters, e.g.",
+    summary["base_parameters"][0]["grouping"],
+)
 for group in ("fit", "validation"):
     for f in summary[group]:
         print(f"{group:10} {Path(f['file']).name}: RMSE [Nm]", [round(x, 3) for x in f["rmse_Nm"]])
@@ -46,8 +65,9 @@ import numpy as np
 from servoarm.model.robot import Robot
 from servoarm.studies.identification import identify, metrics
 
-fit = identify(Robot.load("kuka-kr300-r2500-ultra"), [data / "trajectory-A.csv"], columns,
-               validate=[data / "trajectory-B.csv"])
+fit = identify(
+    Robot.load("kuka-kr300-r2500-ultra"), [data / "trajectory-A.csv"], columns, validate=[data / "trajectory-B.csv"]
+)
 held_out = fit.validation[0]
 ours = metrics(held_out.torque_raw, fit.predict(held_out), held_out.moving)["rmse_Nm"]
 published = metrics(held_out.torque_raw, fit.predict(held_out, fit.model.prior), held_out.moving)["rmse_Nm"]

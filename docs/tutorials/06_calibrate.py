@@ -32,8 +32,10 @@ for s in ur10.ik(ur10.fk(q)).solutions:
 root = Path.cwd()
 while not (root / "data" / "ur10-laser-tracker").is_dir():  # the tutorial runs from docs/ or the root
     root = root.parent
-recording = load_recording(root / "data/ur10-laser-tracker/series_B_joint_configurations.csv",
-                           root / "examples/columns/ur10-laser-tracker.yaml")
+recording = load_recording(
+    root / "data/ur10-laser-tracker/series_B_joint_configurations.csv",
+    root / "examples/columns/ur10-laser-tracker.yaml",
+)
 poses = measured_poses(recording)
 east = recording.poses["goal"].position[:, 0] >= 0
 cal = calibrate(ur10, [poses.subset(east)])

@@ -27,8 +27,12 @@ job = read_job(job_file)
 # %%
 # ``both``: the inverse first (each joint target shifted ahead by its cascade's lag, 1 / K_v),
 # then two iterations of learning (a lead-shifted, zero-phase Q-filtered update on the twin).
-result = compensate(job, method="both", iterations=2,
-                    progress=lambda n, e: print(f"iteration {n}: largest distance {e['max_distance_mm']:.5f} mm"))
+result = compensate(
+    job,
+    method="both",
+    iterations=2,
+    progress=lambda n, e: print(f"iteration {n}: largest distance {e['max_distance_mm']:.5f} mm"),
+)
 summary = result.summary()
 print("learning filter:", summary["learning_filter"])
 print("before [mm]:", summary["before"]["max_deviation_mm"])

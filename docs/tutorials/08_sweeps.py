@@ -51,8 +51,17 @@ print((folder / "local" / "summary.csv").read_text()[:600])
 from dask.distributed import LocalCluster
 
 with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-    main(["sweep", str(folder / "kv.yaml"), "--out", str(folder / "cluster"), "--scheduler",
-          cluster.scheduler_address, "--quiet"])
+    main(
+        [
+            "sweep",
+            str(folder / "kv.yaml"),
+            "--out",
+            str(folder / "cluster"),
+            "--scheduler",
+            cluster.scheduler_address,
+            "--quiet",
+        ]
+    )
 
 import csv  # noqa: E402
 

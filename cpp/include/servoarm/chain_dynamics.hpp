@@ -12,8 +12,8 @@
 // Units: kg, m, s, rad, N, Nm. Spatial vectors in 3-vector pairs: (angular, linear).
 #pragma once
 
-#include <array>
 #include <Eigen/Core>
+#include <array>
 
 #include "servoarm/kinematics.hpp"
 

@@ -37,10 +37,10 @@ struct DeadTime {
 
 /// Position P controller with velocity feedforward: w* = K_v (x* - x) + k_v * v*.
 struct PositionController {
-    double K_v = 0.0;                  ///< [1/s]
-    double velocity_feedforward = 0.0; ///< k_v, 0..1 (the Simulator's SimulationOptions set it)
-    double speed_limit = 0.0;          ///< |w*| limit [rad/s]; 0 = none
-    bool saturated = false;            ///< the last output hit the speed limit
+    double K_v = 0.0;                   ///< [1/s]
+    double velocity_feedforward = 0.0;  ///< k_v, 0..1 (the Simulator's SimulationOptions set it)
+    double speed_limit = 0.0;           ///< |w*| limit [rad/s]; 0 = none
+    bool saturated = false;             ///< the last output hit the speed limit
 
     double update(double x_ref, double x, double v_ref) {
         const double w = K_v * (x_ref - x) + velocity_feedforward * v_ref;
@@ -59,10 +59,10 @@ struct SpeedController {
     double T = 0.0;             ///< sample time T_An [s] (set by the Simulator)
 
     // State.
-    double filtered = 0.0;  ///< filtered setpoint [rad/s]
-    double error = 0.0;     ///< last control error [rad/s]
-    double output = 0.0;    ///< last PI part of the (clamped) torque [Nm]
-    bool saturated = false; ///< the last output hit the torque limit
+    double filtered = 0.0;   ///< filtered setpoint [rad/s]
+    double error = 0.0;      ///< last control error [rad/s]
+    double output = 0.0;     ///< last PI part of the (clamped) torque [Nm]
+    bool saturated = false;  ///< the last output hit the torque limit
 
     void reset(double speed, double torque) {
         filtered = speed;
@@ -105,13 +105,13 @@ private:
 /// current controller at T_Ai (K_Pi, T_ni) and a voltage limit.
 struct CurrentLoop {
     enum Model { kEquivalent = 0, kExplicit = 1 };
-    Model model = kEquivalent;   ///< set by the Simulator from its SimulationOptions
-    double K_m = 1.0;            ///< torque constant [Nm/A]
-    double T_Ei = 0.0;           ///< equivalent time constant [s]
-    double R = 0.0, L = 0.0;     ///< winding resistance [Ohm] and inductance [H]
-    double k_e = 0.0;            ///< back-EMF constant [V s/rad]
+    Model model = kEquivalent;                           ///< set by the Simulator from its SimulationOptions
+    double K_m = 1.0;                                    ///< torque constant [Nm/A]
+    double T_Ei = 0.0;                                   ///< equivalent time constant [s]
+    double R = 0.0, L = 0.0;                             ///< winding resistance [Ohm] and inductance [H]
+    double k_e = 0.0;                                    ///< back-EMF constant [V s/rad]
     double K_Pi = 0.0, T_ni = 0.0, voltage_limit = 0.0;  ///< [V/A], [s], [V]
-    double T = 0.0;              ///< sample time T_Ai [s] (set by the Simulator)
+    double T = 0.0;                                      ///< sample time T_Ai [s] (set by the Simulator)
 
     // Controller state (explicit model).
     double error = 0.0, voltage = 0.0;

@@ -29,14 +29,14 @@ struct BodyInertia {
 /// The offset (direction-independent) makes the law asymmetric; the second tanh term is a second,
 /// usually sharper, Coulomb-like step (as in the KUKA KR300's published law).
 struct GearFriction {
-    double viscous = 0.0;          ///< [Nm s/rad]
-    double coulomb = 0.0;          ///< [Nm]
-    double stribeck = 0.0;         ///< extra breakaway torque [Nm]
-    double stribeck_speed = 1.0;   ///< [rad/s]
-    double smoothing_speed = 0.1;  ///< width of the smooth zero crossing [rad/s]
-    double offset = 0.0;                 ///< constant part [Nm]
-    double second_coulomb = 0.0;         ///< [Nm]
-    double second_smoothing_speed = 1.0; ///< [rad/s]
+    double viscous = 0.0;                 ///< [Nm s/rad]
+    double coulomb = 0.0;                 ///< [Nm]
+    double stribeck = 0.0;                ///< extra breakaway torque [Nm]
+    double stribeck_speed = 1.0;          ///< [rad/s]
+    double smoothing_speed = 0.1;         ///< width of the smooth zero crossing [rad/s]
+    double offset = 0.0;                  ///< constant part [Nm]
+    double second_coulomb = 0.0;          ///< [Nm]
+    double second_smoothing_speed = 1.0;  ///< [rad/s]
 
     /// Friction torque [Nm] at motor speed w [rad/s].
     double torque(double w) const;
@@ -47,14 +47,14 @@ struct GearFriction {
 
 /// One axis drive: motor and gear.
 struct Drive {
-    double gear_ratio = 1.0;        ///< q_motor / q_joint
-    double rotor_inertia = 0.0;     ///< motor rotor (and gear input) inertia [kg m^2]
-    double torque_constant = 1.0;   ///< K_m [Nm/A]
-    double max_current = 0.0;       ///< [A]
-    double max_torque = 0.0;        ///< motor side [Nm]
-    double max_speed = 0.0;         ///< motor side [rad/s]
+    double gear_ratio = 1.0;       ///< q_motor / q_joint
+    double rotor_inertia = 0.0;    ///< motor rotor (and gear input) inertia [kg m^2]
+    double torque_constant = 1.0;  ///< K_m [Nm/A]
+    double max_current = 0.0;      ///< [A]
+    double max_torque = 0.0;       ///< motor side [Nm]
+    double max_speed = 0.0;        ///< motor side [rad/s]
     GearFriction friction;
-    JointElasticity elasticity;     ///< the gear's compliance; rigid by default
+    JointElasticity elasticity;  ///< the gear's compliance; rigid by default
 };
 
 /// A spring between a point fixed to link 1 and a point fixed to link 2, balancing axis 2.
@@ -66,8 +66,8 @@ struct SpringBalancer {
     bool enabled = false;
     Eigen::Vector3d point_on_link1 = Eigen::Vector3d::Zero();  ///< in DH frame 1 [m]
     Eigen::Vector3d point_on_link2 = Eigen::Vector3d::Zero();  ///< in DH frame 2 [m]
-    double stiffness = 0.0;    ///< [N/m]
-    double free_length = 0.0;  ///< length at zero force [m]; below it the spring pushes
+    double stiffness = 0.0;                                    ///< [N/m]
+    double free_length = 0.0;                                  ///< length at zero force [m]; below it the spring pushes
     Law law = kLinear;
     double piston_area = 0.0;       ///< effective (annular) piston area [m^2]
     double gas_volume = 0.0;        ///< gas volume at reference_length [m^3]

@@ -31,12 +31,13 @@ PlantRates plant_rates(Dynamics& dynamics, const PlantState& s, const Vector6d& 
 /// One semi-implicit Euler step h [s] under held motor torques [Nm] (and wrench): speeds first,
 /// then angles with the new speeds, the elastic axes' gear friction linearly implicit. Returns
 /// the link accelerations of the step.
-Vector6d plant_euler_step(Dynamics& dynamics, PlantState& s, double h, const Vector6d& tau_motor, const Vector6d* wrench);
+Vector6d plant_euler_step(Dynamics& dynamics, PlantState& s, double h, const Vector6d& tau_motor,
+                          const Vector6d* wrench);
 
 /// One classic Runge-Kutta step h [s] with the motor torques at its start, middle and end.
 /// Returns the link accelerations at its start.
-Vector6d plant_rk4_step(Dynamics& dynamics, PlantState& s, double h, const Vector6d& tau_start, const Vector6d& tau_middle,
-                        const Vector6d& tau_end, const Vector6d* wrench);
+Vector6d plant_rk4_step(Dynamics& dynamics, PlantState& s, double h, const Vector6d& tau_start,
+                        const Vector6d& tau_middle, const Vector6d& tau_end, const Vector6d* wrench);
 
 /// The spring torques tau_s [Nm] of the elastic axes (0 on rigid ones).
 Vector6d spring_torques(const std::array<Drive, kJoints>& drives, const PlantState& s);

@@ -21,20 +21,19 @@ struct JointLimits {
 /// Bit flags of one IK solution.
 enum IKStatus : std::uint8_t {
     kIKOk = 0,
-    kWristSingular = 1,     ///< sin(theta5) ~ 0: only theta4 + theta6 (or -) is determined
-    kShoulderSingular = 2,  ///< wrist centre on axis 1 (or on the shoulder-offset cylinder)
-    kElbowSingular = 4,     ///< elbow stretched or folded: both ELBOW branches coincide
-    kOutOfLimits = 8,       ///< no 2*pi turn of some joint lies inside its limits
+    kWristSingular = 1,       ///< sin(theta5) ~ 0: only theta4 + theta6 (or -) is determined
+    kShoulderSingular = 2,    ///< wrist centre on axis 1 (or on the shoulder-offset cylinder)
+    kElbowSingular = 4,       ///< elbow stretched or folded: both ELBOW branches coincide
+    kOutOfLimits = 8,         ///< no 2*pi turn of some joint lies inside its limits
     kBranchUnreachable = 16,  ///< this ARM branch cannot reach the wrist centre (the other can)
 };
-
 
 /// Why a pose has no analytic solution at all.
 enum class Reach : std::uint8_t {
     kReachable = 0,
-    kBeyondReach = 1,            ///< wrist centre farther from the shoulder than the arm reaches
-    kInsideReach = 2,            ///< wrist centre closer to the shoulder than the folded arm
-    kInsideShoulderOffset = 3,   ///< wrist centre closer to axis 1 than the lateral offset
+    kBeyondReach = 1,           ///< wrist centre farther from the shoulder than the arm reaches
+    kInsideReach = 2,           ///< wrist centre closer to the shoulder than the folded arm
+    kInsideShoulderOffset = 3,  ///< wrist centre closer to axis 1 than the lateral offset
 };
 
 /// One solution with the paper's configuration flags (each -1 or +1):
@@ -64,8 +63,8 @@ struct IKTolerances {
     /// wrist centre from axis 1 (sqrt(rho^2 - lateral offset^2)) below which a solution is
     /// flagged singular: joint errors are amplified by more than 1/singular there.
     double singular = 1e-6;
-    double reach = 1e-10;    ///< [m] reach overshoot still clamped onto the workspace boundary
-    double limits = 1e-9;    ///< [rad] slack on joint limits
+    double reach = 1e-10;  ///< [m] reach overshoot still clamped onto the workspace boundary
+    double limits = 1e-9;  ///< [rad] slack on joint limits
 };
 
 /// The turn theta + 2*pi*k nearest to `reference` among those inside [lower - slack, upper +
@@ -91,7 +90,10 @@ std::size_t track_path(const Solver& solver, const Eigen::Isometry3d* poses, std
         for (int b = 0; b < 8; ++b) {
             if (sols.branch[b].status & (kOutOfLimits | kBranchUnreachable)) continue;
             const double dist = (sols.branch[b].q - previous).squaredNorm();
-            if (best < 0 || dist < best_dist) { best = b; best_dist = dist; }
+            if (best < 0 || dist < best_dist) {
+                best = b;
+                best_dist = dist;
+            }
         }
         if (best < 0) return k;
         const IKSolution& sol = sols.branch[best];
@@ -131,16 +133,16 @@ private:
     IKTolerances tol_;
     Eigen::Isometry3d base_inv_, tool_inv_;
     bool base_is_identity_ = false;
-    int s1_, s3_, s4_, s5_;           // signs of sin(alpha_i)
-    double lateral_;                  // wrist centre offset along z1 [m]
+    int s1_, s3_, s4_, s5_;                       // signs of sin(alpha_i)
+    double lateral_;                              // wrist centre offset along z1 [m]
     double upper_arm_, forearm_, forearm_angle_;  // planar two-link arm [m, m, rad]
     double cos_forearm_, sin_forearm_;
-    double front_sign_;               // +1 if a1 >= 0: "front" is along +x1
-    Eigen::Vector3d wrist_axis_in_6_; // z5 in frame 6
+    double front_sign_;                // +1 if a1 >= 0: "front" is along +x1
+    Eigen::Vector3d wrist_axis_in_6_;  // z5 in frame 6
     // cos and sin of alpha1, alpha3, alpha4, alpha5: the turns Rx(alpha_i) are applied to
     // vectors as 2x2 rotations (a 3x3 product would multiply by the zeros too)
     double c1_, sn1_, c3_, sn3_, c4_, sn4_, c5_, sn5_;
-    Vector6d lower_, upper_;          // the limits widened by tol_.limits [rad]
+    Vector6d lower_, upper_;  // the limits widened by tol_.limits [rad]
 
     double to_limits(int joint, double theta, double reference, bool& inside) const;
 };
@@ -148,8 +150,8 @@ private:
 /// Options and result of the numerical solver.
 struct NumericIKOptions {
     int max_iterations = 200;
-    double tolerance = 1e-12;   ///< on |position error| [m] and |rotation error| [rad]
-    double damping = 1e-3;      ///< initial Levenberg-Marquardt damping
+    double tolerance = 1e-12;  ///< on |position error| [m] and |rotation error| [rad]
+    double damping = 1e-3;     ///< initial Levenberg-Marquardt damping
 };
 
 struct NumericIKResult {
@@ -162,8 +164,7 @@ struct NumericIKResult {
 
 /// Damped least squares (Levenberg-Marquardt) from the start vector q0, for any DH chain.
 /// Joints are clamped to their limits in every step.
-NumericIKResult solve_numeric(const DHChain& chain, const JointLimits& limits,
-                              const Eigen::Isometry3d& tcp, const Vector6d& q0,
-                              const NumericIKOptions& options = {});
+NumericIKResult solve_numeric(const DHChain& chain, const JointLimits& limits, const Eigen::Isometry3d& tcp,
+                              const Vector6d& q0, const NumericIKOptions& options = {});
 
 }  // namespace servoarm

@@ -45,8 +45,8 @@ private:
     JointLimits limits_;
     IKTolerances tol_;
     Eigen::Isometry3d base_inv_, tool_inv_;
-    double lateral_;      // d2 + d3 + d4 [m]
-    double s1_, kappa_;   // sign of sin(alpha1); cos(theta5) = kappa * (z6 . z1)
+    double lateral_;     // d2 + d3 + d4 [m]
+    double s1_, kappa_;  // sign of sin(alpha1); cos(theta5) = kappa * (z6 . z1)
 };
 
 /// The closed-form classes of a nominal structure.

@@ -4,8 +4,8 @@
 // the mapping to a robot controller's joint angles lives in the Python layer.
 #pragma once
 
-#include <array>
 #include <Eigen/Geometry>
+#include <array>
 
 namespace servoarm {
 
@@ -27,8 +27,7 @@ struct DHRow {
 /// base: world -> DH frame 0.  tool: DH frame 6 (flange) -> TCP.
 class DHChain {
 public:
-    DHChain(const std::array<DHRow, kJoints>& rows, const Eigen::Isometry3d& base,
-            const Eigen::Isometry3d& tool);
+    DHChain(const std::array<DHRow, kJoints>& rows, const Eigen::Isometry3d& base, const Eigen::Isometry3d& tool);
 
     const std::array<DHRow, kJoints>& rows() const { return rows_; }
     const Eigen::Isometry3d& base() const { return base_; }

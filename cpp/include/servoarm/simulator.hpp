@@ -51,7 +51,7 @@ struct SimulationOptions {
     /// current loop), so that the axis meets its target on time.
     double speed_feedforward_lead = 0.0;
     double torque_feedforward_lead = 0.0;
-    bool fine_interpolation = false; ///< speed setpoint interpolated linearly over T_Ax
+    bool fine_interpolation = false;  ///< speed setpoint interpolated linearly over T_Ax
     /// With elastic joints `substeps` is the least: the simulator takes as many more as the
     /// stiffest joint needs (elastic_plant.hpp, step_rate_limit), and refuses a robot that needs
     /// more than max_substeps.
@@ -85,17 +85,17 @@ struct SimulationLog {
     std::vector<double> following_error;  // q_ref - q [rad]
     std::vector<double> motor_torque;     // K_m i [Nm]
     std::vector<double> current;          // [A]
-    std::vector<double> speed_ref;        // motor speed setpoint from the position controller, before the filter [rad/s]
-    std::vector<double> motor_speed;      // measured motor speed (encoder difference) [rad/s]
-    std::vector<double> torque_command;   // the speed controller's output, feedforward included [Nm]
+    std::vector<double> speed_ref;       // motor speed setpoint from the position controller, before the filter [rad/s]
+    std::vector<double> motor_speed;     // measured motor speed (encoder difference) [rad/s]
+    std::vector<double> torque_command;  // the speed controller's output, feedforward included [Nm]
     // Only with elastic joints (else empty): the motor side over the gear ratio, and tau_s.
-    std::vector<double> motor_angle;      // theta [rad]; = q on rigid axes
-    std::vector<double> motor_velocity;   // theta' [rad/s]; = v on rigid axes
-    std::vector<double> spring_torque;    // tau_s [Nm]; 0 on rigid axes
-    int substeps = 1;                     // the integration steps per T_Ai that were taken
-    std::vector<std::uint8_t> saturation; // Saturation bits
-    std::string error;                    // empty, or why the run stopped early (the log goes up to then)
-    bool interrupted = false;             // stopped by the caller's progress function, not by a fault
+    std::vector<double> motor_angle;       // theta [rad]; = q on rigid axes
+    std::vector<double> motor_velocity;    // theta' [rad/s]; = v on rigid axes
+    std::vector<double> spring_torque;     // tau_s [Nm]; 0 on rigid axes
+    int substeps = 1;                      // the integration steps per T_Ai that were taken
+    std::vector<std::uint8_t> saturation;  // Saturation bits
+    std::string error;                     // empty, or why the run stopped early (the log goes up to then)
+    bool interrupted = false;              // stopped by the caller's progress function, not by a fault
 };
 
 /// Called with the simulated time [s] every kProgressEvery position-controller samples; the
@@ -118,9 +118,8 @@ public:
     /// [rad/s] and accelerations [rad/s^2] for the feedforward, and the process inputs. Starts at
     /// rest at the first target. If the state diverges the run stops, and the log (up to then)
     /// says where. Throws std::invalid_argument if an elastic joint needs more than max_substeps.
-    SimulationLog run(const double* q_targets, const double* v_targets, const double* a_targets,
-                      std::size_t n_targets, const ProgressFunction& keep_going = {},
-                      const ProcessInputs& inputs = {});
+    SimulationLog run(const double* q_targets, const double* v_targets, const double* a_targets, std::size_t n_targets,
+                      const ProgressFunction& keep_going = {}, const ProcessInputs& inputs = {});
 
 private:
     /// The substeps per T_Ai that the elastic joints need along the targets (opt_.substeps at least).

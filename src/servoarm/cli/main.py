@@ -16,8 +16,10 @@ from ..io.errors import ServoarmError
 from ..io.files import json_text
 
 DEG = 180.0 / np.pi
-DESCRIPTION = ("servoarm: a digital twin of a six-axis industrial robot (kinematics, drive cascades, "
-               "multi-body model). User errors print one message and exit 2.")
+DESCRIPTION = (
+    "servoarm: a digital twin of a six-axis industrial robot (kinematics, drive cascades, "
+    "multi-body model). User errors print one message and exit 2."
+)
 
 
 def _fmt(values, digits=6) -> str:
@@ -52,6 +54,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every command (each group's add_parsers)."""
     from . import calibration, drives, elastic, identification, kinematics, sweep, twin
+
     parser = _Parser(prog="servoarm", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True)
     for group in (kinematics, drives, twin, sweep, elastic, calibration, identification):
@@ -62,6 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     import warnings
     from ..io.errors import ServoarmWarning
+
     args = build_parser().parse_args(argv)
     shown = warnings.showwarning
 

@@ -19,28 +19,42 @@ def cmd_plan(args) -> int:
     from ..motion.limits import joint_jerk_limits
     from ..motion.planner import Planner
     from ..motion.task import plan_columns, read_task
+
     robot = Robot.load(args.robot)
     task = read_task(args.task, robot)
     spec = task.spec
     plan = Planner(robot, task.limits, spec.profile, spec.on_joint_limit).plan(task.moves, task.start)
     out = output_folder(args.out)
-    spare_inputs(out, ("setpoints.csv", "setpoints.parquet", "plan.json", "joint_kinematics.png"),
-                 [robot.source, args.task, *task.files])
+    spare_inputs(
+        out,
+        ("setpoints.csv", "setpoints.parquet", "plan.json", "joint_kinematics.png"),
+        [robot.source, args.task, *task.files],
+    )
     columns = plan_columns(plan, robot, spec.angle_set)
     write_table(columns, out / "setpoints.csv", out / "setpoints.parquet")
-    summary = {"robot": robot.name, "task": str(args.task), "samples": len(plan.t), "duration_s": float(plan.t[-1]),
-               "sample_time_s": float(plan.t[1] - plan.t[0]) if len(plan.t) > 1 else None,
-               "moves": len(task.moves), "events": plan.events,
-               "peak_joint_speed_rad_s": np.abs(plan.qd).max(axis=0).tolist(),
-               "peak_joint_acceleration_rad_s2": np.abs(plan.qdd).max(axis=0).tolist(),
-               "peak_joint_jerk_rad_s3": np.abs(plan.qddd).max(axis=0).tolist()}
+    summary = {
+        "robot": robot.name,
+        "task": str(args.task),
+        "samples": len(plan.t),
+        "duration_s": float(plan.t[-1]),
+        "sample_time_s": float(plan.t[1] - plan.t[0]) if len(plan.t) > 1 else None,
+        "moves": len(task.moves),
+        "events": plan.events,
+        "peak_joint_speed_rad_s": np.abs(plan.qd).max(axis=0).tolist(),
+        "peak_joint_acceleration_rad_s2": np.abs(plan.qdd).max(axis=0).tolist(),
+        "peak_joint_jerk_rad_s3": np.abs(plan.qddd).max(axis=0).tolist(),
+    }
     write_text_atomically(out / "plan.json", json_text(summary))
     limits = (robot.velocity, robot.acceleration, joint_jerk_limits(robot))
-    save_figure(joint_kinematics_figure(plan, robot.joint_names, limits, f"{robot.name}: {args.task}"),
-                out / "joint_kinematics.png")
+    save_figure(
+        joint_kinematics_figure(plan, robot.joint_names, limits, f"{robot.name}: {args.task}"),
+        out / "joint_kinematics.png",
+    )
     if not args.quiet:
-        print(f"planned {len(task.moves)} moves, {plan.t[-1]:.3f} s, {len(plan.t)} setpoints every "
-              f"{summary['sample_time_s'] or 0:g} s")
+        print(
+            f"planned {len(task.moves)} moves, {plan.t[-1]:.3f} s, {len(plan.t)} setpoints every "
+            f"{summary['sample_time_s'] or 0:g} s"
+        )
         for event in plan.events:
             print(f"  {event}")
         print(f"wrote {out}/setpoints.csv, setpoints.parquet, plan.json, joint_kinematics.png")
@@ -49,9 +63,11 @@ def cmd_plan(args) -> int:
 
 def cmd_paper(args) -> int:
     from ..twin.paper import paper_text, report_sections, reproduce
+
     r, run = reproduce()
     if args.out is not None:
         from ..twin.results import write_results
+
         out = output_folder(args.out)
         written = write_results(run, out, "servoarm: the paper reproduced", report_sections(r), "run-summary.json")
         write_text_atomically(out / "summary.json", json_text(r))  # after the run's files: it marks them whole
@@ -70,6 +86,7 @@ def cmd_run(args) -> int:
     from ..io.progress import ProgressBar
     from ..twin.job import read_job, run_job
     from ..twin.results import RESULT_FILES, write_results
+
     job = read_job(args.job)
     out = output_folder(args.out)
     spare_inputs(out, RESULT_FILES, job.input_files())  # before a long simulation
@@ -95,8 +112,10 @@ def cmd_run(args) -> int:
             print(f"servoarm run: warning: {warning}", file=sys.stderr)
         d = s.tcp.max_deviation_mm
         print(f"{job.name}: {s.duration_s:.3f} s simulated, {s.log_samples} log samples")
-        print(f"  largest TCP deviation at equal times: x {d.x:.4f} mm, y {d.y:.4f} mm, z {d.z:.4f} mm, "
-              f"orientation {s.tcp.max_orientation_deviation_deg:.5f} deg")
+        print(
+            f"  largest TCP deviation at equal times: x {d.x:.4f} mm, y {d.y:.4f} mm, z {d.z:.4f} mm, "
+            f"orientation {s.tcp.max_orientation_deviation_deg:.5f} deg"
+        )
         print(f"  limits reached: {len(s.limits_reached) or 'none'}")
         print(f"wrote {out}/: {', '.join(written)}")
     return 0
@@ -104,25 +123,32 @@ def cmd_run(args) -> int:
 
 def cmd_compare(args) -> int:
     from ..twin.compare import write_comparison
+
     if args.time_offset is not None and not np.isfinite(args.time_offset):
         raise ServoarmError(f"--time-offset {args.time_offset}: must be a finite number of seconds")
     s = write_comparison(args.result, args.measured, args.out, args.time_offset)
     if not args.quiet:
         print(f"measured {s['measured']} against the run in {s['result']}")
-        print(f"  time offset {round(s['time_offset_s'], 4) + 0.0:.4f} s ({s['time_alignment']}); {s['samples_compared']} samples "
-              f"compared, {s['samples_outside_the_run']} outside the run")
+        print(
+            f"  time offset {round(s['time_offset_s'], 4) + 0.0:.4f} s ({s['time_alignment']}); {s['samples_compared']} samples "
+            f"compared, {s['samples_outside_the_run']} outside the run"
+        )
         eq = s["equal_times"]
         if "tcp_position_mm" in eq:
             e, sp = eq["tcp_position_mm"]["max"], s["spatial"]["tcp_position_mm"]["max"]
             print(f"  TCP, at equal times (path and timing):  x {e['x']:.3f} mm, y {e['y']:.3f} mm, z {e['z']:.3f} mm")
-            print(f"  TCP, in space (path only):              x {sp['x']:.3f} mm, y {sp['y']:.3f} mm, "
-                  f"z {sp['z']:.3f} mm; largest distance {s['spatial']['tcp_position_mm']['max_distance']:.3f} mm")
+            print(
+                f"  TCP, in space (path only):              x {sp['x']:.3f} mm, y {sp['y']:.3f} mm, "
+                f"z {sp['z']:.3f} mm; largest distance {s['spatial']['tcp_position_mm']['max_distance']:.3f} mm"
+            )
         if "tcp_orientation_deg" in eq:
             print(f"  orientation at equal times: {eq['tcp_orientation_deg']['max']:.4f} deg")
         for key, label in (("joints_rad", "joints [rad]"), ("motor_torque_Nm", "motor torques [Nm]")):
             if key in eq:
-                print(f"  {label} at equal times, largest per axis: "
-                      + ", ".join(f"{v:.4g}" for v in eq[key]["max"].values()))
+                print(
+                    f"  {label} at equal times, largest per axis: "
+                    + ", ".join(f"{v:.4g}" for v in eq[key]["max"].values())
+                )
         print(f"wrote {args.out}/: compare.json, comparison.csv" + (", comparison.png" if "spatial" in s else ""))
     return 0
 
@@ -131,6 +157,7 @@ def cmd_compensate(args) -> int:
     from ..io.files import spare_inputs
     from ..studies.compensation import OUTPUT_FILES, WRENCH_FILE, CompensationDiverged, compensate, write_compensation
     from ..twin.job import read_job
+
     job = read_job(args.job)
     out = output_folder(args.out)
     spare_inputs(out, (*OUTPUT_FILES, WRENCH_FILE), job.input_files())  # before the runs
@@ -138,28 +165,38 @@ def cmd_compensate(args) -> int:
     def progress(number, entry):
         if not args.quiet:
             d = entry["max_deviation_mm"]
-            print(f"  iteration {number}: largest deviation x {d['x']:.5f} y {d['y']:.5f} z {d['z']:.5f} mm, "
-                  f"distance {entry['max_distance_mm']:.5f} mm" +
-                  (f" ({entry['capped_samples']} samples capped by joint limits)" if entry["capped_samples"] else ""))
+            print(
+                f"  iteration {number}: largest deviation x {d['x']:.5f} y {d['y']:.5f} z {d['z']:.5f} mm, "
+                f"distance {entry['max_distance_mm']:.5f} mm"
+                + (f" ({entry['capped_samples']} samples capped by joint limits)" if entry["capped_samples"] else "")
+            )
 
     try:
         result = compensate(job, args.method, args.iterations, progress=progress)
     except CompensationDiverged as exc:
-        write_text_atomically(out / "summary.json", json_text({"job": job.name, "method": args.method,
-                                                               "error": str(exc), "iterations": exc.iterations}))
+        write_text_atomically(
+            out / "summary.json",
+            json_text({"job": job.name, "method": args.method, "error": str(exc), "iterations": exc.iterations}),
+        )
         raise ServoarmError(f"{exc}; the iterations up to then are in {out}/summary.json") from None
     written = write_compensation(result, out)
     if not args.quiet:
         s = result.summary()
         b, a = s["before"]["max_distance_mm"], s["after"]["max_distance_mm"]
-        print(f"{job.name}: largest TCP deviation at equal times {b:.5f} mm before, {a:.5f} mm after "
-              f"(iteration {s['best_iteration']}, {s['reduction']['max_distance'] or float('inf'):.4g} times less)")
+        print(
+            f"{job.name}: largest TCP deviation at equal times {b:.5f} mm before, {a:.5f} mm after "
+            f"(iteration {s['best_iteration']}, {s['reduction']['max_distance'] or float('inf'):.4g} times less)"
+        )
         for c in s["limits_capped"]:
-            print(f"  the {c['limit']} limit of axis {c['axis']} capped the correction from t = {c['first_time_s']:.3f} "
-                  f"to {c['last_time_s']:.3f} s ({c['samples']} samples)")
+            print(
+                f"  the {c['limit']} limit of axis {c['axis']} capped the correction from t = {c['first_time_s']:.3f} "
+                f"to {c['last_time_s']:.3f} s ({c['samples']} samples)"
+            )
         for r in s["robustness"]:
-            print(f"  on a twin with {r['perturbation']}: {r['without_compensation']['max_distance_mm']:.5f} mm without, "
-                  f"{r['with_compensation']['max_distance_mm']:.5f} mm with the corrected targets")
+            print(
+                f"  on a twin with {r['perturbation']}: {r['without_compensation']['max_distance_mm']:.5f} mm without, "
+                f"{r['with_compensation']['max_distance_mm']:.5f} mm with the corrected targets"
+            )
         print(f"wrote {out}/: {', '.join(written)}")
     return 0
 
@@ -181,12 +218,19 @@ def add_parsers(sub) -> None:
 
     p = sub.add_parser("compensate", help="corrected joint targets that make the twin follow the planned path")
     p.add_argument("job", help="job file (YAML), see docs/job-files.md")
-    p.add_argument("--out", required=True, help="folder for compensated-job.yaml, corrected-targets.csv, "
-                   "summary.json, convergence.png, report.html")
+    p.add_argument(
+        "--out",
+        required=True,
+        help="folder for compensated-job.yaml, corrected-targets.csv, summary.json, convergence.png, report.html",
+    )
     p.add_argument("--iterations", type=int, default=10, help="learning iterations (default 10)")
-    p.add_argument("--method", choices=("learning", "inverse", "both"), default="both",
-                   help="inverse: the model's lag and deflection fed forward; learning: iterative learning on the "
-                   "twin; both (default): learning from the inverse")
+    p.add_argument(
+        "--method",
+        choices=("learning", "inverse", "both"),
+        default="both",
+        help="inverse: the model's lag and deflection fed forward; learning: iterative learning on the "
+        "twin; both (default): learning from the inverse",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_compensate)
 
@@ -194,8 +238,12 @@ def add_parsers(sub) -> None:
     p.add_argument("result", help="a result folder of `servoarm run`")
     p.add_argument("measured", help="measured CSV (columns with units, see docs/compare.md)")
     p.add_argument("--out", required=True, help="folder for compare.json, comparison.csv, comparison.png")
-    p.add_argument("--time-offset", type=float, metavar="S",
-                   help="add S seconds to the measured times (default: align the motion onsets)")
+    p.add_argument(
+        "--time-offset",
+        type=float,
+        metavar="S",
+        help="add S seconds to the measured times (default: align the motion onsets)",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_compare)
 

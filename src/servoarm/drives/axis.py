@@ -23,17 +23,39 @@ _H = np.pi / 2
 def rigid_axes(J: float, times: SampleTimes) -> Robot:
     """Six independent rigid inertias J [kg m^2] (massless links, gear ratio 1, no gravity, no
     friction): the plant the tuning rules assume."""
-    drive = {"gear_ratio": 1.0, "rotor_inertia": J, "torque_constant": 1.0, "max_current": 1e9,
-             "max_torque": 1e9, "max_speed": 1e9}
+    drive = {
+        "gear_ratio": 1.0,
+        "rotor_inertia": J,
+        "torque_constant": 1.0,
+        "max_current": 1e9,
+        "max_torque": 1e9,
+        "max_speed": 1e9,
+    }
     body = {"mass": 0.0}
-    spec = {"format": "servoarm-robot/1", "name": "rigid-axis", "description": f"rigid inertia {J:g} kg m^2",
-            "kinematics": {"dh": [{"a": 0.4, "d": 0.5, "alpha": -_H}, {"a": 0.8, "d": 0, "alpha": 0},
-                                  {"a": 0.1, "d": 0, "alpha": -_H}, {"a": 0, "d": 0.7, "alpha": _H},
-                                  {"a": 0, "d": 0, "alpha": -_H}, {"a": 0, "d": 0.2, "alpha": 0}]},
-            "joints": [{"name": f"J{i + 1}", "position_dh": [-1e3, 1e3], "velocity": 1e3, "acceleration": 1e3}
-                       for i in range(6)],
-            "dynamics": {"gravity": [0, 0, 0], "links": [body] * 6, "drives": [drive] * 6,
-                         "sample_times": {"current": times.current, "speed": times.speed, "position": times.position}}}
+    spec = {
+        "format": "servoarm-robot/1",
+        "name": "rigid-axis",
+        "description": f"rigid inertia {J:g} kg m^2",
+        "kinematics": {
+            "dh": [
+                {"a": 0.4, "d": 0.5, "alpha": -_H},
+                {"a": 0.8, "d": 0, "alpha": 0},
+                {"a": 0.1, "d": 0, "alpha": -_H},
+                {"a": 0, "d": 0.7, "alpha": _H},
+                {"a": 0, "d": 0, "alpha": -_H},
+                {"a": 0, "d": 0.2, "alpha": 0},
+            ]
+        },
+        "joints": [
+            {"name": f"J{i + 1}", "position_dh": [-1e3, 1e3], "velocity": 1e3, "acceleration": 1e3} for i in range(6)
+        ],
+        "dynamics": {
+            "gravity": [0, 0, 0],
+            "links": [body] * 6,
+            "drives": [drive] * 6,
+            "sample_times": {"current": times.current, "speed": times.speed, "position": times.position},
+        },
+    }
     return Robot(RobotSpec.model_validate(spec), "<rigid axis>")
 
 
@@ -68,20 +90,27 @@ def step_metrics(t: np.ndarray, y: np.ndarray, final: float, start_time: float =
 
 @dataclass(frozen=True)
 class Response:
-    t: np.ndarray       # [s]
-    y: np.ndarray       # the response (speed [rad/s] or angle [rad])
+    t: np.ndarray  # [s]
+    y: np.ndarray  # the response (speed [rad/s] or angle [rad])
     reference: np.ndarray
     metrics: StepMetrics
 
 
 def _run(tuning: AxisTuning, J: float, times: SampleTimes, q, v, options: SimulationOptions):
     robot = rigid_axes(J, times)
-    return simulate(robot, [tuning] * 6, np.c_[q, np.zeros((len(q), 5))], options,
-                    v_targets=np.c_[v, np.zeros((len(v), 5))])
+    return simulate(
+        robot, [tuning] * 6, np.c_[q, np.zeros((len(q), 5))], options, v_targets=np.c_[v, np.zeros((len(v), 5))]
+    )
 
 
-def speed_step(tuning: AxisTuning, J: float, times: SampleTimes, with_filter: bool = True,
-               duration: float = 0.03, step: float = 1.0) -> Response:
+def speed_step(
+    tuning: AxisTuning,
+    J: float,
+    times: SampleTimes,
+    with_filter: bool = True,
+    duration: float = 0.03,
+    step: float = 1.0,
+) -> Response:
     """Speed step of `step` rad/s (from t = T_Ax) with the position loop open (K_v = 0, the
     target speed fed forward): the speed loop alone."""
     t_ = tuning if with_filter else replace(tuning, T_Gn=0.0)
@@ -91,11 +120,14 @@ def speed_step(tuning: AxisTuning, J: float, times: SampleTimes, with_filter: bo
     res = _run(t_, J, times, np.zeros(n), v, SimulationOptions(velocity_feedforward=1.0, speed_feedforward_lead=0.0))
     # The target's step takes effect one T_Ax later (the position controller's dead time).
     start = 2 * times.position
-    return Response(res.t, res.v[:, 0], np.where(res.t >= start, step, 0.0), step_metrics(res.t, res.v[:, 0], step, start))
+    return Response(
+        res.t, res.v[:, 0], np.where(res.t >= start, step, 0.0), step_metrics(res.t, res.v[:, 0], step, start)
+    )
 
 
-def position_step(tuning: AxisTuning, J: float, times: SampleTimes, duration: float = 0.3,
-                  step: float = 1e-3) -> Response:
+def position_step(
+    tuning: AxisTuning, J: float, times: SampleTimes, duration: float = 0.3, step: float = 1e-3
+) -> Response:
     """Position step of `step` rad (from t = T_Ax): the whole cascade."""
     n = int(round(duration / times.position)) + 1
     q = np.where(np.arange(n) >= 1, step, 0.0)
@@ -104,13 +136,21 @@ def position_step(tuning: AxisTuning, J: float, times: SampleTimes, duration: fl
     return Response(res.t, res.q[:, 0], res.q_ref[:, 0], step_metrics(res.t, res.q[:, 0], step, start))
 
 
-def ramp_following_error(tuning: AxisTuning, J: float, times: SampleTimes, speed: float = 1.0,
-                         duration: float = 0.5, velocity_feedforward: float = 0.0) -> Response:
+def ramp_following_error(
+    tuning: AxisTuning,
+    J: float,
+    times: SampleTimes,
+    speed: float = 1.0,
+    duration: float = 0.5,
+    velocity_feedforward: float = 0.0,
+) -> Response:
     """Position ramp of `speed` rad/s: the following error (target - actual) [rad] over time;
     without feedforward it tends to speed / K_v. metrics are of the error's approach to that."""
     n = int(round(duration / times.position)) + 1
     t = np.arange(n) * times.position
-    res = _run(tuning, J, times, speed * t, np.full(n, speed), SimulationOptions(velocity_feedforward=velocity_feedforward))
+    res = _run(
+        tuning, J, times, speed * t, np.full(n, speed), SimulationOptions(velocity_feedforward=velocity_feedforward)
+    )
     e = res.following_error[:, 0]
     expected = (1 - velocity_feedforward) * speed / tuning.K_v
     metrics = step_metrics(res.t, e, expected) if expected else StepMetrics(np.nan, np.nan, np.nan)
@@ -169,20 +209,29 @@ def plot_axis_analysis(tuning: AxisTuning, J: float, times: SampleTimes, title: 
     error, and the Bode plot of both open loops (labelled units). `steps` may hand in the
     responses already simulated ("speed_step_without_filter", "speed_step", "position_step")."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     steps = steps or {}
     fig, ax = plt.subplots(2, 3, figsize=(15, 8))
     for with_filter, style in ((False, "--"), (True, "-")):
-        r = steps.get("speed_step" if with_filter else "speed_step_without_filter") or speed_step(tuning, J, times,
-                                                                                                  with_filter)
-        ax[0, 0].plot(r.t * 1e3, r.y, style, label=f"{'with' if with_filter else 'without'} T_Gn: "
-                      f"overshoot {r.metrics.overshoot:.1%}")
+        r = steps.get("speed_step" if with_filter else "speed_step_without_filter") or speed_step(
+            tuning, J, times, with_filter
+        )
+        ax[0, 0].plot(
+            r.t * 1e3,
+            r.y,
+            style,
+            label=f"{'with' if with_filter else 'without'} T_Gn: overshoot {r.metrics.overshoot:.1%}",
+        )
     ax[0, 0].set(title="speed step (speed loop)", xlabel="t [ms]", ylabel="motor speed [rad/s]")
     r = steps.get("position_step") or position_step(tuning, J, times, duration=position_step_duration(tuning))
-    ax[0, 1].plot(r.t * 1e3, r.y * 1e3, label=f"overshoot {r.metrics.overshoot:.1%}, "
-                  f"settling {r.metrics.settling_time * 1e3:.0f} ms")
+    ax[0, 1].plot(
+        r.t * 1e3,
+        r.y * 1e3,
+        label=f"overshoot {r.metrics.overshoot:.1%}, settling {r.metrics.settling_time * 1e3:.0f} ms",
+    )
     ax[0, 1].plot(r.t * 1e3, r.reference * 1e3, ":", label="target")
     ax[0, 1].set(title="position step (cascade)", xlabel="t [ms]", ylabel="motor angle [mrad]")
     for vff in (0.0, 1.0):
@@ -191,8 +240,10 @@ def plot_axis_analysis(tuning: AxisTuning, J: float, times: SampleTimes, title: 
     ax[0, 2].axhline(1e3 / tuning.K_v, ls=":", c="k", label="v / K_v")
     ax[0, 2].set(title="ramp 1 rad/s: following error", xlabel="t [s]", ylabel="error [mrad]")
     f = frequency_response(tuning, J, times)
-    for L, name, pm in ((f.speed_open_loop, "speed loop", f.speed_phase_margin),
-                        (f.position_open_loop, "position loop", f.position_phase_margin)):
+    for L, name, pm in (
+        (f.speed_open_loop, "speed loop", f.speed_phase_margin),
+        (f.position_open_loop, "position loop", f.position_phase_margin),
+    ):
         ax[1, 0].semilogx(f.w, 20 * np.log10(np.abs(L)), label=f"{name}")
         ax[1, 1].semilogx(f.w, np.degrees(np.unwrap(np.angle(L))), label=f"{name}: phase margin {pm:.1f} deg")
     ax[1, 0].axhline(0, c="k", lw=0.5)
@@ -200,8 +251,16 @@ def plot_axis_analysis(tuning: AxisTuning, J: float, times: SampleTimes, title: 
     ax[1, 1].axhline(-180, c="k", lw=0.5)
     ax[1, 1].set(title="open loops: phase", xlabel="w [rad/s]", ylabel="phase [deg]", ylim=(-400, 0))
     ax[1, 2].axis("off")
-    ax[1, 2].text(0, 0.9, "\n".join(f"{k:5} = {getattr(tuning, k):.5g} {unit}" if getattr(tuning, k) is not None
-                                   else f"{k:5} = none" for k, unit in UNITS.items()), va="top", family="monospace")
+    ax[1, 2].text(
+        0,
+        0.9,
+        "\n".join(
+            f"{k:5} = {getattr(tuning, k):.5g} {unit}" if getattr(tuning, k) is not None else f"{k:5} = none"
+            for k, unit in UNITS.items()
+        ),
+        va="top",
+        family="monospace",
+    )
     for a in ax.flat[:5]:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)

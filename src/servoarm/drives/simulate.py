@@ -82,7 +82,9 @@ class SimulationOptions:
         if self.integrator not in INTEGRATORS:
             raise ServoarmError(f"integrator {self.integrator!r} is unknown; allowed: {', '.join(INTEGRATORS)}")
         if self.current_model not in CURRENT_MODELS:
-            raise ServoarmError(f"current_model {self.current_model!r} is unknown; allowed: {', '.join(CURRENT_MODELS)}")
+            raise ServoarmError(
+                f"current_model {self.current_model!r} is unknown; allowed: {', '.join(CURRENT_MODELS)}"
+            )
         for name in ("substeps", "log_every", "max_substeps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
@@ -114,12 +116,23 @@ class SimulationOptions:
         -------
         servoarm._core.SimulationOptions
         """
-        return core_struct(_core.SimulationOptions(), {
-            **vars(self), "integrator": getattr(_core.Integrator, self.integrator),
-            "initial_deflection": None if self.initial_deflection is None else np.array(self.initial_deflection, float),
-            "current_model": getattr(_core.CurrentModel, self.current_model),
-            "speed_feedforward_lead": speed_lead if self.speed_feedforward_lead is None else self.speed_feedforward_lead,
-            "torque_feedforward_lead": torque_lead if self.torque_feedforward_lead is None else self.torque_feedforward_lead})
+        return core_struct(
+            _core.SimulationOptions(),
+            {
+                **vars(self),
+                "integrator": getattr(_core.Integrator, self.integrator),
+                "initial_deflection": None
+                if self.initial_deflection is None
+                else np.array(self.initial_deflection, float),
+                "current_model": getattr(_core.CurrentModel, self.current_model),
+                "speed_feedforward_lead": speed_lead
+                if self.speed_feedforward_lead is None
+                else self.speed_feedforward_lead,
+                "torque_feedforward_lead": torque_lead
+                if self.torque_feedforward_lead is None
+                else self.torque_feedforward_lead,
+            },
+        )
 
 
 def feedforward_leads(times, tuning: list[AxisTuning], fine_interpolation: bool) -> tuple[float, float]:
@@ -148,8 +161,9 @@ def axis_cascades(robot, tuning: list[AxisTuning], current_model: str) -> list[_
         if current_model == "explicit":
             c = d.circuit
             if c is None:
-                raise ServoarmError(f"robot {robot.name}: drive {j + 1} has no 'circuit' data, which the explicit "
-                                    "current loop needs")
+                raise ServoarmError(
+                    f"robot {robot.name}: drive {j + 1} has no 'circuit' data, which the explicit current loop needs"
+                )
             axis.current.R, axis.current.L, axis.current.k_e = c.resistance, c.inductance, c.back_emf_constant
             # Current PI by the magnitude optimum: T_ni = L / R, K_Pi = L / (2 T_si), T_si = 1.5 T_Ai.
             axis.current.K_Pi = c.inductance / (3.0 * dyn.sample_times.current)
@@ -214,9 +228,17 @@ def _series_on_targets(x, name: str, n: int) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def simulate(robot, controllers: Optional[list[AxisTuning]], targets, options: SimulationOptions = SimulationOptions(),
-             v_targets=None, a_targets=None, progress=None, wrench=None,
-             motor_torque_feedforward=None) -> SimulationResult:
+def simulate(
+    robot,
+    controllers: Optional[list[AxisTuning]],
+    targets,
+    options: SimulationOptions = SimulationOptions(),
+    v_targets=None,
+    a_targets=None,
+    progress=None,
+    wrench=None,
+    motor_torque_feedforward=None,
+) -> SimulationResult:
     """Run the closed loop on joint targets sampled at the robot's T_Ax, starting at rest at the
     first target.
 
@@ -285,25 +307,35 @@ def simulate(robot, controllers: Optional[list[AxisTuning]], targets, options: S
     if np.any(outside):
         k = int(np.argmax(outside))
         j = int(np.argmax((q[k] < robot.lower - 1e-9) | (q[k] > robot.upper + 1e-9)))
-        raise ServoarmError(f"targets: sample {k} puts joint {robot.joint_names[j]} at {np.degrees(q[k, j]):.3f} deg, "
-                            f"outside its range [{np.degrees(robot.lower[j]):.3f}, {np.degrees(robot.upper[j]):.3f}] deg")
+        raise ServoarmError(
+            f"targets: sample {k} puts joint {robot.joint_names[j]} at {np.degrees(q[k, j]):.3f} deg, "
+            f"outside its range [{np.degrees(robot.lower[j]):.3f}, {np.degrees(robot.upper[j]):.3f}] deg"
+        )
     times = dyn.sample_times
     rows = ((len(q) - 1) * times.position + options.settle_time) / times.speed / options.log_every
     if rows > MAX_LOG_ROWS:
-        raise ServoarmError(f"the log would hold {rows:.3g} samples (more than {MAX_LOG_ROWS:.0e}); "
-                            "log less often with log_every, or simulate a shorter time")
+        raise ServoarmError(
+            f"the log would hold {rows:.3g} samples (more than {MAX_LOG_ROWS:.0e}); "
+            "log less often with log_every, or simulate a shorter time"
+        )
     core_options = options.to_core(*feedforward_leads(times, tuning, options.fine_interpolation))
     try:
         # A workspace of this run's own: runs on other threads share only the immutable model.
         workspace = dyn.workspace()
-        simulator = _core.Simulator(workspace, axis_cascades(robot, tuning, options.current_model), times.to_core(),
-                                    core_options, _core.JointLimits(robot.lower, robot.upper))
+        simulator = _core.Simulator(
+            workspace,
+            axis_cascades(robot, tuning, options.current_model),
+            times.to_core(),
+            core_options,
+            _core.JointLimits(robot.lower, robot.upper),
+        )
         log = simulator.run(q, v, a, progress, *inputs)
     except ValueError as exc:
         raise ServoarmError(str(exc)) from None
     # log.interrupted: only by an exception in `progress` or a signal, which is raised above.
-    result = SimulationResult(**{f.name: getattr(log, f.name) for f in fields(SimulationResult) if f.name != "tuning"},
-                              tuning=tuning)
+    result = SimulationResult(
+        **{f.name: getattr(log, f.name) for f in fields(SimulationResult) if f.name != "tuning"}, tuning=tuning
+    )
     if log.error:
         raise SimulationDiverged(log.error, result)
     return result

@@ -299,8 +299,12 @@ def _read_table(path: Path, wanted: list[str]) -> dict[str, np.ndarray]:
         if path.suffix.lower() == ".parquet":
             table = pq.read_table(path, columns=wanted)
         else:
-            table = pacsv.read_csv(path, convert_options=pacsv.ConvertOptions(
-                include_columns=wanted, column_types={c: pa.float64() for c in wanted}))
+            table = pacsv.read_csv(
+                path,
+                convert_options=pacsv.ConvertOptions(
+                    include_columns=wanted, column_types={c: pa.float64() for c in wanted}
+                ),
+            )
     except OSError as exc:
         raise ServoarmError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
     except (pa.ArrowInvalid, UnicodeDecodeError) as exc:
@@ -327,8 +331,10 @@ class _Plan:
         if quantity is not None:
             unit = column.unit or getattr(self.units, quantity)
             if unit not in UNITS[quantity]:
-                raise ServoarmError(f"{self.source}: {where}: unit {unit!r} of column '{column.column}' is not one "
-                                    f"of the {quantity} units {sorted(UNITS[quantity])}")
+                raise ServoarmError(
+                    f"{self.source}: {where}: unit {unit!r} of column '{column.column}' is not one "
+                    f"of the {quantity} units {sorted(UNITS[quantity])}"
+                )
             factor = UNITS[quantity][unit]
         self.scale[column.column] = factor
         return column.column
@@ -341,8 +347,10 @@ def _check_finite(path, values: dict[str, np.ndarray], time_column: Optional[str
         if bad.any():
             row = int(np.argmax(bad))
             at = f" (t = {t[row]:g} s)" if t is not None and np.isfinite(t[row]) else ""
-            raise ServoarmError(f"{path}: column '{name}', data row {row + 1}{at}: {v[row]} is not a finite "
-                                f"number ({int(bad.sum())} such samples in the column)")
+            raise ServoarmError(
+                f"{path}: column '{name}', data row {row + 1}{at}: {v[row]} is not a finite "
+                f"number ({int(bad.sum())} such samples in the column)"
+            )
 
 
 def read_recording(path, columns: ColumnMapSpec, gear_ratio=None, map_source: str = "column map") -> Recording:
@@ -422,30 +430,46 @@ def read_recording(path, columns: ColumnMapSpec, gear_ratio=None, map_source: st
         steps = np.diff(time)
         if len(time) < 2 or np.any(steps <= 0):
             row = int(np.argmax(steps <= 0)) + 2 if len(time) >= 2 else 1
-            raise ServoarmError(f"{path}: the times in '{time_name}' must increase from row to row, over at least "
-                                f"two rows (data row {row})")
+            raise ServoarmError(
+                f"{path}: the times in '{time_name}' must increase from row to row, over at least "
+                f"two rows (data row {row})"
+            )
 
     sign = np.array(columns.to_dh.sign, float)
     offset = np.array(columns.to_dh.offset, float) * (np.pi / 180 if columns.to_dh.offset_unit == "deg" else 1.0)
-    groups = {"angle": {"motor": {}, "link": {}}, "speed": {"motor": {}, "link": {}},
-              "torque": {"motor": {}, "joint": {}}, "feedforward_torque": {"motor": {}, "joint": {}},
-              "reference": {"angle": {}, "speed": {}, "acceleration": {}}}
+    groups = {
+        "angle": {"motor": {}, "link": {}},
+        "speed": {"motor": {}, "link": {}},
+        "torque": {"motor": {}, "joint": {}},
+        "feedforward_torque": {"motor": {}, "joint": {}},
+        "reference": {"angle": {}, "speed": {}, "acceleration": {}},
+    }
     for kind, key, i, name, axis in joint_columns:
         v = si[name]
         if kind in ("angle", "speed") and key == "motor" and axis.motor_encoder_referred_to == "motor":
             if gear_ratio is None:
-                raise ServoarmError(f"{map_source}: axis {i + 1}: motor-encoder columns referred to the motor "
-                                    "shaft need the robot's gear ratios")
+                raise ServoarmError(
+                    f"{map_source}: axis {i + 1}: motor-encoder columns referred to the motor "
+                    "shaft need the robot's gear ratios"
+                )
             v = v / gear_ratio[i]
         v = sign[i] * v
         if key == "angle" or kind == "angle":
             v = v + offset[i]
         groups[kind][key][i] = v
-    return Recording(source=str(path), name=columns.name, n=n, time=time, angle=groups["angle"],
-                     speed=groups["speed"], torque=groups["torque"],
-                     feedforward_torque=groups["feedforward_torque"], reference=groups["reference"],
-                     poses={p.name: _pose_series(p, si, path) for p in columns.poses},
-                     extra={name: si[name] for name in columns.extra})
+    return Recording(
+        source=str(path),
+        name=columns.name,
+        n=n,
+        time=time,
+        angle=groups["angle"],
+        speed=groups["speed"],
+        torque=groups["torque"],
+        feedforward_torque=groups["feedforward_torque"],
+        reference=groups["reference"],
+        poses={p.name: _pose_series(p, si, path) for p in columns.poses},
+        extra={name: si[name] for name in columns.extra},
+    )
 
 
 def _pose_series(p: PoseSpec, si: dict[str, np.ndarray], path) -> PoseSeries:
@@ -458,8 +482,10 @@ def _pose_series(p: PoseSpec, si: dict[str, np.ndarray], path) -> PoseSeries:
         error = np.abs(np.linalg.norm(quat, axis=1) - 1)
         if np.any(error > 1e-3):
             row = int(np.argmax(error))
-            raise ServoarmError(f"{path}: pose '{p.name}', data row {row + 1}: the quaternion "
-                                f"{quat[row].tolist()} has length {np.linalg.norm(quat[row]):.6g}, not 1")
+            raise ServoarmError(
+                f"{path}: pose '{p.name}', data row {row + 1}: the quaternion "
+                f"{quat[row].tolist()} has length {np.linalg.norm(quat[row]):.6g}, not 1"
+            )
         rotation = Rotation.from_quat(quat).as_matrix()
     elif p.orientation is not None:
         angles = np.column_stack([si[c.column] for c in p.orientation.euler])
@@ -470,9 +496,16 @@ def _pose_series(p: PoseSpec, si: dict[str, np.ndarray], path) -> PoseSeries:
             return None
         return np.column_stack([si[c.column] for c in spec.columns])
 
-    return PoseSeries(role=p.role, frame=p.frame, target=p.target, position=position, rotation=rotation,
-                      position_std=block(p.position_std), orientation_std=block(p.orientation_std),
-                      orientation_std_of=p.orientation_std.of if p.orientation_std else None)
+    return PoseSeries(
+        role=p.role,
+        frame=p.frame,
+        target=p.target,
+        position=position,
+        rotation=rotation,
+        position_std=block(p.position_std),
+        orientation_std=block(p.orientation_std),
+        orientation_std_of=p.orientation_std.of if p.orientation_std else None,
+    )
 
 
 def load_recording(data_path, map_path, gear_ratio=None) -> Recording:

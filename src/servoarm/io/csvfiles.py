@@ -29,8 +29,9 @@ def _unit_header(path, header: list[str], columns: dict[str, dict[str, float]], 
         name, _, unit = h.rpartition("_")
         parsed.append((name, columns[name][unit]) if name in columns and unit in columns[name] else None)
     if not any(parsed):
-        raise ServoarmError(f"{path}: not a CSV file of this kind: its first line names none of the columns "
-                            f"{allowed_text}")
+        raise ServoarmError(
+            f"{path}: not a CSV file of this kind: its first line names none of the columns {allowed_text}"
+        )
     names = []
     for i, (h, p) in enumerate(zip(header, parsed)):
         if p is None or p[0] in names:
@@ -73,13 +74,19 @@ def _plain_numbers(path, width: int) -> np.ndarray | None:
     finite numbers and there are 1 to MAX_ROWS of them; else None."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
+
     names = [f"c{i}" for i in range(width)]
     try:
-        table = pacsv.read_csv(path, read_options=pacsv.ReadOptions(column_names=names, skip_rows=1),
-                               convert_options=pacsv.ConvertOptions(column_types={n: pa.float64() for n in names}))
+        table = pacsv.read_csv(
+            path,
+            read_options=pacsv.ReadOptions(column_names=names, skip_rows=1),
+            convert_options=pacsv.ConvertOptions(column_types={n: pa.float64() for n in names}),
+        )
     except (pa.ArrowException, OSError):
         return None
-    values = np.column_stack([table.column(n).to_numpy(zero_copy_only=False) for n in names]) if table.num_rows else None
+    values = (
+        np.column_stack([table.column(n).to_numpy(zero_copy_only=False) for n in names]) if table.num_rows else None
+    )
     if values is None or len(values) > MAX_ROWS or not np.all(np.isfinite(values)):
         return None
     return values
@@ -104,12 +111,15 @@ def _checked_rows(path, header: list[str]) -> np.ndarray:
                     values.extend(map(float, row))
                 except ValueError:
                     c = next(i for i, x in enumerate(row) if not _is_number(x))
-                    raise ServoarmError(f"{path}:{reader.line_num}: column {shown(header[c])} holds {shown(row[c])}, "
-                                        "not a number") from None
-                if not all(map(math.isfinite, values[-len(header):])):
+                    raise ServoarmError(
+                        f"{path}:{reader.line_num}: column {shown(header[c])} holds {shown(row[c])}, not a number"
+                    ) from None
+                if not all(map(math.isfinite, values[-len(header) :])):
                     c = next(i for i, x in enumerate(row) if not math.isfinite(float(x)))
-                    raise ServoarmError(f"{path}:{reader.line_num}: column {shown(header[c])} holds "
-                                        f"{row[c].strip()}, not a finite number")  # float() took it: no control characters
+                    raise ServoarmError(
+                        f"{path}:{reader.line_num}: column {shown(header[c])} holds "
+                        f"{row[c].strip()}, not a finite number"
+                    )  # float() took it: no control characters
     except OSError as exc:
         raise ServoarmError(f"{path}: cannot read the CSV file ({exc.strerror})") from None
     except (UnicodeDecodeError, csv.Error):

@@ -53,10 +53,12 @@ def _figure(rows: int, height: float, width: float = 9.0):
     measure every text of the figure once more before drawing it. A plain Figure, not pyplot's:
     it draws to PNG without a backend chosen and is freed like any object."""
     from matplotlib.figure import Figure
+
     fig = Figure(figsize=(width, height))
     ax = fig.subplots(rows, 1, sharex=True)
-    fig.subplots_adjust(left=1.125 / width, right=1 - 1.3 / width, top=1 - 0.4 / height, bottom=0.55 / height,
-                        hspace=0.1)
+    fig.subplots_adjust(
+        left=1.125 / width, right=1 - 1.3 / width, top=1 - 0.4 / height, bottom=0.55 / height, hspace=0.1
+    )
     return fig, ax
 
 
@@ -85,8 +87,12 @@ def joints_figure(result, title: str):
     """Per axis: following error [deg], joint speed [deg/s], motor torque [Nm], current [A]."""
     sim = result.sim
     fig, ax = _figure(4, 10)
-    panels = ((np.degrees(sim.following_error), "following error [deg]"), (np.degrees(sim.v), "joint speed [deg/s]"),
-              (sim.motor_torque, "motor torque [Nm]"), (sim.current, "current [A]"))
+    panels = (
+        (np.degrees(sim.following_error), "following error [deg]"),
+        (np.degrees(sim.v), "joint speed [deg/s]"),
+        (sim.motor_torque, "motor torque [Nm]"),
+        (sim.current, "current [A]"),
+    )
     for a, (values, label) in zip(ax, panels):
         for j in range(6):
             a.plot(*thinned(sim.t, values[:, j]), lw=1, label=f"axis {j + 1}")
@@ -117,12 +123,16 @@ def joint_kinematics_figure(plan, joint_names, limits, title: str = ""):
     matplotlib.figure.Figure
     """
     deg = 180 / np.pi
-    rows = (("angle [deg]", plan.q, None), ("speed [deg/s]", plan.qd, limits[0]),
-            ("acceleration [deg/s^2]", plan.qdd, limits[1]), ("jerk [deg/s^3]", plan.qddd, limits[2]))
+    rows = (
+        ("angle [deg]", plan.q, None),
+        ("speed [deg/s]", plan.qd, limits[0]),
+        ("acceleration [deg/s^2]", plan.qdd, limits[1]),
+        ("jerk [deg/s^3]", plan.qddd, limits[2]),
+    )
     fig, axes = _figure(len(rows), 11, width=11)
     for ax, (label, values, limit) in zip(axes, rows):
         for j in range(6):
-            line, = ax.plot(*thinned(plan.t, values[:, j] * deg), lw=1, label=joint_names[j])
+            (line,) = ax.plot(*thinned(plan.t, values[:, j] * deg), lw=1, label=joint_names[j])
             if limit is not None and np.abs(values[:, j]).max() > 0.5 * limit[j]:
                 ax.axhline(limit[j] * deg, ls="--", lw=0.7, color=line.get_color())
                 ax.axhline(-limit[j] * deg, ls="--", lw=0.7, color=line.get_color())
@@ -147,6 +157,7 @@ def save_run_figures(result, out: Path, title: str) -> list[str]:
 def frequency_map_figure(first, second, frequency, names: tuple[str, str], title: str):
     """The lowest natural frequency [Hz] over a grid of two joint angles [rad] (shown in degrees)."""
     from matplotlib.figure import Figure
+
     fig = Figure(figsize=(7, 5.5), layout="constrained")
     ax = fig.subplots()
     mesh = ax.pcolormesh(np.degrees(second), np.degrees(first), frequency, shading="auto", cmap="viridis")

@@ -58,8 +58,9 @@ def write_table(columns: dict, csv_path=None, parquet_path=None) -> None:
     if parquet_path is not None:
         # Dictionary encoding pays only for repeating values; float columns (nearly all values
         # distinct) are written plainly, about 5 times faster.
-        dictionary = [name for name, column in zip(table.column_names, table.columns)
-                      if not pa.types.is_floating(column.type)]
+        dictionary = [
+            name for name, column in zip(table.column_names, table.columns) if not pa.types.is_floating(column.type)
+        ]
         replace_from_temporary(parquet_path, lambda tmp: pq.write_table(table, tmp, use_dictionary=dictionary))
 
 
@@ -89,8 +90,10 @@ def spare_inputs(folder, names, inputs, what: str = "--out") -> None:
     read = {Path(p).resolve() for p in inputs}
     clash = [name for name in names if (Path(folder) / name).resolve() in read]
     if clash:
-        raise ServoarmError(f"{what} {folder}: writing there would replace {', '.join(clash)}, which this run reads; "
-                            "choose another folder")
+        raise ServoarmError(
+            f"{what} {folder}: writing there would replace {', '.join(clash)}, which this run reads; "
+            "choose another folder"
+        )
 
 
 def json_safe(value):

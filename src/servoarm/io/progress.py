@@ -12,8 +12,9 @@ class ProgressBar:
 
     WIDTH = 30
 
-    def __init__(self, total: float, label: str, unit: str = "", enabled: bool = True, stream=None,
-                 always: bool = False):
+    def __init__(
+        self, total: float, label: str, unit: str = "", enabled: bool = True, stream=None, always: bool = False
+    ):
         self.total, self.label, self.unit = max(float(total), 1e-12), label, unit
         self.stream = stream or sys.stderr
         self.enabled = enabled and (always or self.stream.isatty())

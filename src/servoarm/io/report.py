@@ -38,18 +38,47 @@ def time_figure(t, series: list[tuple[str, np.ndarray, str]], ylabel: str, title
     traces = []
     for name, y, dash in series:
         x, y = thinned(t, y, MAX_POINTS)
-        traces.append({"type": "scatter", "mode": "lines", "name": name, "x": x.tolist(), "y": y.tolist(),
-                       "line": {"dash": dash, "width": 1.5}})
-    return {"data": traces, "layout": {"title": {"text": title}, "xaxis": {"title": {"text": "t [s]"}},
-                                       "yaxis": {"title": {"text": ylabel}}, "height": 380,
-                                       "margin": {"l": 70, "r": 20, "t": 50, "b": 50}}}
+        traces.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "name": name,
+                "x": x.tolist(),
+                "y": y.tolist(),
+                "line": {"dash": dash, "width": 1.5},
+            }
+        )
+    return {
+        "data": traces,
+        "layout": {
+            "title": {"text": title},
+            "xaxis": {"title": {"text": "t [s]"}},
+            "yaxis": {"title": {"text": ylabel}},
+            "height": 380,
+            "margin": {"l": 70, "r": 20, "t": 50, "b": 50},
+        },
+    }
 
 
 def _box_mesh(points: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (8 m, 3) and triangles (12 m, 3) of square boxes of half-width `width` [m] along
     the m segments between consecutive `points` (m + 1, 3): the links as simple solids."""
-    box = np.array([[0, 1, 2], [1, 3, 2], [4, 6, 5], [5, 6, 7], [0, 4, 1], [1, 4, 5],
-                    [2, 3, 6], [3, 7, 6], [0, 2, 4], [2, 6, 4], [1, 5, 3], [3, 5, 7]])
+    box = np.array(
+        [
+            [0, 1, 2],
+            [1, 3, 2],
+            [4, 6, 5],
+            [5, 6, 7],
+            [0, 4, 1],
+            [1, 4, 5],
+            [2, 3, 6],
+            [3, 7, 6],
+            [0, 2, 4],
+            [2, 6, 4],
+            [1, 5, 3],
+            [3, 5, 7],
+        ]
+    )
     p0, p1 = points[:-1], points[1:]
     d = p1 - p0
     length = np.linalg.norm(d, axis=1, keepdims=True)
@@ -85,33 +114,91 @@ def robot_animation(result, frames: int) -> dict:
         p = tr.actual[i, :3, 3]
         return {"type": "scatter3d", "x": [p[0]], "y": [p[1]], "z": [p[2]]}
 
-    data = [dict(mesh(origins[0]), i=triangles[:, 0].tolist(), j=triangles[:, 1].tolist(), k=triangles[:, 2].tolist(),
-                 color="#f0a030", opacity=1.0, flatshading=True, name="robot"),
-            {"type": "scatter3d", "mode": "lines", "name": "target TCP", "x": target[:, 0].tolist(),
-             "y": target[:, 1].tolist(), "z": target[:, 2].tolist(), "line": {"width": 4, "color": "#1f77b4"}},
-            {"type": "scatter3d", "mode": "lines", "name": "actual TCP", "x": actual[:, 0].tolist(),
-             "y": actual[:, 1].tolist(), "z": actual[:, 2].tolist(),
-             "line": {"width": 3, "color": "#d62728", "dash": "dash"}},
-            dict(tcp(picks[0]), mode="markers", name="TCP", marker={"size": 5, "color": "#000"})]
+    data = [
+        dict(
+            mesh(origins[0]),
+            i=triangles[:, 0].tolist(),
+            j=triangles[:, 1].tolist(),
+            k=triangles[:, 2].tolist(),
+            color="#f0a030",
+            opacity=1.0,
+            flatshading=True,
+            name="robot",
+        ),
+        {
+            "type": "scatter3d",
+            "mode": "lines",
+            "name": "target TCP",
+            "x": target[:, 0].tolist(),
+            "y": target[:, 1].tolist(),
+            "z": target[:, 2].tolist(),
+            "line": {"width": 4, "color": "#1f77b4"},
+        },
+        {
+            "type": "scatter3d",
+            "mode": "lines",
+            "name": "actual TCP",
+            "x": actual[:, 0].tolist(),
+            "y": actual[:, 1].tolist(),
+            "z": actual[:, 2].tolist(),
+            "line": {"width": 3, "color": "#d62728", "dash": "dash"},
+        },
+        dict(tcp(picks[0]), mode="markers", name="TCP", marker={"size": 5, "color": "#000"}),
+    ]
     all_points = np.concatenate([np.concatenate(origins), target, actual])
     low, high = all_points.min(axis=0) - width, all_points.max(axis=0) + width
     names = [str(n) for n in range(len(picks))]  # by index: times may round alike
     frame_list = [{"name": n, "data": [mesh(o), tcp(i)], "traces": [0, 3]} for n, o, i in zip(names, origins, picks)]
     step = {"mode": "immediate", "frame": {"duration": 0, "redraw": True}, "transition": {"duration": 0}}
     layout = {
-        "title": {"text": "robot along the trajectory (links as boxes between the DH frames)"}, "height": 650,
-        "scene": {"aspectmode": "data", "camera": {"eye": {"x": 1.6, "y": -1.6, "z": 1.0}},
-                  **{f"{a}axis": {"range": [float(low[n]), float(high[n])], "title": {"text": f"{a} [m]"}}
-                     for n, a in enumerate("xyz")}},
-        "updatemenus": [{"type": "buttons", "showactive": False, "direction": "left", "x": 0.0, "y": 0.0,
-                         "xanchor": "right", "yanchor": "top", "pad": {"t": 60, "r": 10}, "buttons": [
-            {"label": "play", "method": "animate",
-             "args": [None, {"frame": {"duration": 40, "redraw": True}, "fromcurrent": True,
-                             "transition": {"duration": 0}}]},
-            {"label": "pause", "method": "animate", "args": [[None], step]}]}],
-        "sliders": [{"currentvalue": {"prefix": "t = ", "suffix": " s"}, "pad": {"t": 30}, "x": 0.1, "len": 0.9,
-                     "steps": [{"label": f"{sim.t[i]:.3f}", "method": "animate", "args": [[n], step]}
-                               for n, i in zip(names, picks)]}],
+        "title": {"text": "robot along the trajectory (links as boxes between the DH frames)"},
+        "height": 650,
+        "scene": {
+            "aspectmode": "data",
+            "camera": {"eye": {"x": 1.6, "y": -1.6, "z": 1.0}},
+            **{
+                f"{a}axis": {"range": [float(low[n]), float(high[n])], "title": {"text": f"{a} [m]"}}
+                for n, a in enumerate("xyz")
+            },
+        },
+        "updatemenus": [
+            {
+                "type": "buttons",
+                "showactive": False,
+                "direction": "left",
+                "x": 0.0,
+                "y": 0.0,
+                "xanchor": "right",
+                "yanchor": "top",
+                "pad": {"t": 60, "r": 10},
+                "buttons": [
+                    {
+                        "label": "play",
+                        "method": "animate",
+                        "args": [
+                            None,
+                            {
+                                "frame": {"duration": 40, "redraw": True},
+                                "fromcurrent": True,
+                                "transition": {"duration": 0},
+                            },
+                        ],
+                    },
+                    {"label": "pause", "method": "animate", "args": [[None], step]},
+                ],
+            }
+        ],
+        "sliders": [
+            {
+                "currentvalue": {"prefix": "t = ", "suffix": " s"},
+                "pad": {"t": 30},
+                "x": 0.1,
+                "len": 0.9,
+                "steps": [
+                    {"label": f"{sim.t[i]:.3f}", "method": "animate", "args": [[n], step]} for n, i in zip(names, picks)
+                ],
+            }
+        ],
     }
     return {"data": data, "layout": layout, "frames": frame_list}
 
@@ -121,18 +208,30 @@ def run_figures(result) -> dict[str, dict]:
     tr, sim = result.tracks, result.sim
     figs = {}
     for i, name in enumerate("xyz"):
-        figs[f"tcp-{name}"] = time_figure(tr.t, [("target", tr.target[:, i, 3] * 1e3, "solid"),
-                                                 ("actual", tr.actual[:, i, 3] * 1e3, "dash")],
-                                          f"{name} [mm]", f"TCP {name}: target against actual")
-    figs["deviation"] = time_figure(tr.t, [(f"{n} actual - target", tr.deviation[:, i] * 1e3, "solid")
-                                           for i, n in enumerate("xyz")], "deviation [mm]",
-                                    "TCP deviation at equal times")
-    figs["orientation"] = time_figure(tr.t, [("orientation", np.degrees(tr.orientation_deviation), "solid")],
-                                      "angle [deg]", "TCP orientation deviation")
-    for key, values, label in (("following-error", np.degrees(sim.following_error), "following error [deg]"),
-                               ("speed", np.degrees(sim.v), "joint speed [deg/s]"),
-                               ("torque", sim.motor_torque, "motor torque [Nm]"),
-                               ("current", sim.current, "current [A]")):
+        figs[f"tcp-{name}"] = time_figure(
+            tr.t,
+            [("target", tr.target[:, i, 3] * 1e3, "solid"), ("actual", tr.actual[:, i, 3] * 1e3, "dash")],
+            f"{name} [mm]",
+            f"TCP {name}: target against actual",
+        )
+    figs["deviation"] = time_figure(
+        tr.t,
+        [(f"{n} actual - target", tr.deviation[:, i] * 1e3, "solid") for i, n in enumerate("xyz")],
+        "deviation [mm]",
+        "TCP deviation at equal times",
+    )
+    figs["orientation"] = time_figure(
+        tr.t,
+        [("orientation", np.degrees(tr.orientation_deviation), "solid")],
+        "angle [deg]",
+        "TCP orientation deviation",
+    )
+    for key, values, label in (
+        ("following-error", np.degrees(sim.following_error), "following error [deg]"),
+        ("speed", np.degrees(sim.v), "joint speed [deg/s]"),
+        ("torque", sim.motor_torque, "motor torque [Nm]"),
+        ("current", sim.current, "current [A]"),
+    ):
         figs[key] = time_figure(sim.t, [(f"axis {j + 1}", values[:, j], "solid") for j in range(6)], label, label)
     figs["robot3d"] = robot_animation(result, result.job.spec.output.animation_frames)
     return figs
@@ -152,25 +251,82 @@ def summary_section(summary) -> str:
         HTML.
     """
     tcp = summary.tcp
-    parts = [html_table(["TCP deviation at equal times", "x", "y", "z"],
-                        [["maximum [mm]", *tcp.max_deviation_mm], ["RMS [mm]", *tcp.rms_deviation_mm]]),
-             html_table(["orientation", "maximum [deg]", "RMS [deg]"],
-                        [["angle target to actual", tcp.max_orientation_deviation_deg,
-                          tcp.rms_orientation_deviation_deg]])]
-    rows = [[m.move, m.start_s, m.end_s, m.start.delay_s, m.start.peak_deviation_mm, m.start.settling_time_s,
-             m.end.overshoot_mm, m.end.settling_time_s] for m in summary.moves]
-    parts.append(html_table(["move", "start [s]", "end [s]", "start: delay [s]", "peak deviation [mm]",
-                             "speeds settled [s]", "end: overshoot [mm]", "settled [s]"], rows))
+    parts = [
+        html_table(
+            ["TCP deviation at equal times", "x", "y", "z"],
+            [["maximum [mm]", *tcp.max_deviation_mm], ["RMS [mm]", *tcp.rms_deviation_mm]],
+        ),
+        html_table(
+            ["orientation", "maximum [deg]", "RMS [deg]"],
+            [["angle target to actual", tcp.max_orientation_deviation_deg, tcp.rms_orientation_deviation_deg]],
+        ),
+    ]
+    rows = [
+        [
+            m.move,
+            m.start_s,
+            m.end_s,
+            m.start.delay_s,
+            m.start.peak_deviation_mm,
+            m.start.settling_time_s,
+            m.end.overshoot_mm,
+            m.end.settling_time_s,
+        ]
+        for m in summary.moves
+    ]
+    parts.append(
+        html_table(
+            [
+                "move",
+                "start [s]",
+                "end [s]",
+                "start: delay [s]",
+                "peak deviation [mm]",
+                "speeds settled [s]",
+                "end: overshoot [mm]",
+                "settled [s]",
+            ],
+            rows,
+        )
+    )
     p = summary.peaks
-    rows = [[j + 1, p.joint_speed_rad_s.target[j], p.joint_speed_rad_s.actual[j], p.joint_acceleration_rad_s2.actual[j],
-             p.joint_jerk_rad_s3.actual[j], p.motor_torque_Nm[j], p.current_A[j]] for j in range(6)]
-    parts.append(html_table(["axis", "peak speed target [rad/s]", "actual [rad/s]", "peak acceleration [rad/s^2]",
-                             "peak jerk [rad/s^3]", "peak motor torque [Nm]", "peak current [A]"], rows))
-    for heading, items in (("Limits reached", summary.warnings), ("Planner events", summary.plan_events),
-                           ("Error", [summary.error] if summary.error else [])):
+    rows = [
+        [
+            j + 1,
+            p.joint_speed_rad_s.target[j],
+            p.joint_speed_rad_s.actual[j],
+            p.joint_acceleration_rad_s2.actual[j],
+            p.joint_jerk_rad_s3.actual[j],
+            p.motor_torque_Nm[j],
+            p.current_A[j],
+        ]
+        for j in range(6)
+    ]
+    parts.append(
+        html_table(
+            [
+                "axis",
+                "peak speed target [rad/s]",
+                "actual [rad/s]",
+                "peak acceleration [rad/s^2]",
+                "peak jerk [rad/s^3]",
+                "peak motor torque [Nm]",
+                "peak current [A]",
+            ],
+            rows,
+        )
+    )
+    for heading, items in (
+        ("Limits reached", summary.warnings),
+        ("Planner events", summary.plan_events),
+        ("Error", [summary.error] if summary.error else []),
+    ):
         if items:
-            parts.append(f"<h3>{html.escape(heading)}</h3><ul>" +
-                         "".join(f"<li>{html.escape(str(x))}</li>" for x in items) + "</ul>")
+            parts.append(
+                f"<h3>{html.escape(heading)}</h3><ul>"
+                + "".join(f"<li>{html.escape(str(x))}</li>" for x in items)
+                + "</ul>"
+            )
     if not summary.warnings:
         parts.append("<p>No limit was reached.</p>")
     return "\n".join(parts)
@@ -198,6 +354,7 @@ def write_report(path, title: str, sections: list[tuple[str, str]], figures: dic
     """Write a self-contained page: `sections` (heading, HTML already escaped) and then the
     `figures` (plotly figure dicts by element id)."""
     from plotly.offline import get_plotlyjs
+
     body = [f"<h2>{html.escape(heading)}</h2>\n{content}" for heading, content in sections]
     body.append("<h2>Plots</h2>" + "".join(f'<div class="plot" id="{html.escape(i)}"></div>' for i in figures))
     data = json.dumps(figures, separators=(",", ":"), allow_nan=False).replace("<", "\\u003c")
@@ -206,5 +363,6 @@ def write_report(path, title: str, sections: list[tuple[str, str]], figures: dic
 
 
 def write_run_report(result, path, title: str, extra_sections=()) -> None:
-    write_report(path, title, [*extra_sections, ("Summary of the run", summary_section(result.summary))],
-                 run_figures(result))
+    write_report(
+        path, title, [*extra_sections, ("Summary of the run", summary_section(result.summary))], run_figures(result)
+    )

@@ -104,8 +104,9 @@ def savgol_derivatives(t, q, windows) -> tuple[np.ndarray, np.ndarray]:
     return qd, qdd
 
 
-def prepare(recording: Recording, gear_ratio, options: SignalOptions = SignalOptions(),
-            need_torque: bool = True) -> Samples:
+def prepare(
+    recording: Recording, gear_ratio, options: SignalOptions = SignalOptions(), need_torque: bool = True
+) -> Samples:
     """The recording's angles filtered and differentiated, its motor torques filtered the same
     way (parallel filtering), decimated, with the standstill mask.
 
@@ -130,8 +131,10 @@ def prepare(recording: Recording, gear_ratio, options: SignalOptions = SignalOpt
     steps = np.diff(recording.time)
     dt = float(np.median(steps))
     if np.max(np.abs(steps - dt)) > 0.01 * dt:
-        raise ServoarmError(f"{src}: the samples must be evenly spaced in time (steps from {steps.min():g} s to "
-                            f"{steps.max():g} s); resample the file first")
+        raise ServoarmError(
+            f"{src}: the samples must be evenly spaced in time (steps from {steps.min():g} s to "
+            f"{steps.max():g} s); resample the file first"
+        )
     if recording.n < 30:
         raise ServoarmError(f"{src}: {recording.n} samples are too few to filter and differentiate (at least 30)")
     q = lowpass(recording.joint_angles(options.encoder), dt, options.cutoff_hz)
@@ -142,10 +145,14 @@ def prepare(recording: Recording, gear_ratio, options: SignalOptions = SignalOpt
         raw = recording.motor_torques(gear_ratio)
         torque = lowpass(raw, dt, options.cutoff_hz)
     elif need_torque:
-        raise ServoarmError(f"{src}: identification needs a torque column for every axis; the column map gives "
-                            f"them for axes {[i + 1 for i in range(6) if i in recording.torque['motor'] or i in recording.torque['joint']]}")
+        raise ServoarmError(
+            f"{src}: identification needs a torque column for every axis; the column map gives "
+            f"them for axes {[i + 1 for i in range(6) if i in recording.torque['motor'] or i in recording.torque['joint']]}"
+        )
     k = slice(None, None, max(1, int(options.decimate)))
     moving = np.abs(qd) > options.standstill_speed
+
     def pick(a):
-        return (None if a is None else a[k])
+        return None if a is None else a[k]
+
     return Samples(src, recording.time[k], q[k], qd[k], qdd[k], pick(torque), pick(raw), moving[k])

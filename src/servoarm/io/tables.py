@@ -46,4 +46,5 @@ def text_table(header: list[str], rows: list[list], none: str = "-") -> list[str
 
     def line(row):
         return "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(row, width))).rstrip()
+
     return [line(header)] + [line(row) for row in cells]

@@ -62,8 +62,9 @@ class _Loader(yaml.SafeLoader):
                 continue  # merged keys may be overridden by those written here
             key = self.construct_object(key_node, deep=deep)
             if not isinstance(key, Hashable):
-                raise yaml.constructor.ConstructorError(None, None, "a key must be a single value, not a list or "
-                                                        "mapping", key_node.start_mark)
+                raise yaml.constructor.ConstructorError(
+                    None, None, "a key must be a single value, not a list or mapping", key_node.start_mark
+                )
             if key in seen:
                 raise yaml.constructor.ConstructorError(None, None, f"duplicate key {shown(key)}", key_node.start_mark)
             seen.add(key)
@@ -72,7 +73,8 @@ class _Loader(yaml.SafeLoader):
 
 _Loader.yaml_implicit_resolvers = {
     first: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:bool"]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
 
 
 def _expanded_size(root) -> int:
@@ -171,7 +173,11 @@ def describe_error(error: dict, source: str, lines: dict[tuple, int]) -> str:
     if error["type"] == "extra_forbidden":
         return f"{where}: field {shown(field)} is not allowed here"
     value = error.get("input")
-    return f"{where}: field {shown(field)}" + ("" if isinstance(value, (dict, list)) else f" = {shown(value)}") + f": {msg}"
+    return (
+        f"{where}: field {shown(field)}"
+        + ("" if isinstance(value, (dict, list)) else f" = {shown(value)}")
+        + f": {msg}"
+    )
 
 
 def validate_mapping(model, data, source: str, text: str | None = None):

@@ -48,7 +48,7 @@ def _finite(values, name: str, last_shape: tuple[int, ...]) -> np.ndarray:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
         raise ServoarmError(f"{name}: {values!r} is not an array of numbers") from None
-    if arr.shape[arr.ndim - len(last_shape):] != last_shape or arr.ndim < len(last_shape):
+    if arr.shape[arr.ndim - len(last_shape) :] != last_shape or arr.ndim < len(last_shape):
         raise ServoarmError(f"{name}: shape {arr.shape} is not (..., {', '.join(map(str, last_shape))})")
     if not np.all(np.isfinite(arr)):
         raise ServoarmError(f"{name}: has a non-finite value (NaN or Inf)")
@@ -63,12 +63,15 @@ def check_rotation(rotation, name: str = "rotation") -> np.ndarray:
     r = _finite(rotation, name, (3, 3))
     largest = float(np.abs(r).max(initial=0.0))
     if largest > 1.0 + ORTHONORMAL_TOLERANCE:  # no rotation (and its square could overflow)
-        raise ServoarmError(f"{name}: not a rotation matrix (an entry of magnitude {largest:.3g}; a rotation's "
-                            "are at most 1)")
+        raise ServoarmError(
+            f"{name}: not a rotation matrix (an entry of magnitude {largest:.3g}; a rotation's are at most 1)"
+        )
     err = np.abs(np.swapaxes(r, -1, -2) @ r - _EYE3).max(initial=0.0)
     if err > ORTHONORMAL_TOLERANCE or np.any(np.linalg.det(r) <= 0):
-        raise ServoarmError(f"{name}: not a rotation matrix (orthonormality error {err:.2e}, "
-                            f"allowed {ORTHONORMAL_TOLERANCE:g}, determinant must be +1)")
+        raise ServoarmError(
+            f"{name}: not a rotation matrix (orthonormality error {err:.2e}, "
+            f"allowed {ORTHONORMAL_TOLERANCE:g}, determinant must be +1)"
+        )
     return r
 
 
@@ -96,8 +99,11 @@ def _quaternions_from_euler(seq: str, angles: np.ndarray) -> np.ndarray:
             continue
         p, out = result, np.empty_like(q)
         out[:, 3] = p[:, 3] * q[:, 3] - (p[:, 0] * q[:, 0] + p[:, 1] * q[:, 1] + p[:, 2] * q[:, 2])
-        cross = (p[:, 1] * q[:, 2] - p[:, 2] * q[:, 1], p[:, 2] * q[:, 0] - p[:, 0] * q[:, 2],
-                 p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0])
+        cross = (
+            p[:, 1] * q[:, 2] - p[:, 2] * q[:, 1],
+            p[:, 2] * q[:, 0] - p[:, 0] * q[:, 2],
+            p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0],
+        )
         for i in range(3):
             out[:, i] = p[:, 3] * q[:, i] + q[:, 3] * p[:, i] + cross[i]
         result = out
@@ -183,8 +189,9 @@ def rotation_angle(r_a, r_b) -> np.ndarray:
     """Angle [rad] of the rotation r_a^T r_b: how far orientation b is from a. Shapes (..., 3, 3)."""
     rel = np.swapaxes(np.asarray(r_a, float), -1, -2) @ np.asarray(r_b, float)
     # atan2 of |axis part| and trace part is accurate for small and large angles alike.
-    axis = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
-                     rel[..., 1, 0] - rel[..., 0, 1]], axis=-1)
+    axis = np.stack(
+        [rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0], rel[..., 1, 0] - rel[..., 0, 1]], axis=-1
+    )
     return np.arctan2(np.linalg.norm(axis, axis=-1), np.trace(rel, axis1=-2, axis2=-1) - 1.0)
 
 
@@ -388,8 +395,10 @@ class Pose:
         rotation_angle : float
             The angle of the rotation from this orientation to the other's, in [0, pi] [rad].
         """
-        return (float(np.linalg.norm(other.position - self.position)),
-                float(rotation_angle(self.rotation, other.rotation)))
+        return (
+            float(np.linalg.norm(other.position - self.position)),
+            float(rotation_angle(self.rotation, other.rotation)),
+        )
 
     def __str__(self) -> str:
         x, y, z = self.position

@@ -60,8 +60,10 @@ class BodyInertia:
     def to_core(self) -> _core.BodyInertia:
         """The C++ struct of the same fields; the tensor from its upper triangle, mirrored."""
         upper = np.triu(np.asarray(self.inertia, float))
-        return core_struct(_core.BodyInertia(), {"mass": self.mass, "com": np.asarray(self.com, float),
-                                             "inertia": upper + np.triu(upper, 1).T})
+        return core_struct(
+            _core.BodyInertia(),
+            {"mass": self.mass, "com": np.asarray(self.com, float), "inertia": upper + np.triu(upper, 1).T},
+        )
 
 
 def core_balancer(b: BalancerSpec | None) -> _core.SpringBalancer:
@@ -73,8 +75,13 @@ def core_balancer(b: BalancerSpec | None) -> _core.SpringBalancer:
     if b.kind == "spring":
         values.update(law=_core.BalancerLaw.linear, stiffness=b.stiffness, free_length=b.free_length)
     else:
-        values.update(law=_core.BalancerLaw.gas, piston_area=b.piston_area, gas_volume=b.gas_volume,
-                      reference_length=b.reference_length, gas_charge=b.gas_charge)
+        values.update(
+            law=_core.BalancerLaw.gas,
+            piston_area=b.piston_area,
+            gas_volume=b.gas_volume,
+            reference_length=b.reference_length,
+            gas_charge=b.gas_charge,
+        )
     return core_struct(core, values)
 
 
@@ -110,17 +117,25 @@ class ElasticityData:
     @classmethod
     def from_spec(cls, drives) -> ElasticityData:
         e = [d.elasticity for d in drives]
-        return cls(np.array([x is not None for x in e]), np.array([np.inf if x is None else x.stiffness for x in e]),
-                   np.array([0.0 if x is None else x.damping for x in e]),
-                   np.array([0.0 if x is None else x.backlash for x in e]), tuple(d.feedback for d in drives),
-                   tuple(d.friction_side for d in drives))
+        return cls(
+            np.array([x is not None for x in e]),
+            np.array([np.inf if x is None else x.stiffness for x in e]),
+            np.array([0.0 if x is None else x.damping for x in e]),
+            np.array([0.0 if x is None else x.backlash for x in e]),
+            tuple(d.feedback for d in drives),
+            tuple(d.friction_side for d in drives),
+        )
 
     def core_values(self, j: int) -> dict:
         """The fields of joint j's C++ JointElasticity (stiffness 0: rigid; the encoder and the
         friction's side as flags)."""
-        return {"stiffness": float(self.stiffness[j]) if self.elastic[j] else 0.0, "damping": float(self.damping[j]),
-                "backlash": float(self.backlash[j]), "link_feedback": self.feedback[j] == "link",
-                "link_friction": self.friction_side[j] == "link"}
+        return {
+            "stiffness": float(self.stiffness[j]) if self.elastic[j] else 0.0,
+            "damping": float(self.damping[j]),
+            "backlash": float(self.backlash[j]),
+            "link_feedback": self.feedback[j] == "link",
+            "link_friction": self.friction_side[j] == "link",
+        }
 
     @property
     def any_elastic(self) -> bool:
@@ -133,8 +148,9 @@ class ElasticityData:
         torque = np.atleast_2d(np.asarray(torque, float))
         out = np.zeros_like(torque)
         for j in np.flatnonzero(self.elastic):
-            out[:, j] = _core.dead_zone_inverse(float(self.backlash[j]),
-                                                np.ascontiguousarray(torque[:, j] / self.stiffness[j]))
+            out[:, j] = _core.dead_zone_inverse(
+                float(self.backlash[j]), np.ascontiguousarray(torque[:, j] / self.stiffness[j])
+            )
         return out
 
 
@@ -161,8 +177,9 @@ class Dynamics:
             core_struct(core.friction, x.friction.model_dump())
             core_struct(core.elasticity, self.elasticity.core_values(j))
         try:
-            self.model = _core.DynamicsModel(chain, [body.to_core() for body in self.links], self.gravity, drives,
-                                             core_balancer(spec.balancer))
+            self.model = _core.DynamicsModel(
+                chain, [body.to_core() for body in self.links], self.gravity, drives, core_balancer(spec.balancer)
+            )
         except ValueError as exc:
             raise ServoarmError(f"dynamics.balancer: {exc}") from None
         self._mount(BodyInertia.from_spec(spec.payload) if spec.payload else None)
@@ -179,7 +196,11 @@ class Dynamics:
             com, inertia = np.asarray(payload.com, float), np.asarray(payload.inertia, float)
             if not (np.isfinite(payload.mass) and payload.mass >= 0):
                 raise ServoarmError(f"payload mass {payload.mass!r} kg must be finite and non-negative")
-            if com.shape != (3,) or inertia.shape != (3, 3) or not (np.all(np.isfinite(com)) and np.all(np.isfinite(inertia))):
+            if (
+                com.shape != (3,)
+                or inertia.shape != (3, 3)
+                or not (np.all(np.isfinite(com)) and np.all(np.isfinite(inertia)))
+            ):
                 raise ServoarmError("payload: the centre of mass (3,) [m] and inertia (3, 3) [kg m^2] must be finite")
             if np.abs(inertia - inertia.T).max() > 1e-12 or np.linalg.eigvalsh(inertia).min() < -1e-12:
                 raise ServoarmError("payload: the inertia tensor must be symmetric and positive semi-definite")
@@ -236,4 +257,4 @@ class Dynamics:
 
     def motor_side_inertia(self, q) -> np.ndarray:
         """Total inertia per axis seen by each motor [kg m^2]: rotor + M_ii(q) / gear_ratio^2."""
-        return self.drive.rotor_inertia + np.diag(self.mass_matrix(q)) / self.drive.gear_ratio ** 2
+        return self.drive.rotor_inertia + np.diag(self.mass_matrix(q)) / self.drive.gear_ratio**2

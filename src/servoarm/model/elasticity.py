@@ -64,17 +64,24 @@ class Modes:
 
     def to_dict(self) -> dict:
         """The result as ``servoarm modes --json`` prints it."""
-        return {"q": self.q.tolist(), "motors": self.motors, "frequencies_hz": self.frequencies_hz.tolist(),
-                "mode_shapes": self.mode_shapes.tolist(), "rigid_joints": [j + 1 for j in self.rigid_joints],
-                "rigid_body_modes": self.rigid_body_modes}
+        return {
+            "q": self.q.tolist(),
+            "motors": self.motors,
+            "frequencies_hz": self.frequencies_hz.tolist(),
+            "mode_shapes": self.mode_shapes.tolist(),
+            "rigid_joints": [j + 1 for j in self.rigid_joints],
+            "rigid_body_modes": self.rigid_body_modes,
+        }
 
 
 def _elasticity(robot):
     dyn = robot.require_dynamics()
     e = dyn.elasticity
     if not e.any_elastic:
-        raise ServoarmError(f"robot {robot.name} ({robot.source}) has no elastic joint: give a drive an "
-                            "'elasticity' block (stiffness, Nm/rad)")
+        raise ServoarmError(
+            f"robot {robot.name} ({robot.source}) has no elastic joint: give a drive an "
+            "'elasticity' block (stiffness, Nm/rad)"
+        )
     return dyn, e
 
 
@@ -112,7 +119,7 @@ def modes(robot, q, motors: str = "locked") -> Modes:
     if motors == "locked":
         inertia, stiffness = mass[np.ix_(elastic, elastic)], np.diag(c)
     else:
-        rotor = dyn.drive.gear_ratio ** 2 * dyn.drive.rotor_inertia
+        rotor = dyn.drive.gear_ratio**2 * dyn.drive.rotor_inertia
         n = 6 + len(elastic)
         inertia = np.zeros((n, n))
         inertia[:6, :6] = mass + np.diag(np.where(e.elastic, 0.0, rotor))
@@ -122,9 +129,11 @@ def modes(robot, q, motors: str = "locked") -> Modes:
             stiffness[np.ix_([j, 6 + k], [j, 6 + k])] = cj * np.array([[1.0, -1.0], [-1.0, 1.0]])
     masses = np.linalg.eigvalsh(inertia)
     if masses.min() <= 1e-9 * masses.max():
-        raise ServoarmError(f"robot {robot.name}: the mass matrix at q = {np.round(q, 6).tolist()} rad is singular "
-                            f"(with {motors} motors), so it has no natural frequencies: a joint has no inertia "
-                            "about its axis (a point-mass payload on the last axis, for example)")
+        raise ServoarmError(
+            f"robot {robot.name}: the mass matrix at q = {np.round(q, 6).tolist()} rad is singular "
+            f"(with {motors} motors), so it has no natural frequencies: a joint has no inertia "
+            "about its axis (a point-mass payload on the last axis, for example)"
+        )
     eigenvalues, vectors = scipy.linalg.eigh(stiffness, inertia)
     rigid_body = 0 if motors == "locked" else 6
     eigenvalues, vectors = eigenvalues[rigid_body:], vectors[:, rigid_body:]
@@ -133,10 +142,9 @@ def modes(robot, q, motors: str = "locked") -> Modes:
         shapes[:, elastic] = vectors.T
     else:
         shapes[:, :6] = vectors[:6].T
-        shapes[:, 6:] = vectors[:6].T            # a rigid joint's motor turns with its link
+        shapes[:, 6:] = vectors[:6].T  # a rigid joint's motor turns with its link
         shapes[:, 6 + elastic] = vectors[6:].T
-    return Modes(q, motors, np.sqrt(np.maximum(eigenvalues, 0.0)) / (2 * np.pi), _scaled(shapes), rigid,
-                 rigid_body)
+    return Modes(q, motors, np.sqrt(np.maximum(eigenvalues, 0.0)) / (2 * np.pi), _scaled(shapes), rigid, rigid_body)
 
 
 def lowest_frequency_map(robot, q, axes=(1, 2), grid=25, motors: str = "locked"):
@@ -216,11 +224,16 @@ class Deflection:
     def to_dict(self) -> dict:
         """The result as ``servoarm deflection --json`` prints it."""
         k = self.cartesian_stiffness
-        return {"q": self.q.tolist(), "wrench_world": self.wrench.tolist(),
-                "joint_deflection": self.joint_deflection.tolist(), "tcp_deflection": self.tcp_deflection.tolist(),
-                "cartesian_stiffness": None if k is None else k.tolist(), "stiffness_note": self.stiffness_note,
-                "gravity_joint_deflection": self.gravity_joint_deflection.tolist(),
-                "gravity_tcp_deflection": self.gravity_tcp_deflection.tolist()}
+        return {
+            "q": self.q.tolist(),
+            "wrench_world": self.wrench.tolist(),
+            "joint_deflection": self.joint_deflection.tolist(),
+            "tcp_deflection": self.tcp_deflection.tolist(),
+            "cartesian_stiffness": None if k is None else k.tolist(),
+            "stiffness_note": self.stiffness_note,
+            "gravity_joint_deflection": self.gravity_joint_deflection.tolist(),
+            "gravity_tcp_deflection": self.gravity_tcp_deflection.tolist(),
+        }
 
 
 def _singular_note(robot, jacobian: np.ndarray) -> str:
@@ -228,8 +241,10 @@ def _singular_note(robot, jacobian: np.ndarray) -> str:
     length = max(float(np.sum(np.hypot(robot.dh[:, 0], robot.dh[:, 1]))), 1e-3)
     s = np.linalg.svd(np.vstack([jacobian[:3] / length, jacobian[3:]]), compute_uv=False)
     if s[-1] < SINGULAR_RATIO * s[0]:
-        return (f"the Jacobian is singular here (smallest singular value {s[-1]:.3g} of {s[0]:.3g}, lengths over "
-                f"{length:.3g} m): the TCP is infinitely stiff in some direction, no Cartesian stiffness")
+        return (
+            f"the Jacobian is singular here (smallest singular value {s[-1]:.3g} of {s[0]:.3g}, lengths over "
+            f"{length:.3g} m): the TCP is infinitely stiff in some direction, no Cartesian stiffness"
+        )
     return ""
 
 
@@ -269,13 +284,15 @@ def deflection(robot, q, wrench, frame: str = "world") -> Deflection:
     dyn, e = _elasticity(robot)
     w = tool_to_world(robot, q, w) if frame == "tool" else w
     jacobian = robot.jacobian(q)
-    compliance = 1.0 / e.stiffness                    # 0 on rigid joints
+    compliance = 1.0 / e.stiffness  # 0 on rigid joints
     joint = compliance * (jacobian.T @ w)
     gravity = -compliance * dyn.holding_torque(q)
     note = _singular_note(robot, jacobian)
     if not note and not e.elastic.all():
-        note = (f"joints {', '.join(str(j + 1) for j in np.flatnonzero(~e.elastic))} are rigid: the TCP is "
-                "infinitely stiff in some direction, no Cartesian stiffness")
+        note = (
+            f"joints {', '.join(str(j + 1) for j in np.flatnonzero(~e.elastic))} are rigid: the TCP is "
+            "infinitely stiff in some direction, no Cartesian stiffness"
+        )
     stiffness = None
     if not note:
         inverse = np.linalg.inv(jacobian)
@@ -302,6 +319,7 @@ def without_elasticity(robot, keep=()):
     """
     from .robot import Robot
     from .robotfile import RobotSpec
+
     robot.require_dynamics()
     data = robot.spec.model_dump(exclude_none=True)
     for j, drive in enumerate(data["dynamics"]["drives"]):
@@ -309,6 +327,6 @@ def without_elasticity(robot, keep=()):
             drive.pop("elasticity", None)
             drive["feedback"] = "motor"
     twin = Robot(RobotSpec.model_validate(data), f"{robot.source} (rigid joints)")
-    if robot.dynamics.payload is not None:      # a payload mounted since loading stays on
+    if robot.dynamics.payload is not None:  # a payload mounted since loading stays on
         twin = twin.with_payload(robot.dynamics.payload)
     return twin

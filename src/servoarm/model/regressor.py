@@ -26,13 +26,18 @@ import scipy.linalg
 
 from .dynamics import BodyInertia
 
-BODY_PARAMETERS = (("m", "kg", "mass"), ("mx", "kg m", "first moment m*c_x"), ("my", "kg m", "first moment m*c_y"),
-                   ("mz", "kg m", "first moment m*c_z"), ("Ixx", "kg m^2", "inertia I_xx about the frame origin"),
-                   ("Ixy", "kg m^2", "inertia I_xy about the frame origin"),
-                   ("Iyy", "kg m^2", "inertia I_yy about the frame origin"),
-                   ("Ixz", "kg m^2", "inertia I_xz about the frame origin"),
-                   ("Iyz", "kg m^2", "inertia I_yz about the frame origin"),
-                   ("Izz", "kg m^2", "inertia I_zz about the frame origin"))
+BODY_PARAMETERS = (
+    ("m", "kg", "mass"),
+    ("mx", "kg m", "first moment m*c_x"),
+    ("my", "kg m", "first moment m*c_y"),
+    ("mz", "kg m", "first moment m*c_z"),
+    ("Ixx", "kg m^2", "inertia I_xx about the frame origin"),
+    ("Ixy", "kg m^2", "inertia I_xy about the frame origin"),
+    ("Iyy", "kg m^2", "inertia I_yy about the frame origin"),
+    ("Ixz", "kg m^2", "inertia I_xz about the frame origin"),
+    ("Iyz", "kg m^2", "inertia I_yz about the frame origin"),
+    ("Izz", "kg m^2", "inertia I_zz about the frame origin"),
+)
 BODIES = ("link1", "link2", "link3", "link4", "link5", "payload")
 
 
@@ -117,8 +122,10 @@ class TorqueModel:
         out = []
         for body in BODIES:
             where = "flange frame" if body == "payload" else f"DH frame {body[-1]}"
-            out += [Parameter(f"{body}.{n}", u, f"{body.replace('link', 'link ')} {m} ({where})")
-                    for n, u, m in BODY_PARAMETERS]
+            out += [
+                Parameter(f"{body}.{n}", u, f"{body.replace('link', 'link ')} {m} ({where})")
+                for n, u, m in BODY_PARAMETERS
+            ]
         for i in range(6):
             a = f"axis {i + 1}"
             out.append(Parameter(f"axis{i + 1}.rotor_inertia", "kg m^2", f"{a} rotor inertia (motor side)"))
@@ -141,9 +148,16 @@ class TorqueModel:
         values += list(body_parameters(dyn.payload) if dyn.payload is not None else np.zeros(10))
         by_name = {}
         for i, (d, f) in enumerate(zip(dyn.spec.drives, self.frictions)):
-            by_name.update({f"axis{i + 1}.rotor_inertia": d.rotor_inertia, f"axis{i + 1}.viscous": f.viscous,
-                            f"axis{i + 1}.coulomb": f.coulomb, f"axis{i + 1}.offset": f.offset,
-                            f"axis{i + 1}.second_coulomb": f.second_coulomb, f"axis{i + 1}.stribeck": f.stribeck})
+            by_name.update(
+                {
+                    f"axis{i + 1}.rotor_inertia": d.rotor_inertia,
+                    f"axis{i + 1}.viscous": f.viscous,
+                    f"axis{i + 1}.coulomb": f.coulomb,
+                    f"axis{i + 1}.offset": f.offset,
+                    f"axis{i + 1}.second_coulomb": f.second_coulomb,
+                    f"axis{i + 1}.stribeck": f.stribeck,
+                }
+            )
         by_name["balancer.scale"] = 1.0
         values += [by_name[p.name] for p in self.parameters[60:]]
         return np.array(values, float)
@@ -161,7 +175,7 @@ class TorqueModel:
             rigid[k] = pin.computeJointTorqueRegressor(self.model, self.data, q[k], qd[k], qdd[k])
         rigid /= self.gear[None, :, None]
         # Bodies given in DH frame i: Y_DH = Y_joint T_i.
-        bodies = [rigid[:, :, 10 * i:10 * i + 10] @ self._to_joint[i] for i in range(6)]
+        bodies = [rigid[:, :, 10 * i : 10 * i + 10] @ self._to_joint[i] for i in range(6)]
         known = bodies[5] @ self.link6
         columns = bodies  # link 1-5, then the payload on link 6
         w = self.gear * qd
@@ -171,7 +185,7 @@ class TorqueModel:
             if f.second_coulomb > 0:
                 block.append(np.tanh(w[:, i] / f.second_smoothing_speed))
             if self.stribeck[i]:
-                block.append(np.exp(-(w[:, i] / f.stribeck_speed) ** 2) * np.tanh(w[:, i] / f.smoothing_speed))
+                block.append(np.exp(-((w[:, i] / f.stribeck_speed) ** 2)) * np.tanh(w[:, i] / f.smoothing_speed))
             axis = np.zeros((n, 6, len(block)))
             axis[:, i, :] = np.column_stack(block)
             columns.append(axis)
@@ -241,6 +255,7 @@ def _preference(parameters: list[Parameter]) -> list[int]:
         if head in BODIES:
             return (0, BODIES.index(head), rank["I"] if name.startswith("I") else rank["m"], -len(name), k)
         return (1, 0, 0, 0, k)
+
     return sorted(range(len(parameters)), key=key)
 
 

@@ -18,8 +18,13 @@ import numpy as np
 from .. import _core
 from .dynamics import Dynamics
 from ..io.errors import ServoarmError
-from ..kinematics.poses import (ORTHONORMAL_TOLERANCE, Pose, check_rotation, rotation_from_angles,
-                                rotation_from_quaternion)
+from ..kinematics.poses import (
+    ORTHONORMAL_TOLERANCE,
+    Pose,
+    check_rotation,
+    rotation_from_angles,
+    rotation_from_quaternion,
+)
 from ..io.plausible import check_angles, check_lengths
 from .robotfile import FrameSpec, RobotSpec, read_robot_spec
 
@@ -48,23 +53,44 @@ def opw_to_dh(a1, a2, b, c1, c2, c3, c4) -> np.ndarray:
     the parent), so q_dh = q_opw and the DH flange frame 6 is the OPW tool frame.
     """
     h = np.pi / 2
-    return np.array([
-        [a1, c1, -h, 0.0],
-        [c2, b, 0.0, -h],
-        [a2, 0.0, h, h],
-        [0.0, c3, -h, 0.0],
-        [0.0, 0.0, h, 0.0],
-        [0.0, c4, 0.0, 0.0],
-    ])
+    return np.array(
+        [
+            [a1, c1, -h, 0.0],
+            [c2, b, 0.0, -h],
+            [a2, 0.0, h, h],
+            [0.0, c3, -h, 0.0],
+            [0.0, 0.0, h, 0.0],
+            [0.0, c4, 0.0, 0.0],
+        ]
+    )
 
 
 # The DH entries that define each closed-form class: (row, column, value or None for +-pi/2);
 # columns 0 a, 1 d, 2 alpha.
 _STRUCTURE = {
-    "opw": [(0, 2, None), (1, 2, 0.0), (2, 2, None), (3, 2, None), (4, 2, None),
-            (3, 0, 0.0), (4, 0, 0.0), (4, 1, 0.0), (5, 0, 0.0)],
-    "ur": [(0, 2, None), (1, 2, 0.0), (2, 2, 0.0), (3, 2, None), (4, 2, None), (5, 2, 0.0),
-           (0, 0, 0.0), (3, 0, 0.0), (4, 0, 0.0), (5, 0, 0.0)],
+    "opw": [
+        (0, 2, None),
+        (1, 2, 0.0),
+        (2, 2, None),
+        (3, 2, None),
+        (4, 2, None),
+        (3, 0, 0.0),
+        (4, 0, 0.0),
+        (4, 1, 0.0),
+        (5, 0, 0.0),
+    ],
+    "ur": [
+        (0, 2, None),
+        (1, 2, 0.0),
+        (2, 2, 0.0),
+        (3, 2, None),
+        (4, 2, None),
+        (5, 2, 0.0),
+        (0, 0, 0.0),
+        (3, 0, 0.0),
+        (4, 0, 0.0),
+        (5, 0, 0.0),
+    ],
 }
 NEAR_STRUCTURE = (0.01, 0.05)  # [m, rad]: how far a (calibrated) DH row may lie from its class
 
@@ -78,9 +104,11 @@ def nominal_structure(dh, structure: str, source: str = "<robot>") -> np.ndarray
         target = value if value is not None else np.copysign(np.pi / 2, nominal[row, col])
         if abs(nominal[row, col] - target) > NEAR_STRUCTURE[col == 2]:
             name = ("a", "d", "alpha")[col]
-            raise ServoarmError(f"{source}: DH row {row + 1} {name} = {nominal[row, col]:.6g} is too far from "
-                                f"{target:.6g} for the '{structure}' structure (allowed "
-                                f"{NEAR_STRUCTURE[col == 2]:g} {'rad' if col == 2 else 'm'})")
+            raise ServoarmError(
+                f"{source}: DH row {row + 1} {name} = {nominal[row, col]:.6g} is too far from "
+                f"{target:.6g} for the '{structure}' structure (allowed "
+                f"{NEAR_STRUCTURE[col == 2]:g} {'rad' if col == 2 else 'm'})"
+            )
         nominal[row, col] = target
     return nominal
 
@@ -90,8 +118,11 @@ def _frame_matrix(frame: FrameSpec, length: float, angle: float) -> np.ndarray:
     t[:3, 3] = np.asarray(frame.position) * length
     if frame.rotation is not None:
         r = frame.rotation
-        t[:3, :3] = (rotation_from_angles(np.asarray(r.angles) * angle, r.angle_set) if r.angles is not None
-                     else rotation_from_quaternion(r.quaternion_wxyz))
+        t[:3, :3] = (
+            rotation_from_angles(np.asarray(r.angles) * angle, r.angle_set)
+            if r.angles is not None
+            else rotation_from_quaternion(r.quaternion_wxyz)
+        )
     return t
 
 
@@ -120,9 +151,15 @@ class IKSolution:
         return not ({"branch_unreachable", "out_of_limits"} & set(self.flags))
 
     def to_dict(self) -> dict:
-        return {"joints": self.joints.tolist(), "controller_joints": self.controller_joints.tolist(),
-                "arm": self.arm, "elbow": self.elbow, "flip": self.flip, "status": self.status,
-                "flags": list(self.flags)}
+        return {
+            "joints": self.joints.tolist(),
+            "controller_joints": self.controller_joints.tolist(),
+            "arm": self.arm,
+            "elbow": self.elbow,
+            "flip": self.flip,
+            "status": self.status,
+            "flags": list(self.flags),
+        }
 
 
 _ALL_BRANCHES = tuple(range(8))
@@ -138,8 +175,9 @@ def _solution(joints, controller_joints, arm, elbow, flip, flags) -> IKSolution:
     """IKSolution(...) in one update of its __dict__: the frozen dataclass's __init__ sets the six
     fields one by one through object.__setattr__, which costs more than the IK itself."""
     solution = object.__new__(IKSolution)
-    solution.__dict__.update(joints=joints, controller_joints=controller_joints, arm=arm, elbow=elbow, flip=flip,
-                             flags=flags)
+    solution.__dict__.update(
+        joints=joints, controller_joints=controller_joints, arm=arm, elbow=elbow, flip=flip, flags=flags
+    )
     return solution
 
 
@@ -188,16 +226,21 @@ class IKResult:
     def __repr__(self) -> str:
         return f"IKResult(reach={self.reach!r}, solutions={self.solutions!r}, reference={self.reference!r})"
 
-    def select(self, arm: Optional[int] = None, elbow: Optional[int] = None,
-               flip: Optional[int] = None) -> IKResult:
+    def select(self, arm: Optional[int] = None, elbow: Optional[int] = None, flip: Optional[int] = None) -> IKResult:
         """The result with only the solutions whose flags match the given ones (None matches any)."""
+
         def wanted(configuration) -> bool:
-            return ((arm is None or configuration[0] == arm) and (elbow is None or configuration[1] == elbow)
-                    and (flip is None or configuration[2] == flip))
+            return (
+                (arm is None or configuration[0] == arm)
+                and (elbow is None or configuration[1] == elbow)
+                and (flip is None or configuration[2] == flip)
+            )
+
         if self._solutions is None:
             q, status, branches = self._branches
-            return IKResult._of_branches(self.reach, self._reference, q, status,
-                                         tuple(b for b in branches if wanted(_BRANCH_CONFIGURATION[b])))
+            return IKResult._of_branches(
+                self.reach, self._reference, q, status, tuple(b for b in branches if wanted(_BRANCH_CONFIGURATION[b]))
+            )
         return IKResult(self.reach, [s for s in self.solutions if wanted((s.arm, s.elbow, s.flip))], self._reference)
 
     def nearest(self) -> Optional[IKSolution]:
@@ -278,8 +321,12 @@ class Robot:
             g = kin.opw.opw_kinematics_geometric_parameters
             self.dh = opw_to_dh(*(length * np.array([g.a1, g.a2, g.b, g.c1, g.c2, g.c3, g.c4])))
             sign = np.array(kin.opw.opw_kinematics_joint_sign_corrections, float)
-            offset = np.array([o.value * (np.pi / 180 if o.unit == "deg" else 1.0 if o.unit == "rad" else angle)
-                               for o in kin.opw.opw_kinematics_joint_offsets])
+            offset = np.array(
+                [
+                    o.value * (np.pi / 180 if o.unit == "deg" else 1.0 if o.unit == "rad" else angle)
+                    for o in kin.opw.opw_kinematics_joint_offsets
+                ]
+            )
             # q_opw = q_ctrl * sign - offset and q_dh = q_opw, so q_ctrl = sign * q_dh + sign * offset.
             self.controller_sign, self.controller_offset = sign, sign * offset
         self.base = _frame_matrix(spec.base, length, angle)
@@ -296,15 +343,22 @@ class Robot:
         self.lower, self.upper = np.array(lower), np.array(upper)
         self.velocity = np.array([j.velocity for j in spec.joints]) * angle
         self.acceleration = np.array([j.acceleration for j in spec.joints]) * angle
-        self.jerk = None if any(j.jerk is None for j in spec.joints) else np.array([j.jerk for j in spec.joints]) * angle
+        self.jerk = (
+            None if any(j.jerk is None for j in spec.joints) else np.array([j.jerk for j in spec.joints]) * angle
+        )
         self.sources = dict(spec.sources)
 
         self.chain = _core.DHChain(self.dh, self.base, self.tool)
         self.structure = kin.structure or ("opw" if kin.opw is not None else None)
         self._ik, self.ik_method, self.analytic_ik_reason = self._closed_form_ik()
         # ik()'s one call into C++ for plain float64 arrays, with the tolerances of the Python checks.
-        self._ik_single = (_core.SingleIK(self._ik, ORTHONORMAL_TOLERANCE, MAX_JOINT_ANGLE, self.controller_sign,
-                                          self.controller_offset) if self._ik is not None else None)
+        self._ik_single = (
+            _core.SingleIK(
+                self._ik, ORTHONORMAL_TOLERANCE, MAX_JOINT_ANGLE, self.controller_sign, self.controller_offset
+            )
+            if self._ik is not None
+            else None
+        )
         self.dynamics = Dynamics(self.chain, spec.dynamics) if spec.dynamics is not None else None
 
     # -- construction -------------------------------------------------------------------------
@@ -358,8 +412,9 @@ class Robot:
         path = Path(name_or_path)
         if path.suffix in (".yaml", ".yml") or path.exists():
             return cls.from_file(path)
-        raise ServoarmError(f"robot {name_or_path!r} is neither a bundled robot ({', '.join(sorted(bundled))}) "
-                            "nor a robot file")
+        raise ServoarmError(
+            f"robot {name_or_path!r} is neither a bundled robot ({', '.join(sorted(bundled))}) nor a robot file"
+        )
 
     def _closed_form_ik(self):
         """(solver or None, method name, reason why there is none): the OPW or UR closed form if
@@ -373,8 +428,11 @@ class Robot:
         if self.structure is None:
             return None, "numerical", opw_reason
         nominal = _core.DHChain(nominal_structure(self.dh, self.structure, self.source), self.base, self.tool)
-        return (_core.RefinedIK(self.chain, nominal, self.structure, self.lower, self.upper),
-                f"{self.structure} closed form refined by Newton", "")
+        return (
+            _core.RefinedIK(self.chain, nominal, self.structure, self.lower, self.upper),
+            f"{self.structure} closed form refined by Newton",
+            "",
+        )
 
     # -- joint angles -------------------------------------------------------------------------
 
@@ -437,8 +495,10 @@ class Robot:
             The robot file has no ``dynamics`` block.
         """
         if self.dynamics is None:
-            raise ServoarmError(f"robot {self.name} ({self.source}) has no 'dynamics' block: masses, inertias "
-                                "and drives are needed here")
+            raise ServoarmError(
+                f"robot {self.name} ({self.source}) has no 'dynamics' block: masses, inertias "
+                "and drives are needed here"
+            )
         return self.dynamics
 
     def with_payload(self, payload) -> Robot:
@@ -519,7 +579,9 @@ class Robot:
         if not np.all(np.isfinite(arr)):
             raise ServoarmError(f"{name}: has a non-finite value (NaN or Inf)")
         if np.abs(arr).max(initial=0.0) > MAX_JOINT_ANGLE:
-            raise ServoarmError(f"{name}: {np.abs(arr).max():g} rad is beyond +-{MAX_JOINT_ANGLE:g} rad, no joint angle")
+            raise ServoarmError(
+                f"{name}: {np.abs(arr).max():g} rad is beyond +-{MAX_JOINT_ANGLE:g} rad, no joint angle"
+            )
         return arr
 
     def fk(self, q) -> Pose:
@@ -759,14 +821,22 @@ class Robot:
         """
         single = None
         if self._ik_single is not None:  # checks plain float64 arrays in C++; None for anything else
-            single = (self._ik_single(pose.position, pose.rotation, reference) if isinstance(pose, Pose)
-                      else self._ik_single(None, pose, reference))
+            single = (
+                self._ik_single(pose.position, pose.rotation, reference)
+                if isinstance(pose, Pose)
+                else self._ik_single(None, pose, reference)
+            )
         if single is not None:
             q_all, status_all, reach_code = single
             if reach_code:
                 return IKResult(_REACH[reach_code], [], reference)
-            return IKResult._of_branches("reachable", reference, q_all, status_all,
-                                         _ALL_BRANCHES if include_unusable else _usable_branches(status_all))
+            return IKResult._of_branches(
+                "reachable",
+                reference,
+                q_all,
+                status_all,
+                _ALL_BRANCHES if include_unusable else _usable_branches(status_all),
+            )
         pose = self.checked_poses(pose, single=True)
         reference = np.zeros(6) if reference is None else self.checked_joints(reference, "reference", single=True)
         if not self.analytic:
@@ -776,8 +846,13 @@ class Robot:
             return IKResult(_REACH[int(reach_code[0])], [], reference)
         status_all = status_all[0].tobytes()
         q_all = np.stack([q_all[0], self.controller_from_dh(q_all[0])])  # as SingleIK gives them
-        return IKResult._of_branches("reachable", reference, q_all, status_all,
-                                     _ALL_BRANCHES if include_unusable else _usable_branches(status_all))
+        return IKResult._of_branches(
+            "reachable",
+            reference,
+            q_all,
+            status_all,
+            _ALL_BRANCHES if include_unusable else _usable_branches(status_all),
+        )
 
     def ik_numeric(self, pose, q0, max_iterations: int = 200, tolerance: float = 1e-12):
         """Damped least squares IK from one start, for any DH chain; the joints are kept
@@ -809,8 +884,9 @@ class Robot:
             The angle of the rotation from the TCP's orientation to the pose's at `q` [rad].
         """
         t = self.checked_poses(pose, single=True)[0]
-        return _core.solve_numeric(self.chain, self.lower, self.upper, t, self.checked_joints(q0, "q0", single=True),
-                                   max_iterations, tolerance)
+        return _core.solve_numeric(
+            self.chain, self.lower, self.upper, t, self.checked_joints(q0, "q0", single=True), max_iterations, tolerance
+        )
 
     def _ik_numeric(self, pose, reference) -> IKResult:
         # Start from the reference, then from fixed pseudo-random joint vectors (deterministic).
@@ -820,24 +896,31 @@ class Robot:
         for q0 in starts:
             q, converged, _, _, _ = self.ik_numeric(pose, q0)
             if converged:
-                return IKResult("reachable", [IKSolution(q, self.controller_from_dh(q), None, None, None, ())],
-                                reference)
+                return IKResult(
+                    "reachable", [IKSolution(q, self.controller_from_dh(q), None, None, None, ())], reference
+                )
         return IKResult("not_converged", [], reference)
 
     # -- printing -----------------------------------------------------------------------------
 
     def __str__(self) -> str:
         deg = 180 / np.pi
-        lines = [f"{self.name}: {self.description}".rstrip(": "),
-                 f"IK: {self.ik_method if self.analytic else 'numerical (' + self.analytic_ik_reason + ')'}",
-                 "DH (standard)  a [m]     d [m]   alpha [deg] theta_off [deg]",
-                 *(f"  {i + 1}      {r[0]:9.5f} {r[1]:9.5f} {r[2] * deg:10.3f} {r[3] * deg:12.3f}"
-                   for i, r in enumerate(self.dh)),
-                 "joint  DH range [deg]       controller = sign*DH + offset [deg]  vel [deg/s]  acc [deg/s^2]"]
+        lines = [
+            f"{self.name}: {self.description}".rstrip(": "),
+            f"IK: {self.ik_method if self.analytic else 'numerical (' + self.analytic_ik_reason + ')'}",
+            "DH (standard)  a [m]     d [m]   alpha [deg] theta_off [deg]",
+            *(
+                f"  {i + 1}      {r[0]:9.5f} {r[1]:9.5f} {r[2] * deg:10.3f} {r[3] * deg:12.3f}"
+                for i, r in enumerate(self.dh)
+            ),
+            "joint  DH range [deg]       controller = sign*DH + offset [deg]  vel [deg/s]  acc [deg/s^2]",
+        ]
         for i, name in enumerate(self.joint_names):
-            lines.append(f"  {name:4} [{self.lower[i] * deg:8.2f}, {self.upper[i] * deg:8.2f}]   "
-                         f"sign {int(self.controller_sign[i]):+d}  offset {self.controller_offset[i] * deg:8.2f}"
-                         f"          {self.velocity[i] * deg:7.1f}  {self.acceleration[i] * deg:10.1f}")
+            lines.append(
+                f"  {name:4} [{self.lower[i] * deg:8.2f}, {self.upper[i] * deg:8.2f}]   "
+                f"sign {int(self.controller_sign[i]):+d}  offset {self.controller_offset[i] * deg:8.2f}"
+                f"          {self.velocity[i] * deg:7.1f}  {self.acceleration[i] * deg:10.1f}"
+            )
         return "\n".join(lines)
 
     def __repr__(self) -> str:

@@ -74,9 +74,11 @@ class OPWSpec(Strict):
 
     opw_kinematics_geometric_parameters: OPWGeometrySpec
     opw_kinematics_joint_offsets: Annotated[list[AngleExpression], Field(min_length=6, max_length=6)] = Field(
-        default_factory=lambda: [AngleExpression(value=0.0)] * 6)
+        default_factory=lambda: [AngleExpression(value=0.0)] * 6
+    )
     opw_kinematics_joint_sign_corrections: Annotated[list[Sign], Field(min_length=6, max_length=6)] = Field(
-        default_factory=lambda: [1] * 6)
+        default_factory=lambda: [1] * 6
+    )
 
     @field_validator("opw_kinematics_joint_offsets", mode="before")
     @classmethod
@@ -118,7 +120,8 @@ class RotationSpec(Strict):
 
 class FrameSpec(Strict):
     position: Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)] = Field(
-        default_factory=lambda: [0.0, 0.0, 0.0])
+        default_factory=lambda: [0.0, 0.0, 0.0]
+    )
     rotation: Optional[RotationSpec] = None
 
 
@@ -238,16 +241,25 @@ class DriveSpec(Strict):
     @model_validator(mode="after")
     def _elastic_joint(self):
         if self.feedback == "link" and self.elasticity is None:
-            raise ValueError("feedback 'link' needs an 'elasticity' block: on a rigid joint the link and the motor "
-                             "encoder read the same angle")
+            raise ValueError(
+                "feedback 'link' needs an 'elasticity' block: on a rigid joint the link and the motor "
+                "encoder read the same angle"
+            )
         if self.elasticity is not None and self.rotor_inertia == 0:
             raise ValueError("an elastic joint needs rotor_inertia > 0 (the motor side is a mass of its own)")
         return self
 
 
 _SPRING_FIELDS = ("stiffness", "free_length")
-_GAS_FIELDS = ("piston_diameter", "rod_diameter", "gas_volume", "reference_length", "gas_mass", "gas_constant",
-               "temperature")
+_GAS_FIELDS = (
+    "piston_diameter",
+    "rod_diameter",
+    "gas_volume",
+    "reference_length",
+    "gas_mass",
+    "gas_constant",
+    "temperature",
+)
 
 
 class BalancerSpec(Strict):
@@ -277,8 +289,11 @@ class BalancerSpec(Strict):
 
     @model_validator(mode="after")
     def _fields_of_kind(self):
-        needed, other = (_SPRING_FIELDS, _GAS_FIELDS + ("compressibility",)) if self.kind == "spring" else (
-            _GAS_FIELDS, _SPRING_FIELDS)
+        needed, other = (
+            (_SPRING_FIELDS, _GAS_FIELDS + ("compressibility",))
+            if self.kind == "spring"
+            else (_GAS_FIELDS, _SPRING_FIELDS)
+        )
         missing = [f for f in needed if getattr(self, f) is None]
         if missing:
             raise ValueError(f"a balancer of kind {self.kind!r} needs {', '.join(missing)}")
@@ -286,14 +301,15 @@ class BalancerSpec(Strict):
         if extra:
             raise ValueError(f"{', '.join(extra)} do not belong to a balancer of kind {self.kind!r}")
         if self.kind == "gas" and not self.rod_diameter < self.piston_diameter:
-            raise ValueError(f"rod_diameter {self.rod_diameter} m must be below piston_diameter "
-                             f"{self.piston_diameter} m")
+            raise ValueError(
+                f"rod_diameter {self.rod_diameter} m must be below piston_diameter {self.piston_diameter} m"
+            )
         return self
 
     @property
     def piston_area(self) -> float:
         """The annular area [m^2] the gas pressure acts on (kind "gas")."""
-        return np.pi * (self.piston_diameter ** 2 - self.rod_diameter ** 2) / 4
+        return np.pi * (self.piston_diameter**2 - self.rod_diameter**2) / 4
 
     @property
     def gas_charge(self) -> float:
@@ -346,15 +362,19 @@ class RobotSpec(Strict):
     def _jerk_for_all_or_none(self):
         given = [j.jerk is not None for j in self.joints]
         if any(given) and not all(given):
-            raise ValueError(f"'jerk' is given for joints {[j.name for j in self.joints if j.jerk is not None]} "
-                             "only: give it for all six joints or for none")
+            raise ValueError(
+                f"'jerk' is given for joints {[j.name for j in self.joints if j.jerk is not None]} "
+                "only: give it for all six joints or for none"
+            )
         return self
 
     @model_validator(mode="after")
     def _controller_map_once(self):
         if self.kinematics.opw is not None and self.controller_joints is not None:
-            raise ValueError("'controller_joints' must be left out with 'opw' kinematics: the opw sign "
-                             "corrections and joint offsets already map controller angles")
+            raise ValueError(
+                "'controller_joints' must be left out with 'opw' kinematics: the opw sign "
+                "corrections and joint offsets already map controller angles"
+            )
         return self
 
 

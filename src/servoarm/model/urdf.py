@@ -38,9 +38,11 @@ def _inertial(body: BodyInertia, placement: np.ndarray) -> str:
     t = placement.copy()
     t[:3, 3] = placement[:3, :3] @ body.com + placement[:3, 3]
     i = body.inertia
-    return (f'<inertial>{_origin(t)}<mass value="{_num(body.mass)}"/>'
-            f'<inertia ixx="{_num(i[0, 0])}" ixy="{_num(i[0, 1])}" ixz="{_num(i[0, 2])}" iyy="{_num(i[1, 1])}" '
-            f'iyz="{_num(i[1, 2])}" izz="{_num(i[2, 2])}"/></inertial>')
+    return (
+        f'<inertial>{_origin(t)}<mass value="{_num(body.mass)}"/>'
+        f'<inertia ixx="{_num(i[0, 0])}" ixy="{_num(i[0, 1])}" ixz="{_num(i[0, 2])}" iyy="{_num(i[1, 1])}" '
+        f'iyz="{_num(i[1, 2])}" izz="{_num(i[2, 2])}"/></inertial>'
+    )
 
 
 def _breaks_triangle_inequality(body: BodyInertia) -> bool:
@@ -55,35 +57,49 @@ def urdf_text(robot: Robot) -> str:
     the other two) and moving links with mass; the file says so in a comment where it matters."""
     dyn = robot.dynamics
     fixed = [robot.chain.link(i, 0.0) for i in range(6)]  # DH row i at theta = 0
-    lines = ['<?xml version="1.0"?>', f"<robot name={quoteattr(robot.name)}>",
-             f"  <!-- {escape(robot.description)}; written by servoarm from {escape(robot.source)} -->",
-             '  <link name="base_link"/>']
+    lines = [
+        '<?xml version="1.0"?>',
+        f"<robot name={quoteattr(robot.name)}>",
+        f"  <!-- {escape(robot.description)}; written by servoarm from {escape(robot.source)} -->",
+        '  <link name="base_link"/>',
+    ]
     if dyn is None:
         lines.insert(3, "  <!-- no inertial data: simulators such as MuJoCo need masses for the moving links -->")
     else:
         odd = [i + 1 for i, body in enumerate(dyn.links) if _breaks_triangle_inequality(body)]
         if odd:
-            lines.insert(3, f"  <!-- the inertias of links {odd} break the triangle inequality: MuJoCo refuses them "
-                            "unless its compiler balances them (balanceinertia) -->")
+            lines.insert(
+                3,
+                f"  <!-- the inertias of links {odd} break the triangle inequality: MuJoCo refuses them "
+                "unless its compiler balances them (balanceinertia) -->",
+            )
     for i in range(6):
         inertial = _inertial(dyn.links[i], fixed[i]) if dyn else ""
         lines.append(f'  <link name="link_{i + 1}">{inertial}</link>')
         effort = dyn.drive.max_torque[i] * abs(dyn.drive.gear_ratio[i]) if dyn else 0.0
         parent = "base_link" if i == 0 else f"link_{i}"
-        lines.append(f'  <joint name="joint_{i + 1}" type="revolute"><parent link="{parent}"/>'
-                     f'<child link="link_{i + 1}"/>{_origin(robot.base if i == 0 else fixed[i - 1])}'
-                     f'<axis xyz="0 0 1"/><limit lower="{_num(robot.lower[i])}" upper="{_num(robot.upper[i])}" '
-                     f'velocity="{_num(robot.velocity[i])}" effort="{_num(effort)}"/></joint>')
+        lines.append(
+            f'  <joint name="joint_{i + 1}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="link_{i + 1}"/>{_origin(robot.base if i == 0 else fixed[i - 1])}'
+            f'<axis xyz="0 0 1"/><limit lower="{_num(robot.lower[i])}" upper="{_num(robot.upper[i])}" '
+            f'velocity="{_num(robot.velocity[i])}" effort="{_num(effort)}"/></joint>'
+        )
     lines.append('  <link name="flange"/>')
-    lines.append(f'  <joint name="flange_joint" type="fixed"><parent link="link_6"/><child link="flange"/>'
-                 f"{_origin(fixed[5])}</joint>")
+    lines.append(
+        f'  <joint name="flange_joint" type="fixed"><parent link="link_6"/><child link="flange"/>'
+        f"{_origin(fixed[5])}</joint>"
+    )
     lines.append('  <link name="tcp"/>')
-    lines.append(f'  <joint name="tcp_joint" type="fixed"><parent link="flange"/><child link="tcp"/>'
-                 f"{_origin(robot.tool)}</joint>")
+    lines.append(
+        f'  <joint name="tcp_joint" type="fixed"><parent link="flange"/><child link="tcp"/>'
+        f"{_origin(robot.tool)}</joint>"
+    )
     if dyn and dyn.payload is not None and dyn.payload.mass > 0:
         lines.append(f'  <link name="payload">{_inertial(dyn.payload, np.eye(4))}</link>')
-        lines.append('  <joint name="payload_joint" type="fixed"><parent link="flange"/><child link="payload"/>'
-                     '<origin xyz="0 0 0" rpy="0 0 0"/></joint>')
+        lines.append(
+            '  <joint name="payload_joint" type="fixed"><parent link="flange"/><child link="payload"/>'
+            '<origin xyz="0 0 0" rpy="0 0 0"/></joint>'
+        )
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
 
@@ -111,11 +127,16 @@ def link_bodies_from_urdf(robot: Robot, path, angles: str = "dh") -> list[BodyIn
             model = pin.buildModelFromUrdf(str(path))
     except (ValueError, RuntimeError, OSError) as exc:
         raise ServoarmError(f"{path}: cannot read URDF ({exc})") from None
-    revolute = [j for j in model.joints[1:] if j.shortname() in ("JointModelRZ", "JointModelRevoluteUnaligned",
-                                                                   "JointModelRX", "JointModelRY")]
+    revolute = [
+        j
+        for j in model.joints[1:]
+        if j.shortname() in ("JointModelRZ", "JointModelRevoluteUnaligned", "JointModelRX", "JointModelRY")
+    ]
     if model.njoints != 7 or len(revolute) != 6:
-        raise ServoarmError(f"{path}: {model.njoints - 1} moving joints ({len(revolute)} revolute); "
-                            "a chain of 6 revolute joints is needed")
+        raise ServoarmError(
+            f"{path}: {model.njoints - 1} moving joints ({len(revolute)} revolute); "
+            "a chain of 6 revolute joints is needed"
+        )
     data = model.createData()
     transforms = []
     for q in (np.array([0.3, -0.4, 0.5, -0.6, 0.7, -0.8]), np.array([-1.1, 0.6, -0.2, 1.3, -0.9, 2.0])):
@@ -125,15 +146,18 @@ def link_bodies_from_urdf(robot: Robot, path, angles: str = "dh") -> list[BodyIn
         transforms.append([np.linalg.inv(frames[i + 1]) @ data.oMi[i + 1].homogeneous for i in range(6)])
     for i in range(6):
         if np.abs(transforms[0][i] - transforms[1][i]).max() > 1e-6:
-            raise ServoarmError(f"{path}: URDF joint {i + 1} ({model.names[i + 1]}) does not move like DH joint {i + 1} "
-                                f"of {robot.name} with {angles} angles")
+            raise ServoarmError(
+                f"{path}: URDF joint {i + 1} ({model.names[i + 1]}) does not move like DH joint {i + 1} "
+                f"of {robot.name} with {angles} angles"
+            )
     bodies = []
     for i in range(6):
         x = transforms[0][i]
         inertia = pin.SE3(x[:3, :3], x[:3, 3]).act(model.inertias[i + 1])
         if not inertia.mass > 0:
-            raise ServoarmError(f"{path}: the links that joint {i + 1} ({model.names[i + 1]}) moves have no mass "
-                                "(no <inertial> data)")
+            raise ServoarmError(
+                f"{path}: the links that joint {i + 1} ({model.names[i + 1]}) moves have no mass (no <inertial> data)"
+            )
         bodies.append(BodyInertia(float(inertia.mass), np.array(inertia.lever), np.array(inertia.inertia)))
     return bodies
 

@@ -21,16 +21,20 @@ def joint_jerk_limits(robot: Robot) -> np.ndarray:
     return robot.jerk if robot.jerk is not None else robot.acceleration / 0.05
 
 
-def joint_limit_factor(planner: Planner, index: int, piece: dict, exact_scaling: bool = True,
-                       check_jerk: bool = True) -> float:
+def joint_limit_factor(
+    planner: Planner, index: int, piece: dict, exact_scaling: bool = True, check_jerk: bool = True
+) -> float:
     """How many times the move must be slowed down (1: not at all); with "refuse" an error.
 
     Slowing a smooth move down by f divides its speeds by f, accelerations by f^2 and jerks
     by f^3 (exact_scaling). At a corner of a path the sampled acceleration and jerk fall only
     with 1/f, so later attempts take the ratios as they are. check_jerk: also the jerk limits."""
     r = planner.robot
-    ratios = [np.abs(piece["qd"]) / r.velocity, np.abs(piece["qdd"]) / r.acceleration,
-              np.abs(piece["qddd"]) / planner.jerk * check_jerk]
+    ratios = [
+        np.abs(piece["qd"]) / r.velocity,
+        np.abs(piece["qdd"]) / r.acceleration,
+        np.abs(piece["qddd"]) / planner.jerk * check_jerk,
+    ]
     if exact_scaling:
         ratios = [ratios[0], np.sqrt(ratios[1]), np.cbrt(ratios[2])]
     worst = [float(x.max(initial=0.0)) for x in ratios]
@@ -42,8 +46,10 @@ def joint_limit_factor(planner: Planner, index: int, piece: dict, exact_scaling:
         value = np.abs((piece["qd"], piece["qdd"], piece["qddd"])[kind][k, j])
         limit = (r.velocity, r.acceleration, planner.jerk)[kind][j]
         unit = ("rad/s", "rad/s^2", "rad/s^3")[kind]
-        raise ServoarmError(f"move {index + 1} at t = {piece['t'][k]:.4f} s (s = {piece['s'][k]:.6g}): joint "
-                            f"{r.joint_names[j]} {('speed', 'acceleration', 'jerk')[kind]} {value:.4g} {unit} "
-                            f"exceeds its limit {limit:.4g} {unit}")
+        raise ServoarmError(
+            f"move {index + 1} at t = {piece['t'][k]:.4f} s (s = {piece['s'][k]:.6g}): joint "
+            f"{r.joint_names[j]} {('speed', 'acceleration', 'jerk')[kind]} {value:.4g} {unit} "
+            f"exceeds its limit {limit:.4g} {unit}"
+        )
     # A little more: the slowed move's peaks fall between other samples.
     return max(worst) * (1 + 1e-3)

@@ -29,9 +29,9 @@ class CartesianPath:
     """Positions and rotations as functions of s in [0, length]."""
 
     length: float
-    angle: float             # total rotation [rad]; subclasses define poses(s) -> (N, 4, 4)
+    angle: float  # total rotation [rad]; subclasses define poses(s) -> (N, 4, 4)
     angle_rate: float = 0.0  # the largest rotation per length on the path [rad/m]
-    curvature: float = 0.0   # the largest curvature of the path [1/m]
+    curvature: float = 0.0  # the largest curvature of the path [1/m]
 
     def parameter_limits(self, limits: CartesianLimits, speed: Optional[float]) -> tuple[float, float, float]:
         """Limits of the derivatives of s (speed, acceleration, jerk) from the Cartesian limits
@@ -67,16 +67,19 @@ class CircPath(CartesianPath):
         ab, ac = b - a, c - a
         n = np.cross(ab, ac)
         if np.linalg.norm(n) < 1e-9 * max(np.linalg.norm(ab), np.linalg.norm(ac), 1e-9) ** 2:
-            raise ServoarmError(f"CIRC: start {a.tolist()}, via {b.tolist()} and end {c.tolist()} lie on a line; "
-                                "the arc is undefined")
+            raise ServoarmError(
+                f"CIRC: start {a.tolist()}, via {b.tolist()} and end {c.tolist()} lie on a line; the arc is undefined"
+            )
         # The circle's centre from the two chords' perpendicular bisectors, in the plane of the points.
         centre = a + (np.dot(ac, ac) * np.cross(n, ab) + np.dot(ab, ab) * np.cross(ac, n)) / (2 * np.dot(n, n))
         self.centre, self.radius, self.normal = centre, float(np.linalg.norm(a - centre)), n / np.linalg.norm(n)
         self.u = (a - centre) / self.radius
         self.w = np.cross(self.normal, self.u)
+
         def angle_of(p):
             d = p - centre
             return np.arctan2(d @ self.w, d @ self.u) % (2 * np.pi)
+
         self.sweep = float(angle_of(c))
         self.length = self.radius * self.sweep
         self.r0, self.r1 = start.rotation, end.rotation
@@ -118,9 +121,11 @@ class BlendedPath(CartesianPath):
             if r > 0:
                 turn = np.degrees(np.arccos(np.clip(np.dot(line, nxt) / (length * np.linalg.norm(nxt)), -1, 1)))
                 if turn > MAX_BLENDED_TURN:
-                    raise ServoarmError(f"LIN {i}: the path turns back by {turn:.2f} deg at its end: a blend cannot "
-                                        f"round a turn of more than {MAX_BLENDED_TURN:g} deg (its curve would stop "
-                                        "there); give this move blend: 0")
+                    raise ServoarmError(
+                        f"LIN {i}: the path turns back by {turn:.2f} deg at its end: a blend cannot "
+                        f"round a turn of more than {MAX_BLENDED_TURN:g} deg (its curve would stop "
+                        "there); give this move blend: 0"
+                    )
             exit_point = b - r * line / length if r > 0 else b
             f_exit = 1.0 - r / length if r > 0 else 1.0
             exit_rot = _slerp(rots[i - 1], rots[i], np.array([f_exit]))[0]
@@ -142,6 +147,7 @@ class BlendedPath(CartesianPath):
                 rates.append(rotation_angle(data[2], data[3]) / length if length > 0 else 0.0)
             else:  # arc length of the Bezier from a dense table, inverted with a spline
                 from scipy.interpolate import CubicSpline
+
                 u = np.linspace(0, 1, 2001)
                 p0, p1, p2 = data[0], data[1], data[2]
                 speed = np.linalg.norm(2 * (1 - u)[:, None] * (p1 - p0) + 2 * u[:, None] * (p2 - p1), axis=1)
@@ -174,7 +180,7 @@ class BlendedPath(CartesianPath):
             else:
                 u = np.clip(inverse(local), 0, 1)
                 p0, p1, p2 = data[0], data[1], data[2]
-                pos[inside] = ((1 - u) ** 2)[:, None] * p0 + (2 * u * (1 - u))[:, None] * p1 + (u ** 2)[:, None] * p2
+                pos[inside] = ((1 - u) ** 2)[:, None] * p0 + (2 * u * (1 - u))[:, None] * p1 + (u**2)[:, None] * p2
                 rot[inside] = _slerp(data[3], data[4], local / length)
         return _transforms(pos, rot)
 

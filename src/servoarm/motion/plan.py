@@ -63,8 +63,11 @@ def assemble(robot: Robot, samples: list[dict], events: list[str]) -> Plan:
     given = [piece.pop("reference", None) for piece in samples]
     data = {k: np.concatenate([p[k] for p in samples]) for k in samples[0]}
     cartesian = data.pop("cartesian")
-    reference = (None if all(r is None for r in given) else
-                 np.concatenate([p["q"] if r is None else r for p, r in zip(samples, given)]))
+    reference = (
+        None
+        if all(r is None for r in given)
+        else np.concatenate([p["q"] if r is None else r for p, r in zip(samples, given)])
+    )
     plan = Plan(**data, events=events, reference=reference)
     # A singularity passed: sin(theta5 + offset5) or the elbow's measure changes sign between
     # samples of a Cartesian move, or a sample lies on it.
@@ -76,10 +79,14 @@ def assemble(robot: Robot, samples: list[dict], events: list[str]) -> Plan:
     for name, bit in (("shoulder", 2), ("elbow", 4)):
         hit = np.flatnonzero((plan.status & bit) & cartesian)
         if len(hit):
-            plan.events.append(f"{name} singularity on the path: {len(hit)} samples from t = "
-                               f"{plan.t[hit[0]]:.4f} s in move {plan.move[hit[0]] + 1}")
+            plan.events.append(
+                f"{name} singularity on the path: {len(hit)} samples from t = "
+                f"{plan.t[hit[0]]:.4f} s in move {plan.move[hit[0]] + 1}"
+            )
     for k in np.flatnonzero(np.diff(plan.branch.astype(int)) != 0):
         before, after = BRANCH_FLAGS[plan.branch[k]], BRANCH_FLAGS[plan.branch[k + 1]]
-        plan.events.append(f"configuration change at t = {plan.t[k + 1]:.4f} s in move {plan.move[k + 1] + 1}: "
-                           f"(ARM, ELBOW, FLIP) {tuple(int(x) for x in before)} -> {tuple(int(x) for x in after)}")
+        plan.events.append(
+            f"configuration change at t = {plan.t[k + 1]:.4f} s in move {plan.move[k + 1] + 1}: "
+            f"(ARM, ELBOW, FLIP) {tuple(int(x) for x in before)} -> {tuple(int(x) for x in after)}"
+        )
     return plan

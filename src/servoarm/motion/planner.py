@@ -44,8 +44,13 @@ class Planner:
         limit and the place on the path.
     """
 
-    def __init__(self, robot: Robot, limits: CartesianLimits = CartesianLimits(), profile: str = "ruckig",
-                 on_joint_limit: str = "slow"):
+    def __init__(
+        self,
+        robot: Robot,
+        limits: CartesianLimits = CartesianLimits(),
+        profile: str = "ruckig",
+        on_joint_limit: str = "slow",
+    ):
         if profile not in PROFILES:
             raise ServoarmError(f"profile {profile!r} is unknown; allowed: {', '.join(PROFILES)}")
         if on_joint_limit not in ("slow", "refuse"):
@@ -93,8 +98,10 @@ class Planner:
                 k1 = np.ceil(end / self.T - 1e-9) if last else np.floor(end / self.T + 1e-9)
                 k0 = np.ceil(t0 / self.T - 1e-9) + 0.0  # + 0.0: ceil(-1e-9) is -0.0, which files print as -0
                 if k1 - k0 > MAX_SAMPLES:
-                    raise ServoarmError(f"move {index + 1}: {k1 - k0:.3g} setpoints (more than {MAX_SAMPLES:.0e}); "
-                                        "it lasts too long at this sample time")
+                    raise ServoarmError(
+                        f"move {index + 1}: {k1 - k0:.3g} setpoints (more than {MAX_SAMPLES:.0e}); "
+                        "it lasts too long at this sample time"
+                    )
                 try:
                     piece = sample(self, segment, np.arange(k0, k1 + 1) * self.T)
                 except TrackingJump as exc:
@@ -103,15 +110,18 @@ class Planner:
                     slow *= 2.0
                     continue
                 # Given joint targets are held to the drives' limits, not to the planner's jerk.
-                factor = joint_limit_factor(self, index, piece, exact_scaling=attempt == 0,
-                                            check_jerk=not isinstance(move, JointPath))
+                factor = joint_limit_factor(
+                    self, index, piece, exact_scaling=attempt == 0, check_jerk=not isinstance(move, JointPath)
+                )
                 if factor == 1.0:
                     break
                 local = slow_where_needed(self, segment, piece, k0, last) if slow == 1.0 else None
                 if local is not None:
                     segment, piece = local
-                    events.append(f"move {index + 1} slowed down where needed (up to {segment.profile.k.max():.3f} "
-                                  "times) to keep the joint limits")
+                    events.append(
+                        f"move {index + 1} slowed down where needed (up to {segment.profile.k.max():.3f} "
+                        "times) to keep the joint limits"
+                    )
                     end = segment.t_end + move.dwell
                     break
                 slow *= factor

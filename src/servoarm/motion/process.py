@@ -55,7 +55,9 @@ class MillingSpec(Strict):
     @model_validator(mode="after")
     def _width_within_the_cutter(self):
         if self.radial_width > self.tool_diameter:
-            raise ValueError(f"radial_width {self.radial_width} m is wider than the tool_diameter {self.tool_diameter} m")
+            raise ValueError(
+                f"radial_width {self.radial_width} m is wider than the tool_diameter {self.tool_diameter} m"
+            )
         return self
 
 
@@ -105,8 +107,14 @@ def milling_force(t, spec: MillingSpec) -> np.ndarray:
     engaged = (phi >= start) & (phi <= end)
     h = c * np.sin(phi)
     ft, fr, fa = (engaged * (k * a * h + e * a) for k, e in ((kt, et), (kr, er), (ka, ea)))
-    return np.stack([np.sum(-ft * np.cos(phi) - fr * np.sin(phi), axis=1),
-                     np.sum(ft * np.sin(phi) - fr * np.cos(phi), axis=1), np.sum(fa, axis=1)], axis=1)
+    return np.stack(
+        [
+            np.sum(-ft * np.cos(phi) - fr * np.sin(phi), axis=1),
+            np.sum(ft * np.sin(phi) - fr * np.cos(phi), axis=1),
+            np.sum(fa, axis=1),
+        ],
+        axis=1,
+    )
 
 
 def _interval_means(t: np.ndarray, spec: MillingSpec, points: int = 512) -> np.ndarray:
@@ -121,18 +129,27 @@ def _interval_means(t: np.ndarray, spec: MillingSpec, points: int = 512) -> np.n
 
 
 def _csv_wrench(path: Path, t: np.ndarray, s: np.ndarray, what: str) -> np.ndarray:
-    columns = {"t": TIME, "s": LENGTH, **{n: FORCE for n in WRENCH_COLUMNS[:3]}, **{n: MOMENT for n in WRENCH_COLUMNS[3:]}}
+    columns = {
+        "t": TIME,
+        "s": LENGTH,
+        **{n: FORCE for n in WRENCH_COLUMNS[:3]},
+        **{n: MOMENT for n in WRENCH_COLUMNS[3:]},
+    }
     table = read_unit_csv(path, columns, "t_s or s_m|s_mm, fx_N, fy_N, fz_N, mx_Nm, my_Nm, mz_Nm")
     missing = [n for n in WRENCH_COLUMNS if n not in table]
     if missing or ("t" in table) == ("s" in table):
-        raise ServoarmError(f"{path}: a wrench CSV needs one of t_s or s_m (path length) and fx_N, fy_N, fz_N, "
-                            f"mx_Nm, my_Nm, mz_Nm{' (missing: ' + ', '.join(missing) + ')' if missing else ''}")
+        raise ServoarmError(
+            f"{path}: a wrench CSV needs one of t_s or s_m (path length) and fx_N, fy_N, fz_N, "
+            f"mx_Nm, my_Nm, mz_Nm{' (missing: ' + ', '.join(missing) + ')' if missing else ''}"
+        )
     axis, name, unit, over = (table["t"], "t_s", "s", t) if "t" in table else (table["s"], "s", "m", s)
     if np.any(np.diff(axis) <= 0):
         raise ServoarmError(f"{path}: the values of {name} must increase from row to row")
     if axis[0] > over[0] + 1e-9 or axis[-1] < over[-1] - 1e-9:
-        raise ServoarmError(f"{what}: {path} covers {name} {axis[0]:g} to {axis[-1]:g} {unit}, but the move runs "
-                            f"from {over[0]:g} to {over[-1]:g} {unit}: the wrench must cover the whole move")
+        raise ServoarmError(
+            f"{what}: {path} covers {name} {axis[0]:g} to {axis[-1]:g} {unit}, but the move runs "
+            f"from {over[0]:g} to {over[-1]:g} {unit}: the wrench must cover the whole move"
+        )
     return np.stack([np.interp(over, axis, table[n]) for n in WRENCH_COLUMNS], axis=1)
 
 

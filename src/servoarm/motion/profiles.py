@@ -44,8 +44,12 @@ class Profile:
         vel = v + a * dt + j * dt**2 / 2
         acc = a + j * dt
         done = t >= self.duration
-        return (np.where(done, self.length, pos), np.where(done, 0.0, vel), np.where(done, 0.0, acc),
-                np.where(done | (t < 0), 0.0, j))
+        return (
+            np.where(done, self.length, pos),
+            np.where(done, 0.0, vel),
+            np.where(done, 0.0, acc),
+            np.where(done | (t < 0), 0.0, j),
+        )
 
 
 PROFILE_LIMITS = (1e-9, 1e12)  # SI: the range of a profile's speed, acceleration and jerk limits
@@ -74,13 +78,18 @@ def ruckig_profile(length: float, v: float, a: float, jerk: float) -> Profile:
     try:
         result = Ruckig(1).calculate(inp, traj)
     except RuckigError as exc:  # limits it cannot work with
-        raise ServoarmError(f"Ruckig found no profile for length {length:g} with limits {v:g}, {a:g}, {jerk:g} "
-                            f"({str(exc).strip() or type(exc).__name__})") from None
+        raise ServoarmError(
+            f"Ruckig found no profile for length {length:g} with limits {v:g}, {a:g}, {jerk:g} "
+            f"({str(exc).strip() or type(exc).__name__})"
+        ) from None
     if result not in (Result.Working, Result.Finished):
-        raise ServoarmError(f"Ruckig found no profile for length {length:g} with limits {v:g}, {a:g}, {jerk:g} ({result})")
+        raise ServoarmError(
+            f"Ruckig found no profile for length {length:g} with limits {v:g}, {a:g}, {jerk:g} ({result})"
+        )
     p = traj.profiles[0][0]
-    return Profile(float(length), np.array(p.t), np.array(p.j), np.array(p.p[:-1]), np.array(p.v[:-1]),
-                   np.array(p.a[:-1]))
+    return Profile(
+        float(length), np.array(p.t), np.array(p.j), np.array(p.p[:-1]), np.array(p.v[:-1]), np.array(p.a[:-1])
+    )
 
 
 def trapezoid_profile(length: float, v: float, a: float) -> Profile:
@@ -92,8 +101,14 @@ def trapezoid_profile(length: float, v: float, a: float) -> Profile:
     t_acc = v / a
     t_const = max(length / v - t_acc, 0.0)
     s_acc = 0.5 * a * t_acc**2
-    return Profile(float(length), np.array([t_acc, t_const, t_acc]), np.zeros(3), np.array([0.0, s_acc, length - s_acc]),
-                   np.array([0.0, v, v]), np.array([a, 0.0, -a]))
+    return Profile(
+        float(length),
+        np.array([t_acc, t_const, t_acc]),
+        np.zeros(3),
+        np.array([0.0, s_acc, length - s_acc]),
+        np.array([0.0, v, v]),
+        np.array([a, 0.0, -a]),
+    )
 
 
 @dataclass(frozen=True)

@@ -31,8 +31,8 @@ class Segment:
     dwell: float
     q_start: np.ndarray
     path: Optional[CartesianPath] = None  # Cartesian moves
-    delta: Optional[np.ndarray] = None    # PTP: q = q_start + s * delta
-    samples: Optional[JointPath] = None   # a JointPath: q interpolated at s / T_Ax (s in s)
+    delta: Optional[np.ndarray] = None  # PTP: q = q_start + s * delta
+    samples: Optional[JointPath] = None  # a JointPath: q interpolated at s / T_Ax (s in s)
 
     @property
     def t_end(self) -> float:
@@ -66,11 +66,16 @@ def build_segment(planner: Planner, index: int, move, t0: float, q_start: np.nda
     if isinstance(move, Ptp):
         if (move.to is None) == (move.joints is None):
             raise ServoarmError(f"move {index + 1}: a Ptp needs either 'to' (a Pose) or 'joints'")
-        q_end = (planner.robot.checked_joints(move.joints, f"move {index + 1} joints", single=True)
-                 if move.joints is not None else _in_configuration(planner, move.to, q_start, index))
+        q_end = (
+            planner.robot.checked_joints(move.joints, f"move {index + 1} joints", single=True)
+            if move.joints is not None
+            else _in_configuration(planner, move.to, q_start, index)
+        )
         if not np.all(planner.robot.within_limits(q_end)):
-            raise ServoarmError(f"move {index + 1}: target joints {np.degrees(q_end).round(3).tolist()} deg are "
-                                "outside the joint limits")
+            raise ServoarmError(
+                f"move {index + 1}: target joints {np.degrees(q_end).round(3).tolist()} deg are "
+                "outside the joint limits"
+            )
         if not (isinstance(move.speed_factor, (int, float)) and 0 < move.speed_factor <= 1):
             raise ServoarmError(f"move {index + 1}: speed_factor {move.speed_factor!r} must lie in (0, 1]")
         delta = q_end - q_start
@@ -78,29 +83,46 @@ def build_segment(planner: Planner, index: int, move, t0: float, q_start: np.nda
         moving = span > 1e-15
         f = move.speed_factor / slow
         if np.any(moving):  # s in [0, 1]: the tightest joint sets the limits of s, so all arrive together
-            profile = make_profile(planner.profile, 1.0, np.min(f * planner.robot.velocity[moving] / span[moving]),
-                                   np.min(f**2 * planner.robot.acceleration[moving] / span[moving]),
-                                   np.min(f**3 * planner.jerk[moving] / span[moving]))
+            profile = make_profile(
+                planner.profile,
+                1.0,
+                np.min(f * planner.robot.velocity[moving] / span[moving]),
+                np.min(f**2 * planner.robot.acceleration[moving] / span[moving]),
+                np.min(f**3 * planner.jerk[moving] / span[moving]),
+            )
         else:
             profile = make_profile(planner.profile, 0.0, 1.0, 1.0, 1.0)
         return Segment(index, profile, t0, move.dwell, q_start, delta=delta)
     start = planner.robot.fk(q_start)
-    for target in ([m.to for m in move.lins] if isinstance(move, BlendedLins) else
-                   [move.to] if isinstance(move, (Lin, Circ)) else []):
+    for target in (
+        [m.to for m in move.lins]
+        if isinstance(move, BlendedLins)
+        else [move.to]
+        if isinstance(move, (Lin, Circ))
+        else []
+    ):
         if not isinstance(target, Pose):
             raise ServoarmError(f"move {index + 1}: 'to' must be a Pose, not {type(target).__name__}")
         reach = planner.robot.ik(target).reach
         if reach != "reachable":
-            raise ServoarmError(f"move {index + 1}: the target {target.xyzabc('paper').round(6).tolist()} (paper "
-                                f"angle set) is out of reach ({reach})")
+            raise ServoarmError(
+                f"move {index + 1}: the target {target.xyzabc('paper').round(6).tolist()} (paper "
+                f"angle set) is out of reach ({reach})"
+            )
     speed = move.speed
     if speed is not None and not (isinstance(speed, (int, float)) and np.isfinite(speed) and speed > 0):
         raise ServoarmError(f"move {index + 1}: speed {speed!r} m/s must be positive")
     if isinstance(move, PathMove):
         poses = planner.robot.checked_poses(move.poses)
         if move.times is not None:
-            return Segment(index, _stamped_profile(index, poses, move.times, start, slow), t0, move.dwell,
-                           q_start, path=PolylinePath(poses))
+            return Segment(
+                index,
+                _stamped_profile(index, poses, move.times, start, slow),
+                t0,
+                move.dwell,
+                q_start,
+                path=PolylinePath(poses),
+            )
         gap = start.distance(Pose.from_matrix(poses[0]))
         if gap[0] <= 1e-9:  # the path begins at the TCP: do not count its first pose twice
             poses = poses[1:]
@@ -116,8 +138,14 @@ def build_segment(planner: Planner, index: int, move, t0: float, q_start: np.nda
         path = CircPath(start, via, move.to)
     v, a, j = path.parameter_limits(planner.limits, speed)
     length = path.length if path.length > 1e-12 else path.angle
-    return Segment(index, make_profile(planner.profile, length, v / slow, a / slow**2, j / slow**3), t0, move.dwell,
-                   q_start, path=path)
+    return Segment(
+        index,
+        make_profile(planner.profile, length, v / slow, a / slow**2, j / slow**3),
+        t0,
+        move.dwell,
+        q_start,
+        path=path,
+    )
 
 
 def _joint_path_segment(planner: Planner, index, move: JointPath, t0, q_start, slow) -> Segment:
@@ -133,16 +161,18 @@ def _joint_path_segment(planner: Planner, index, move: JointPath, t0, q_start, s
             raise ServoarmError(f"{what}: the reference has shape {reference.shape}, the joints {q.shape}")
     gap = np.abs(q[0] - q_start).max()
     if gap > 1e-9:
-        raise ServoarmError(f"{what}: the joint targets start {np.degrees(gap):.3g} deg away from the current "
-                            "joints; start the task there (start: joints) or move there first")
+        raise ServoarmError(
+            f"{what}: the joint targets start {np.degrees(gap):.3g} deg away from the current "
+            "joints; start the task there (start: joints) or move there first"
+        )
     outside = ~planner.robot.within_limits(q)
     if np.any(outside):
         k = int(np.argmax(outside))
-        raise ServoarmError(f"{what}: joint targets {np.degrees(q[k]).round(3).tolist()} deg at sample {k} are "
-                            "outside the joint limits")
+        raise ServoarmError(
+            f"{what}: joint targets {np.degrees(q[k]).round(3).tolist()} deg at sample {k} are outside the joint limits"
+        )
     length = (len(q) - 1) * planner.T
-    profile = Profile(length, np.array([length * slow]), np.zeros(1), np.zeros(1), np.array([1.0 / slow]),
-                      np.zeros(1))
+    profile = Profile(length, np.array([length * slow]), np.zeros(1), np.zeros(1), np.array([1.0 / slow]), np.zeros(1))
     return Segment(index, profile, t0, move.dwell, q_start, samples=JointPath(q, reference, move.dwell))
 
 
@@ -156,12 +186,20 @@ def _stamped_profile(index, poses: np.ndarray, times, start: Pose, slow: float) 
         raise ServoarmError(f"move {index + 1}: the time stamps must be finite and increase")
     gap = start.distance(Pose.from_matrix(poses[0]))
     if gap[0] > 1e-6 or gap[1] > 1e-6:
-        raise ServoarmError(f"move {index + 1}: the time-stamped path starts {gap[0]:.3g} m and {gap[1]:.3g} rad "
-                            "away from the TCP; move there first (a LIN to its first pose)")
+        raise ServoarmError(
+            f"move {index + 1}: the time-stamped path starts {gap[0]:.3g} m and {gap[1]:.3g} rad "
+            "away from the TCP; move there first (a LIN to its first pose)"
+        )
     path = PolylinePath(poses)
     durations = np.diff(times) * slow
-    return Profile(path.length, durations, np.zeros(len(durations)), path.s_points[:-1],
-                   np.diff(path.s_points) / durations, np.zeros(len(durations)))
+    return Profile(
+        path.length,
+        durations,
+        np.zeros(len(durations)),
+        path.s_points[:-1],
+        np.diff(path.s_points) / durations,
+        np.zeros(len(durations)),
+    )
 
 
 def _in_configuration(planner: Planner, pose: Pose, q_ref, index):
@@ -172,7 +210,9 @@ def _in_configuration(planner: Planner, pose: Pose, q_ref, index):
     result = planner.robot.ik(pose, reference=q_ref)
     sol = result.select(*flags).nearest()
     if sol is None:
-        raise ServoarmError(f"move {index + 1}: the target {pose.xyzabc('paper').round(6).tolist()} (paper angle "
-                            f"set) has no IK solution in the configuration {tuple(int(x) for x in flags)} of the "
-                            "start inside the joint limits")
+        raise ServoarmError(
+            f"move {index + 1}: the target {pose.xyzabc('paper').round(6).tolist()} (paper angle "
+            f"set) has no IK solution in the configuration {tuple(int(x) for x in flags)} of the "
+            "start inside the joint limits"
+        )
     return sol.joints

@@ -72,8 +72,13 @@ class MoveSpec(Strict):
         for name in needs:
             if getattr(self, name) is None:
                 raise ValueError(f"a '{self.type}' move needs '{name}'")
-        allowed = {"lin": {"to", "speed"}, "circ": {"to", "via", "speed"}, "path": {"csv", "speed"},
-                   "ptp": {"to", "joints", "speed_factor"}, "joints": {"csv"}}[self.type]
+        allowed = {
+            "lin": {"to", "speed"},
+            "circ": {"to", "via", "speed"},
+            "path": {"csv", "speed"},
+            "ptp": {"to", "joints", "speed_factor"},
+            "joints": {"csv"},
+        }[self.type]
         for name in ("to", "joints", "via", "csv", "speed"):
             if getattr(self, name) is not None and name not in allowed:
                 raise ValueError(f"'{name}' does not belong to a '{self.type}' move")
@@ -99,7 +104,7 @@ class TaskBody(Strict):
     profile: Literal["ruckig", "trapezoid", "quintic"] = "ruckig"
     on_joint_limit: Literal["slow", "refuse"] = "slow"
     moves: Annotated[list[MoveSpec], Field(min_length=1)]
-    wrench: Optional[WrenchSpec] = None   # a process wrench on the TCP (servoarm.motion.process)
+    wrench: Optional[WrenchSpec] = None  # a process wrench on the TCP (servoarm.motion.process)
 
 
 class TaskSpec(TaskBody):
@@ -128,8 +133,10 @@ class Task:
             result = robot.ik(pose(st.pose))
             found = result.select(*st.config).solutions
             if not found:
-                raise ServoarmError(f"{source}: field 'start': the pose has no IK solution in the configuration "
-                                    f"{st.config} inside the joint limits ({result.reach})")
+                raise ServoarmError(
+                    f"{source}: field 'start': the pose has no IK solution in the configuration "
+                    f"{st.config} inside the joint limits ({result.reach})"
+                )
             self.start = found[0].joints
         lim, default = spec.limits, CartesianLimits()
         _check_limit_range(lim, length, angle, spec.units, source)
@@ -137,7 +144,8 @@ class Task:
             default.speed if lim.path_speed is None else lim.path_speed * length,
             default.acceleration if lim.path_acceleration is None else lim.path_acceleration * length,
             default.jerk if lim.path_jerk is None else lim.path_jerk * length,
-            default.orientation_speed if lim.orientation_speed is None else lim.orientation_speed * angle)
+            default.orientation_speed if lim.orientation_speed is None else lim.orientation_speed * angle,
+        )
         self.files = [folder / m.csv for m in spec.moves if m.csv is not None]  # the CSVs the task reads
         self.moves = []
         for i, m in enumerate(spec.moves):
@@ -161,14 +169,20 @@ def _check_limit_range(limits: LimitsSpec, length: float, angle: float, units, s
     """Each Cartesian limit given, in SI, within the range of the profiles; the message names
     the field and its value in the task's units."""
     low, high = PROFILE_LIMITS
-    for name, factor, unit in (("path_speed", length, "/s"), ("path_acceleration", length, "/s^2"),
-                               ("path_jerk", length, "/s^3"), ("orientation_speed", angle, "/s")):
+    for name, factor, unit in (
+        ("path_speed", length, "/s"),
+        ("path_acceleration", length, "/s^2"),
+        ("path_jerk", length, "/s^3"),
+        ("orientation_speed", angle, "/s"),
+    ):
         value = getattr(limits, name)
         if value is not None and not low <= value * factor <= high:
             own = units.angle if name == "orientation_speed" else units.length
             si = "rad" if name == "orientation_speed" else "m"
-            raise ServoarmError(f"{source}: field 'limits.{name}' = {value:g} {own}{unit}: must lie in "
-                                f"[{low / factor:g}, {high / factor:g}] {own}{unit} ([{low:g}, {high:g}] {si}{unit})")
+            raise ServoarmError(
+                f"{source}: field 'limits.{name}' = {value:g} {own}{unit}: must lie in "
+                f"[{low / factor:g}, {high / factor:g}] {own}{unit} ([{low:g}, {high:g}] {si}{unit})"
+            )
 
 
 def read_task(path, robot: Robot) -> Task:
@@ -225,8 +239,10 @@ def read_joints_csv(path, robot: Robot, joints_are: str = "dh") -> tuple[np.ndar
         off = np.abs(cols["t"] - np.arange(len(cols["t"])) * T)
         if off.max() > 1e-6:
             k = int(np.argmax(off))
-            raise ServoarmError(f"{path}: t_s = {cols['t'][k]:.9g} s in data row {k + 1}; the targets must come every "
-                                f"T_Ax = {T:g} s of the robot from 0 ({k * T:.9g} s here)")
+            raise ServoarmError(
+                f"{path}: t_s = {cols['t'][k]:.9g} s in data row {k + 1}; the targets must come every "
+                f"T_Ax = {T:g} s of the robot from 0 ({k * T:.9g} s here)"
+            )
     return groups[""], groups.get("reference_")
 
 
@@ -234,6 +250,7 @@ def plan_columns(plan, robot: Robot, angle_set: str) -> dict[str, np.ndarray]:
     """The plan as named columns with units (SI, DH joints), for CSV and Parquet."""
     from ..kinematics.poses import angles_from_rotation
     from ..kinematics.poses import rotation_angle
+
     T = plan.t[1] - plan.t[0] if len(plan.t) > 1 else 1.0
     step = np.zeros(len(plan.t))
     turn = np.zeros(len(plan.t))
@@ -243,15 +260,29 @@ def plan_columns(plan, robot: Robot, angle_set: str) -> dict[str, np.ndarray]:
         angle = rotation_angle(plan.pose[:-1, :3, :3], plan.pose[1:, :3, :3]) / T
         turn = np.concatenate([[angle[0]], (angle[1:] + angle[:-1]) / 2, [angle[-1]]])
     # The path parameter s is in m for LIN, CIRC and paths, in rad for a pure turn, a fraction for PTP.
-    cols = {"t_s": plan.t, "move": plan.move, "s": plan.s, "s_dot": plan.s_dot, "s_ddot": plan.s_ddot,
-            "x_m": plan.pose[:, 0, 3], "y_m": plan.pose[:, 1, 3], "z_m": plan.pose[:, 2, 3],
-            "tcp_speed_m_s": step, "tcp_angular_speed_rad_s": turn}
+    cols = {
+        "t_s": plan.t,
+        "move": plan.move,
+        "s": plan.s,
+        "s_dot": plan.s_dot,
+        "s_ddot": plan.s_ddot,
+        "x_m": plan.pose[:, 0, 3],
+        "y_m": plan.pose[:, 1, 3],
+        "z_m": plan.pose[:, 2, 3],
+        "tcp_speed_m_s": step,
+        "tcp_angular_speed_rad_s": turn,
+    }
     angles = angles_from_rotation(plan.pose[:, :3, :3], angle_set)
     for i, name in enumerate("abc"):
         cols[f"{name}_{angle_set}_rad"] = angles[:, i]
     controller = robot.controller_from_dh(plan.q)
-    for prefix, values, unit in (("q", plan.q, "rad"), ("qd", plan.qd, "rad_s"), ("qdd", plan.qdd, "rad_s2"),
-                                 ("qddd", plan.qddd, "rad_s3"), ("controller_q", controller, "rad")):
+    for prefix, values, unit in (
+        ("q", plan.q, "rad"),
+        ("qd", plan.qd, "rad_s"),
+        ("qdd", plan.qdd, "rad_s2"),
+        ("qddd", plan.qddd, "rad_s3"),
+        ("controller_q", controller, "rad"),
+    ):
         for j in range(6):
             cols[f"{prefix}{j + 1}_{unit}"] = values[:, j]
     flags = BRANCH_FLAGS[plan.branch]

@@ -35,18 +35,29 @@ def sample(planner: Planner, segment: Segment, t: np.ndarray) -> dict:
         q = segment.q_start + s[:, None] * d
         poses = planner.robot.fk_batch(q)
         branch, status = planner.robot.branches_of(q, poses)
-        out = dict(q=q, qd=sd[:, None] * d, qdd=sdd[:, None] * d, qddd=sddd[:, None] * d, pose=poses,
-                   branch=branch, status=status, cartesian=np.zeros(len(t), bool))
+        out = dict(
+            q=q,
+            qd=sd[:, None] * d,
+            qdd=sdd[:, None] * d,
+            qddd=sddd[:, None] * d,
+            pose=poses,
+            branch=branch,
+            status=status,
+            cartesian=np.zeros(len(t), bool),
+        )
     else:
         poses = segment.path.poses(s)
-        q, branch, status, solved = planner.robot.ik_track(np.ascontiguousarray(poses), segment.q_start,
-                                                           planner.max_step)
+        q, branch, status, solved = planner.robot.ik_track(
+            np.ascontiguousarray(poses), segment.q_start, planner.max_step
+        )
         if solved < len(poses):
-            _tracking_failure(planner, segment, t[solved], s[solved], poses[solved],
-                              q[solved - 1] if solved else segment.q_start)
+            _tracking_failure(
+                planner, segment, t[solved], s[solved], poses[solved], q[solved - 1] if solved else segment.q_start
+            )
         qd, qdd, qddd = joint_derivatives(q, planner.T)
-        out = dict(q=q, qd=qd, qdd=qdd, qddd=qddd, pose=poses, branch=branch, status=status,
-                   cartesian=np.ones(len(t), bool))
+        out = dict(
+            q=q, qd=qd, qdd=qdd, qddd=qddd, pose=poses, branch=branch, status=status, cartesian=np.ones(len(t), bool)
+        )
     out.update(t=t, s=s, s_dot=sd, s_ddot=sdd, move=np.full(len(t), segment.index))
     return out
 
@@ -64,9 +75,21 @@ def _sample_joint_path(planner: Planner, segment: Segment, t, s, sd, sdd) -> dic
     qd, qdd, qddd = joint_derivatives(q, planner.T)
     poses = planner.robot.fk_batch(q)
     branch, status = planner.robot.branches_of(q, poses)
-    out = dict(q=q, qd=qd, qdd=qdd, qddd=qddd, pose=poses, branch=branch, status=status,
-               cartesian=np.zeros(len(t), bool), t=t, s=s, s_dot=sd, s_ddot=sdd,
-               move=np.full(len(t), segment.index))
+    out = dict(
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        qddd=qddd,
+        pose=poses,
+        branch=branch,
+        status=status,
+        cartesian=np.zeros(len(t), bool),
+        t=t,
+        s=s,
+        s_dot=sd,
+        s_ddot=sdd,
+        move=np.full(len(t), segment.index),
+    )
     if given.reference is not None:
         out["reference"] = at(given.reference)
     return out
@@ -90,20 +113,26 @@ def _tracking_failure(planner: Planner, segment: Segment, t: float, s: float, po
     shown = Pose.from_matrix(pose).xyzabc("paper").round(6).tolist()
     result = planner.robot.ik(pose, reference=q_prev, include_unusable=True)
     if result.reach != "reachable":
-        raise ServoarmError(f"{where}: the pose {shown} (paper angle set) is out of reach ({result.reach}): "
-                            "the path leaves the workspace")
+        raise ServoarmError(
+            f"{where}: the pose {shown} (paper angle set) is out of reach ({result.reach}): "
+            "the path leaves the workspace"
+        )
     continuous = min(result.solutions, key=lambda x: float(np.sum((x.joints - q_prev) ** 2)))
     if "out_of_limits" in continuous.flags:
         r = planner.robot
         j = int(np.argmax((continuous.joints < r.lower - 1e-9) | (continuous.joints > r.upper + 1e-9)))
-        raise ServoarmError(f"{where}: joint {r.joint_names[j]} would leave its range "
-                            f"[{np.degrees(r.lower[j]):.3f}, {np.degrees(r.upper[j]):.3f}] deg (at "
-                            f"{np.degrees(continuous.joints[j]):.3f} deg) to follow the path")
+        raise ServoarmError(
+            f"{where}: joint {r.joint_names[j]} would leave its range "
+            f"[{np.degrees(r.lower[j]):.3f}, {np.degrees(r.upper[j]):.3f}] deg (at "
+            f"{np.degrees(continuous.joints[j]):.3f} deg) to follow the path"
+        )
     nearest = result.nearest()
     if nearest is None:
         raise ServoarmError(f"{where}: the pose {shown} (paper angle set) has no IK solution inside the joint limits")
     jump = np.abs(nearest.joints - q_prev)
     j = int(np.argmax(jump))
     why = f" ({', '.join(nearest.flags)})" if nearest.flags else ""
-    raise TrackingJump(f"{where}: joint {planner.robot.joint_names[j]} would jump by {np.degrees(jump[j]):.2f} deg in "
-                       f"one sample to follow the path{why}; it passes (near) a singularity too fast")
+    raise TrackingJump(
+        f"{where}: joint {planner.robot.joint_names[j]} would jump by {np.degrees(jump[j]):.2f} deg in "
+        f"one sample to follow the path{why}; it passes (near) a singularity too fast"
+    )

@@ -21,8 +21,13 @@ if TYPE_CHECKING:
 def needed_slowing(planner: Planner, piece: dict) -> np.ndarray:
     """Per sample, how many times slower the move must run there to keep the joint limits."""
     r = planner.robot
-    ratios = np.stack([np.abs(piece["qd"]) / r.velocity, np.sqrt(np.abs(piece["qdd"]) / r.acceleration),
-                       np.cbrt(np.abs(piece["qddd"]) / planner.jerk)])
+    ratios = np.stack(
+        [
+            np.abs(piece["qd"]) / r.velocity,
+            np.sqrt(np.abs(piece["qdd"]) / r.acceleration),
+            np.cbrt(np.abs(piece["qddd"]) / planner.jerk),
+        ]
+    )
     return np.maximum(ratios.max(axis=(0, 2)), 1.0)
 
 
@@ -49,12 +54,12 @@ def slow_where_needed(planner: Planner, segment: Segment, piece: dict, k0: float
         # add a margin: the change of k itself adds a little acceleration.
         need_tau = np.interp(tau, piece["tau"], need) if "tau" in piece else need
         margin = 1.001 if round_ == 0 else 1.01
-        envelope = maximum_filter1d(k * np.where(need_tau > 1.0, need_tau * margin, 1.0), size=width,
-                                    mode="nearest")
+        envelope = maximum_filter1d(k * np.where(need_tau > 1.0, need_tau * margin, 1.0), size=width, mode="nearest")
         k = np.maximum(uniform_filter1d(envelope, size=width, mode="nearest"), 1.0)
         warped_profile = WarpedProfile(base, tau, k)
-        warped = Segment(segment.index, warped_profile, segment.t_start, segment.dwell, segment.q_start,
-                         path=segment.path)
+        warped = Segment(
+            segment.index, warped_profile, segment.t_start, segment.dwell, segment.q_start, path=segment.path
+        )
         end = warped.t_end + segment.dwell
         k1 = np.ceil(end / planner.T - 1e-9) if last else np.floor(end / planner.T + 1e-9)
         if k1 - k0 > MAX_SAMPLES:

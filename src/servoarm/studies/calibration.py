@@ -35,7 +35,7 @@ FRAME_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 # lengths and angles (data sheets are good to about a millimetre), tight for the compliance,
 # 2e-5 rad/Nm = a stiffness of 5e4 Nm/rad (UR10 base joints, fitted here: 1e5 Nm/rad and more).
 PRIOR_SIGMA = {"length": 5e-3, "angle": 5e-3, "compliance": 2e-5}
-RANK_TOLERANCE = 1e-6   # part of a unit Jacobian column outside the span of the others below which it is unseen
+RANK_TOLERANCE = 1e-6  # part of a unit Jacobian column outside the span of the others below which it is unseen
 PLANE_TOLERANCE = 1e-3  # [m] RMS distance from the best plane below which the poses are degenerate
 
 
@@ -54,10 +54,18 @@ class MeasuredPoses:
 
     def subset(self, rows) -> MeasuredPoses:
         """The rows `rows` (an index or boolean array) of this setup."""
+
         def pick(a):
-            return (None if a is None else a[rows])
-        return MeasuredPoses(self.source, self.q[rows], self.position[rows], pick(self.rotation),
-                             pick(self.position_std), pick(self.rotation_std))
+            return None if a is None else a[rows]
+
+        return MeasuredPoses(
+            self.source,
+            self.q[rows],
+            self.position[rows],
+            pick(self.rotation),
+            pick(self.position_std),
+            pick(self.rotation_std),
+        )
 
     @property
     def n(self) -> int:
@@ -70,15 +78,24 @@ def measured_poses(recording, pose: Optional[str] = None) -> MeasuredPoses:
     measured = {name: p for name, p in recording.poses.items() if p.role == "measured"}
     if pose is None:
         if len(measured) != 1:
-            raise ServoarmError(f"{recording.source}: the column map has {len(measured)} poses with role "
-                                f"'measured' ({', '.join(measured) or 'none'}); name the one to fit")
+            raise ServoarmError(
+                f"{recording.source}: the column map has {len(measured)} poses with role "
+                f"'measured' ({', '.join(measured) or 'none'}); name the one to fit"
+            )
         pose = next(iter(measured))
     if pose not in recording.poses:
-        raise ServoarmError(f"{recording.source}: the column map has no pose '{pose}' "
-                            f"(it has {', '.join(recording.poses) or 'none'})")
+        raise ServoarmError(
+            f"{recording.source}: the column map has no pose '{pose}' (it has {', '.join(recording.poses) or 'none'})"
+        )
     p = recording.poses[pose]
-    return MeasuredPoses(recording.source, recording.joint_angles(prefer="motor"), p.position, p.rotation,
-                         p.position_std, p.orientation_std)
+    return MeasuredPoses(
+        recording.source,
+        recording.joint_angles(prefer="motor"),
+        p.position,
+        p.rotation,
+        p.position_std,
+        p.orientation_std,
+    )
 
 
 @dataclass(frozen=True)
@@ -127,20 +144,25 @@ def check_poses(data: MeasuredPoses, full_pose: bool) -> None:
     arrays = {"joint angles": data.q, "positions": data.position}
     if full_pose:
         if data.rotation is None:
-            raise ServoarmError(f"{data.source}: a full-pose fit needs measured orientations, and the column map "
-                                "gives none; fit positions only")
+            raise ServoarmError(
+                f"{data.source}: a full-pose fit needs measured orientations, and the column map "
+                "gives none; fit positions only"
+            )
         arrays["rotations"] = data.rotation
     for name, values in arrays.items():
         bad = ~np.isfinite(values.reshape(len(values), -1)).all(axis=1)
         if bad.any():
-            raise ServoarmError(f"{data.source}: {name} of pose {int(np.argmax(bad))} are not finite "
-                                f"({int(bad.sum())} such poses)")
+            raise ServoarmError(
+                f"{data.source}: {name} of pose {int(np.argmax(bad))} are not finite ({int(bad.sum())} such poses)"
+            )
     centred = data.position - data.position.mean(axis=0)
     thickness = np.linalg.svd(centred, compute_uv=False)[-1] / np.sqrt(max(data.n, 1))
     if data.n < 4 or thickness < PLANE_TOLERANCE:
-        raise ServoarmError(f"{data.source}: the {data.n} measured positions lie within {thickness * 1e3:.3g} mm "
-                            f"(RMS) of one plane: calibration needs poses spread in all three directions "
-                            f"(at least {PLANE_TOLERANCE * 1e3:g} mm out of every plane)")
+        raise ServoarmError(
+            f"{data.source}: the {data.n} measured positions lie within {thickness * 1e3:.3g} mm "
+            f"(RMS) of one plane: calibration needs poses spread in all three directions "
+            f"(at least {PLANE_TOLERANCE * 1e3:g} mm out of every plane)"
+        )
 
 
 class CalibrationModel:
@@ -168,16 +190,17 @@ class CalibrationModel:
             kinds += ["compliance"] * 6
         self.prior = np.array([PRIOR_SIGMA[k] if k else np.inf for k in kinds])
         self.x0 = np.zeros(len(self.names))
-        self.x0[self.index("target.x"):self.index("target.x") + len(target)] = _frame_vector(robot.tool)[:len(target)]
+        self.x0[self.index("target.x") : self.index("target.x") + len(target)] = _frame_vector(robot.tool)[
+            : len(target)
+        ]
         if options.compliance:
             dyn = robot.require_dynamics()
             stiffness = dyn.elasticity.stiffness if dyn.elasticity is not None else np.full(6, np.inf)
-            self.x0[self.index("compliance1"):] = np.where(np.isfinite(stiffness), 1.0 / stiffness, 0.0)
+            self.x0[self.index("compliance1") :] = np.where(np.isfinite(stiffness), 1.0 / stiffness, 0.0)
         self._initial_frames = [np.eye(4)] * len(setups)
         unknown = [n for n in options.fix if n not in self.names]
         if unknown:
-            raise ServoarmError(f"--fix {unknown[0]}: no such parameter; the parameters are "
-                                f"{', '.join(self.names)}")
+            raise ServoarmError(f"--fix {unknown[0]}: no such parameter; the parameters are {', '.join(self.names)}")
 
     def index(self, name: str) -> int:
         return self.names.index(name)
@@ -186,10 +209,10 @@ class CalibrationModel:
         """DH rows (6, 4), base (world = measurement frame of setup k), tool (4, 4), compliance (6,)."""
         dh = self.robot.dh + x[:24].reshape(6, 4)
         i = 24 + 6 * k
-        base = self._initial_frames[k] @ _frame(x[i:i + 6])
+        base = self._initial_frames[k] @ _frame(x[i : i + 6])
         t = self.index("target.x")
-        tool = _frame(np.concatenate([x[t:t + 3], x[t + 3:t + 6] if self.options.full_pose else np.zeros(3)]))
-        compliance = x[self.index("compliance1"):] if self.options.compliance else np.zeros(6)
+        tool = _frame(np.concatenate([x[t : t + 3], x[t + 3 : t + 6] if self.options.full_pose else np.zeros(3)]))
+        compliance = x[self.index("compliance1") :] if self.options.compliance else np.zeros(6)
         return dh, base, tool, compliance
 
     def set_holding_torques(self, target_position) -> None:
@@ -248,7 +271,7 @@ class CalibrationModel:
                 r = np.einsum("nji,njk->nik", self._initial_frames[k][None, :3, :3] @ nominal[:, :3, :3], s.rotation)
                 u, _, vt = np.linalg.svd(r.sum(axis=0))
                 t = self.index("target.rx")
-                self.x0[t:t + 3] = Rotation.from_matrix(u @ np.diag([1, 1, np.linalg.det(u @ vt)]) @ vt).as_rotvec()
+                self.x0[t : t + 3] = Rotation.from_matrix(u @ np.diag([1, 1, np.linalg.det(u @ vt)]) @ vt).as_rotvec()
 
 
 def deflected_joints(robot: Robot, q) -> np.ndarray:
@@ -287,8 +310,9 @@ def _fit(model: CalibrationModel, x0, free, loss="linear", f_scale=1.0):
 
     lower = np.where([n.startswith("compliance") for n in model.names], 0.0, -np.inf)[free]
     start = np.clip(x0[free], lower, np.inf)
-    sol = least_squares(fun, start, bounds=(lower, np.inf), loss=loss, f_scale=f_scale, x_scale="jac",
-                        method="trf", max_nfev=200)
+    sol = least_squares(
+        fun, start, bounds=(lower, np.inf), loss=loss, f_scale=f_scale, x_scale="jac", method="trf", max_nfev=200
+    )
     x = x0.copy()
     x[free] = sol.x
     return x, sol
@@ -312,8 +336,10 @@ def unseen_parameters(jac: np.ndarray, names: list[str], candidates: np.ndarray)
     them, then the DH rows joint by joint, then the compliance): a column is kept if it is not
     within RANK_TOLERANCE of the span of those kept before it. Each one left out is named with
     the kept parameters it moves together with."""
-    order = sorted(np.flatnonzero(candidates), key=lambda i: (not names[i].startswith(("frame", "target")),
-                                                                names[i].startswith("compliance"), i))
+    order = sorted(
+        np.flatnonzero(candidates),
+        key=lambda i: (not names[i].startswith(("frame", "target")), names[i].startswith("compliance"), i),
+    )
     unseen, kept = {}, []
     basis = np.zeros((jac.shape[0], 0))
     for i in order:
@@ -363,8 +389,10 @@ def fit_calibration(model: CalibrationModel) -> tuple[FitResult, FitResult]:
     free = np.array([n not in fixed for n in model.names])
     n_poses = sum(s.n for s in model.setups)
     if n_poses < free.sum():
-        raise ServoarmError(f"{n_poses} poses for {int(free.sum())} free parameters: give at least "
-                            f"{int(free.sum())} poses, or fix parameters with --fix")
+        raise ServoarmError(
+            f"{n_poses} poses for {int(free.sum())} free parameters: give at least "
+            f"{int(free.sum())} poses, or fix parameters with --fix"
+        )
     # A first least-squares pass finds the residual scale; the robust pass then down-weights
     # rows beyond 3 of it (glitches of the tracker) without letting them pull the fit.
     x_ls, _ = _fit(model, x_frames, free)
@@ -388,8 +416,9 @@ def _result(model, x, free, fixed, sol, scale) -> FitResult:
     return FitResult(x, sigma, free, fixed, float(sv[0] / sv[-1]), scale, int(sol.nfev))
 
 
-def position_errors(model: CalibrationModel, x, k: int, data: Optional[MeasuredPoses] = None,
-                    holding=None) -> np.ndarray:
+def position_errors(
+    model: CalibrationModel, x, k: int, data: Optional[MeasuredPoses] = None, holding=None
+) -> np.ndarray:
     """Distance [m] between the predicted and the measured position of every row."""
     data = model.setups[k] if data is None else data
     return np.linalg.norm(model.predict(x, k, data, holding)[:, :3, 3] - data.position, axis=1)
@@ -398,8 +427,12 @@ def position_errors(model: CalibrationModel, x, k: int, data: Optional[MeasuredP
 def error_stats(err_m: np.ndarray) -> dict:
     """Mean, RMS and max of position errors, in mm."""
     mm = np.asarray(err_m) * 1e3
-    return {"rows": int(len(mm)), "mean_mm": float(mm.mean()), "rms_mm": float(np.sqrt(np.mean(mm ** 2))),
-            "max_mm": float(mm.max())}
+    return {
+        "rows": int(len(mm)),
+        "mean_mm": float(mm.mean()),
+        "rms_mm": float(np.sqrt(np.mean(mm**2))),
+        "max_mm": float(mm.max()),
+    }
 
 
 @dataclass
@@ -437,22 +470,24 @@ def refit_measurement_frame(model: CalibrationModel, x, data: MeasuredPoses, hol
     saved = model._initial_frames[0]
     try:
         model._initial_frames[0] = start
-        x[i:i + 6] = 0.0
+        x[i : i + 6] = 0.0
 
         def fun(f):
             xf = x.copy()
-            xf[i:i + 6] = f
+            xf[i : i + 6] = f
             return ((model.predict(xf, 0, data, holding)[:, :3, 3] - data.position) * 1e3).ravel()
 
-        x[i:i + 6] = least_squares(fun, np.zeros(6), loss="soft_l1", f_scale=0.2).x
+        x[i : i + 6] = least_squares(fun, np.zeros(6), loss="soft_l1", f_scale=0.2).x
         # Express the result relative to the saved initial frame, so x stays consistent with it.
-        x[i:i + 6] = _frame_vector(np.linalg.inv(saved) @ start @ _frame(x[i:i + 6]))
+        x[i : i + 6] = _frame_vector(np.linalg.inv(saved) @ start @ _frame(x[i : i + 6]))
     finally:
         model._initial_frames[0] = saved
     return x
 
 
-def calibrate(robot: Robot, setups: list[MeasuredPoses], options: CalibrationOptions = CalibrationOptions()) -> Calibration:
+def calibrate(
+    robot: Robot, setups: list[MeasuredPoses], options: CalibrationOptions = CalibrationOptions()
+) -> Calibration:
     """Calibrate `robot` from measured poses of one or more setups (each its own tracker frame).
 
     Parameters

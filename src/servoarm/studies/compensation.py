@@ -44,8 +44,8 @@ from ..twin.results import TcpDeviation
 METHODS = ("learning", "inverse", "both")
 CUTOFFS_HZ = (30.0, 20.0, 15.0, 10.0, 7.0, 5.0, 3.0, 2.0, 1.0)  # the learning filter's Q: the highest that converges
 MODEL_ERRORS = (0.7, 1.0, 1.4)  # the inertia the loop model is checked at (the filter must converge for each)
-MAX_BOUND = 0.95               # ... with this margin below 1
-DIVERGENCE = 2.0               # learning stops when the deviation grows this many times over its best
+MAX_BOUND = 0.95  # ... with this margin below 1
+DIVERGENCE = 2.0  # learning stops when the deviation grows this many times over its best
 
 
 class CompensationDiverged(ServoarmError):
@@ -57,6 +57,7 @@ class CompensationDiverged(ServoarmError):
 
 
 # -- the loop model -----------------------------------------------------------------------
+
 
 def joint_springs(robot: Robot, q, w, inertia_scale: float = 1.0) -> np.ndarray:
     """Per axis, the link angle over the motor angle of its elastic joint, S(i w) = (c + d s) /
@@ -104,6 +105,7 @@ def cascade_lags(robot: Robot, controllers, options, q) -> np.ndarray:
 
 # -- the learning filter ------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class LearningFilter:
     """The learning law ``c <- Q(c + gain * e(t + lead T))``, per axis.
@@ -121,13 +123,14 @@ class LearningFilter:
 
     def _butter(self, j: int):
         from scipy.signal import butter
+
         return butter(self.order, self.cutoff[j] * 2 * self.T)
 
     def q_magnitude(self, w) -> np.ndarray:
         """Per axis, ``|Q(e^(i w T))|`` at w [rad/s] (6, len(w))."""
         from scipy.signal import freqz
-        return np.array([np.abs(freqz(*self._butter(j), worN=np.asarray(w, float) * self.T)[1]) ** 2
-                         for j in range(6)])
+
+        return np.array([np.abs(freqz(*self._butter(j), worN=np.asarray(w, float) * self.T)[1]) ** 2 for j in range(6)])
 
     def bound(self, P: np.ndarray, w) -> np.ndarray:
         """Per axis, ``sup_w |Q| |1 - gain e^(i w lead T) P(i w)|``: below 1, every frequency
@@ -139,20 +142,30 @@ class LearningFilter:
     def update(self, correction: np.ndarray, error: np.ndarray) -> np.ndarray:
         """The next correction (N, 6) [rad] from this one and its error (N, 6) [rad] on the grid."""
         from scipy.signal import filtfilt
+
         n = len(error)
         k = np.arange(n)
         out = np.empty_like(correction)
         for j in range(6):
             ahead = np.minimum(k + np.minimum(k, int(self.lead[j])), n - 1)
             # Odd padding keeps the values at both ends (the start and the held end).
-            out[:, j] = filtfilt(*self._butter(j), correction[:, j] + self.gain * error[ahead, j], padtype="odd",
-                                 padlen=min(3 * (self.order + 1), n - 1))
+            out[:, j] = filtfilt(
+                *self._butter(j),
+                correction[:, j] + self.gain * error[ahead, j],
+                padtype="odd",
+                padlen=min(3 * (self.order + 1), n - 1),
+            )
         return out
 
     def to_dict(self) -> dict:
-        return {"lead_samples": [int(m) for m in self.lead], "lead_s": [float(m * self.T) for m in self.lead],
-                "cutoff_hz": [float(c) for c in self.cutoff], "order": self.order, "gain": self.gain,
-                "sample_time_s": self.T}
+        return {
+            "lead_samples": [int(m) for m in self.lead],
+            "lead_s": [float(m * self.T) for m in self.lead],
+            "cutoff_hz": [float(c) for c in self.cutoff],
+            "order": self.order,
+            "gain": self.gain,
+            "sample_time_s": self.T,
+        }
 
 
 def design_learning_filter(robot: Robot, controllers, options, q) -> tuple[LearningFilter, dict]:
@@ -165,21 +178,26 @@ def design_learning_filter(robot: Robot, controllers, options, q) -> tuple[Learn
     lead = tuple(int(m) for m in np.maximum(np.round(cascade_lags(robot, controllers, options, q) / T), 0))
     w = np.linspace(0.5, np.pi / T, 2000)
     models = [closed_loop_response(robot, controllers, options, w, q, scale) for scale in MODEL_ERRORS]
-    bounds = {cutoff: np.max([LearningFilter(lead, (cutoff,) * 6, T).bound(P, w) for P in models], axis=0)
-              for cutoff in CUTOFFS_HZ}
+    bounds = {
+        cutoff: np.max([LearningFilter(lead, (cutoff,) * 6, T).bound(P, w) for P in models], axis=0)
+        for cutoff in CUTOFFS_HZ
+    }
     cutoff = []
     for j in range(6):
         fits = [c for c in CUTOFFS_HZ if bounds[c][j] < MAX_BOUND]
         if not fits:
-            raise ServoarmError(f"no learning filter with a cutoff of {min(CUTOFFS_HZ):g} Hz or more converges on "
-                                f"axis {j + 1} of {robot.name} with these controllers (its loop model is too far "
-                                "from 1)")
+            raise ServoarmError(
+                f"no learning filter with a cutoff of {min(CUTOFFS_HZ):g} Hz or more converges on "
+                f"axis {j + 1} of {robot.name} with these controllers (its loop model is too far "
+                "from 1)"
+            )
         cutoff.append(max(fits))
     f = LearningFilter(lead, tuple(cutoff), T)
     return f, {f"inertia x{scale:g}": f.bound(P, w).tolist() for scale, P in zip(MODEL_ERRORS, models)}
 
 
 # -- the limits ---------------------------------------------------------------------------
+
 
 def _largest_fraction(base: np.ndarray, step: np.ndarray, low, high) -> np.ndarray:
     """Per element, the largest a in [0, 1] with low <= base + a step <= high (base inside)."""
@@ -201,13 +219,15 @@ def cap_to_limits(robot: Robot, reference: np.ndarray, correction: np.ndarray, T
     limit capped the correction (axis, limit, first and last time [s], samples, smallest
     fraction kept)."""
     from scipy.ndimage import minimum_filter1d, uniform_filter1d
+
     bounds = [(robot.lower, robot.upper), (-robot.velocity, robot.velocity), (-robot.acceleration, robot.acceleration)]
     tolerance = 1 + 1e-7  # below the planner's 1e-6
     base = (reference, *joint_derivatives(reference, T)[:2])
     caps = np.zeros((len(bounds), *correction.shape), bool)
     fraction = np.ones_like(correction)
-    widths = [w for w in (2 * int(round(0.005 * 1.5 ** i / T)) + 1 for i in range(30)) if w < 2 * len(reference)]
+    widths = [w for w in (2 * int(round(0.005 * 1.5**i / T)) + 1 for i in range(30)) if w < 2 * len(reference)]
     for j in range(6):  # the limits of one axis do not depend on the others
+
         def broken_by(a):
             target = reference[:, j] + a * correction[:, j]
             broken, fits = np.zeros(len(a), bool), np.ones(len(a))
@@ -244,24 +264,41 @@ def cap_to_limits(robot: Robot, reference: np.ndarray, correction: np.ndarray, T
         for j in range(6):
             hit = np.flatnonzero(caps[kind][:, j])
             if len(hit):
-                where.append({"axis": j + 1, "limit": name, "first_time_s": float(t[hit[0]]),
-                              "last_time_s": float(t[hit[-1]]), "samples": int(len(hit)),
-                              "smallest_fraction_kept": float(fraction[:, j].min())})
+                where.append(
+                    {
+                        "axis": j + 1,
+                        "limit": name,
+                        "first_time_s": float(t[hit[0]]),
+                        "last_time_s": float(t[hit[-1]]),
+                        "samples": int(len(hit)),
+                        "smallest_fraction_kept": float(fraction[:, j].min()),
+                    }
+                )
     return reference + fraction * correction, where
 
 
 # -- runs ---------------------------------------------------------------------------------
 
+
 def _stiffer(robot: Robot, scale: float) -> Robot:
     """A copy of the robot with every joint stiffness times scale (damping and play kept)."""
     spec = robot.spec
-    drives = [d if d.elasticity is None else d.model_copy(update={"elasticity": d.elasticity.model_copy(
-        update={"stiffness": d.elasticity.stiffness * scale})}) for d in spec.dynamics.drives]
-    return Robot(spec.model_copy(update={"dynamics": spec.dynamics.model_copy(update={"drives": drives})}), robot.source)
+    drives = [
+        d
+        if d.elasticity is None
+        else d.model_copy(
+            update={"elasticity": d.elasticity.model_copy(update={"stiffness": d.elasticity.stiffness * scale})}
+        )
+        for d in spec.dynamics.drives
+    ]
+    return Robot(
+        spec.model_copy(update={"dynamics": spec.dynamics.model_copy(update={"drives": drives})}), robot.source
+    )
 
 
-def variant(job: Job, settle_time: Optional[float] = None, payload_scale: float = 1.0,
-            stiffness_scale: float = 1.0) -> Job:
+def variant(
+    job: Job, settle_time: Optional[float] = None, payload_scale: float = 1.0, stiffness_scale: float = 1.0
+) -> Job:
     """The job on a fresh copy of its robot, with the same controllers (tuned for the nominal
     robot), optionally another settle time [s], the payload's mass and inertia scaled and the
     joint stiffnesses scaled."""
@@ -273,8 +310,12 @@ def variant(job: Job, settle_time: Optional[float] = None, payload_scale: float 
         if payload is None:
             raise ServoarmError(f"job {job.name}: it carries no payload to scale")
         i = payload.inertia
-        scaled = payload.model_copy(update={"mass": payload.mass * payload_scale, "inertia": i.model_copy(
-            update={k: v * payload_scale for k, v in i.model_dump().items()})})
+        scaled = payload.model_copy(
+            update={
+                "mass": payload.mass * payload_scale,
+                "inertia": i.model_copy(update={k: v * payload_scale for k, v in i.model_dump().items()}),
+            }
+        )
         spec = spec.model_copy(update={"payload": scaled})
     out = Job(spec, job.source, job.folder, robot=_stiffer(job.robot, stiffness_scale))
     out.controllers = job.controllers
@@ -301,6 +342,7 @@ def plan_targets(robot: Robot, targets: np.ndarray, reference: np.ndarray):
 def grid_error(run: RunResult, reference: np.ndarray) -> np.ndarray:
     """Reference minus actual joints (N, 6) [rad] at the reference's T_Ax grid."""
     from scipy.interpolate import interp1d
+
     T = run.job.robot.require_dynamics().sample_times.position
     t = np.minimum(np.arange(len(reference)) * T, run.sim.t[-1])
     return reference - interp1d(run.sim.t, run.sim.q, axis=0, assume_sorted=True)(t)
@@ -322,6 +364,7 @@ def deviation(run: RunResult) -> TcpDeviation:
 
 
 # -- the inverse --------------------------------------------------------------------------
+
 
 def spring_torques(robot: Robot, reference: np.ndarray, T: float, wrench: Optional[np.ndarray] = None) -> np.ndarray:
     """The joint torques (N, 6) [Nm] that the gears carry if the links follow `reference` (N, 6)
@@ -352,6 +395,7 @@ def pre_deflection(robot: Robot, reference: np.ndarray, T: float, wrench: Option
     above it the link does not follow the spring's static law, and the plan's jerk steps would
     otherwise put impulses into the motor's targets that the acceleration limits cut."""
     from scipy.signal import butter, filtfilt
+
     e = robot.require_dynamics().elasticity
     motor = e.elastic & (np.array(e.feedback) == "motor")
     out = np.zeros_like(reference)
@@ -360,8 +404,9 @@ def pre_deflection(robot: Robot, reference: np.ndarray, T: float, wrench: Option
     tau = spring_torques(robot, reference, T, wrench)
     modes = joint_mode_frequencies(robot, reference[0])
     for j in np.flatnonzero(motor):
-        tau[:, j] = filtfilt(*butter(2, min(modes[j] * 2 * T, 0.9)), tau[:, j], padtype="odd",
-                             padlen=min(9, len(tau) - 1))
+        tau[:, j] = filtfilt(
+            *butter(2, min(modes[j] * 2 * T, 0.9)), tau[:, j], padtype="odd", padlen=min(9, len(tau) - 1)
+        )
     return np.where(motor, e.deflection(tau), 0.0)
 
 
@@ -378,6 +423,7 @@ def inverse_correction(job: Job, reference: np.ndarray, wrench: Optional[np.ndar
 
 
 # -- compensation -------------------------------------------------------------------------
+
 
 @dataclass
 class Compensation:
@@ -403,24 +449,36 @@ class Compensation:
 
     def summary(self) -> dict:
         before, after = deviation(self.before), deviation(self.after)
-        return {"job": self.job.name, "robot": self.job.robot.name, "method": self.method,
-                "sample_time_s": self.T, "samples": int(len(self.targets)),
-                "before": before.to_dict(), "after": after.to_dict(),
-                "reduction": {"max_distance": _ratio(before.max_distance_mm, after.max_distance_mm),
-                              "rms": {a: _ratio(b, c) for a, b, c in zip("xyz", before.rms_deviation_mm,
-                                                                        after.rms_deviation_mm)}},
-                "iterations": self.iterations, "best_iteration": self.best_iteration,
-                "learning_filter": self.learning_filter.to_dict() if self.learning_filter else None,
-                "learning_filter_bounds": self.filter_bounds, "limits_capped": self.limits_capped,
-                "largest_correction_rad": np.abs(self.targets - self.reference).max(axis=0).tolist(),
-                "robustness": self.robustness, "process_wrench": self._wrench_summary()}
+        return {
+            "job": self.job.name,
+            "robot": self.job.robot.name,
+            "method": self.method,
+            "sample_time_s": self.T,
+            "samples": int(len(self.targets)),
+            "before": before.to_dict(),
+            "after": after.to_dict(),
+            "reduction": {
+                "max_distance": _ratio(before.max_distance_mm, after.max_distance_mm),
+                "rms": {a: _ratio(b, c) for a, b, c in zip("xyz", before.rms_deviation_mm, after.rms_deviation_mm)},
+            },
+            "iterations": self.iterations,
+            "best_iteration": self.best_iteration,
+            "learning_filter": self.learning_filter.to_dict() if self.learning_filter else None,
+            "learning_filter_bounds": self.filter_bounds,
+            "limits_capped": self.limits_capped,
+            "largest_correction_rad": np.abs(self.targets - self.reference).max(axis=0).tolist(),
+            "robustness": self.robustness,
+            "process_wrench": self._wrench_summary(),
+        }
 
     def _wrench_summary(self) -> Optional[dict]:
         if self.wrench is None:
             return None
-        return {"peak_force_N": float(np.linalg.norm(self.wrench[:, :3], axis=1).max()),
-                "peak_moment_Nm": float(np.linalg.norm(self.wrench[:, 3:], axis=1).max()),
-                "file": WRENCH_FILE}
+        return {
+            "peak_force_N": float(np.linalg.norm(self.wrench[:, :3], axis=1).max()),
+            "peak_moment_Nm": float(np.linalg.norm(self.wrench[:, 3:], axis=1).max()),
+            "file": WRENCH_FILE,
+        }
 
 
 def _ratio(before: float, after: float):
@@ -429,14 +487,25 @@ def _ratio(before: float, after: float):
 
 def _entry(number: int, run: RunResult, error: np.ndarray, capped: list) -> dict:
     d = deviation(run)
-    return {"iteration": number, "max_deviation_mm": d.max_deviation_mm.to_dict(),
-            "rms_deviation_mm": d.rms_deviation_mm.to_dict(), "max_distance_mm": d.max_distance_mm,
-            "max_orientation_deviation_deg": d.max_orientation_deviation_deg,
-            "max_joint_error_rad": np.abs(error).max(axis=0).tolist(), "capped_samples": sum(c["samples"] for c in capped)}
+    return {
+        "iteration": number,
+        "max_deviation_mm": d.max_deviation_mm.to_dict(),
+        "rms_deviation_mm": d.rms_deviation_mm.to_dict(),
+        "max_distance_mm": d.max_distance_mm,
+        "max_orientation_deviation_deg": d.max_orientation_deviation_deg,
+        "max_joint_error_rad": np.abs(error).max(axis=0).tolist(),
+        "capped_samples": sum(c["samples"] for c in capped),
+    }
 
 
-def compensate(job: Job, method: str = "both", iterations: int = 10, learning_filter: Optional[LearningFilter] = None,
-               progress=None, wrench=None) -> Compensation:
+def compensate(
+    job: Job,
+    method: str = "both",
+    iterations: int = 10,
+    learning_filter: Optional[LearningFilter] = None,
+    progress=None,
+    wrench=None,
+) -> Compensation:
     """Corrected joint targets for `job` by `method` (METHODS).
 
     Parameters
@@ -487,8 +556,11 @@ def compensate(job: Job, method: str = "both", iterations: int = 10, learning_fi
     learned = np.zeros_like(reference)
     f, bounds = (None, {})
     if method != "inverse":
-        f, bounds = (learning_filter, {}) if learning_filter is not None else design_learning_filter(
-            robot, job.controllers, job.options, reference[0])
+        f, bounds = (
+            (learning_filter, {})
+            if learning_filter is not None
+            else design_learning_filter(robot, job.controllers, job.options, reference[0])
+        )
     entries, best = [], None
     capped: list = []
     for number in range(iterations + 1 if method != "inverse" else 1):
@@ -507,12 +579,15 @@ def compensate(job: Job, method: str = "both", iterations: int = 10, learning_fi
             raise CompensationDiverged(
                 f"learning diverges: iteration {number} deviates {entries[-1]['max_distance_mm']:.4g} mm at most, "
                 f"more than {DIVERGENCE:g} times the {entries[best[0]]['max_distance_mm']:.4g} mm of iteration "
-                f"{best[0]}; the learning filter does not suit this robot and its controllers", entries)
+                f"{best[0]}; the learning filter does not suit this robot and its controllers",
+                entries,
+            )
         if f is not None:
             learned = f.update(targets - reference - model, error)
     number, targets, after = best
-    return Compensation(job, method, T, reference, targets, before, after, entries, number, f, bounds, capped,
-                        wrench=wrench)
+    return Compensation(
+        job, method, T, reference, targets, before, after, entries, number, f, bounds, capped, wrench=wrench
+    )
 
 
 def robustness(result: Compensation, payload_scales=(0.9, 1.1), stiffness_scales=(0.8, 1.2)) -> list[dict]:
@@ -522,8 +597,9 @@ def robustness(result: Compensation, payload_scales=(0.9, 1.1), stiffness_scales
     payload = result.job.spec.payload or result.job.robot.require_dynamics().spec.payload
     cases = []
     if payload is not None and payload.mass > 0:
-        cases += [(f"payload x{k:g}", {"payload_scale": k}, {"payload_mass_kg": payload.mass * k})
-                  for k in payload_scales]
+        cases += [
+            (f"payload x{k:g}", {"payload_scale": k}, {"payload_mass_kg": payload.mass * k}) for k in payload_scales
+        ]
     if result.job.robot.require_dynamics().elasticity.any_elastic:
         cases += [(f"stiffness x{k:g}", {"stiffness_scale": k}, {}) for k in stiffness_scales]
     out = []
@@ -532,9 +608,15 @@ def robustness(result: Compensation, payload_scales=(0.9, 1.1), stiffness_scales
         rows = {}
         for case, targets in (("without", result.reference), ("with", result.targets)):
             rows[case] = deviation(run_targets(job, targets, result.reference, result.wrench))
-        out.append({"perturbation": name, **extra, "without_compensation": rows["without"].to_dict(),
-                    "with_compensation": rows["with"].to_dict(),
-                    "reduction": _ratio(rows["without"].max_distance_mm, rows["with"].max_distance_mm)})
+        out.append(
+            {
+                "perturbation": name,
+                **extra,
+                "without_compensation": rows["without"].to_dict(),
+                "with_compensation": rows["with"].to_dict(),
+                "reduction": _ratio(rows["without"].max_distance_mm, rows["with"].max_distance_mm),
+            }
+        )
     return out
 
 
@@ -557,8 +639,10 @@ def target_columns(result: Compensation) -> dict[str, np.ndarray]:
 
 def wrench_columns(result: Compensation) -> dict[str, np.ndarray]:
     """The process wrench the compensation ran under, every T [s] in the world frame [N, Nm]."""
-    return {"t_s": np.arange(len(result.wrench)) * result.T,
-            **{f"{n}_{'N' if n.startswith('f') else 'Nm'}": result.wrench[:, i] for i, n in enumerate(WRENCH_COLUMNS)}}
+    return {
+        "t_s": np.arange(len(result.wrench)) * result.T,
+        **{f"{n}_{'N' if n.startswith('f') else 'Nm'}": result.wrench[:, i] for i, n in enumerate(WRENCH_COLUMNS)},
+    }
 
 
 def compensated_job(result: Compensation, csv_name: str = "corrected-targets.csv") -> dict:
@@ -567,15 +651,20 @@ def compensated_job(result: Compensation, csv_name: str = "corrected-targets.csv
     file; no settle time (the targets cover the original's)."""
     from ..model.robot import bundled_robot_files
     from ..twin.job import FORMAT
+
     job, spec = result.job, result.job.spec
     robot = spec.robot if spec.robot in bundled_robot_files() else str((job.folder / spec.robot).resolve())
     start = np.degrees(job.robot.controller_from_dh(result.targets[0]))
     data = {"format": FORMAT, "name": f"{job.name} (compensated: {result.method})", "robot": robot}
     if spec.payload is not None:
         data["payload"] = spec.payload.model_dump()
-    data["task"] = {"units": {"length": "m", "angle": "deg"}, "angle_set": job.angle_set,
-                    "start": {"joints": start.tolist(), "joints_are": "controller"}, "on_joint_limit": "refuse",
-                    "moves": [{"type": "joints", "csv": csv_name, "joints_are": "controller"}]}
+    data["task"] = {
+        "units": {"length": "m", "angle": "deg"},
+        "angle_set": job.angle_set,
+        "start": {"joints": start.tolist(), "joints_are": "controller"},
+        "on_joint_limit": "refuse",
+        "moves": [{"type": "joints", "csv": csv_name, "joints_are": "controller"}],
+    }
     if result.wrench is not None:
         data["task"]["wrench"] = {"frame": "world", "csv": WRENCH_FILE}
     data["controller"] = spec.controller.model_dump(exclude_none=True)
@@ -588,17 +677,23 @@ def compensated_job(result: Compensation, csv_name: str = "corrected-targets.csv
 def convergence_figure(summary: dict):
     """The largest TCP distance and the RMS deviation [mm] per iteration (log scale)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
     n = [e["iteration"] for e in summary["iterations"]]
     ax.semilogy(n, [e["max_distance_mm"] for e in summary["iterations"]], "o-", label="largest distance")
     for a in "xyz":
-        ax.semilogy(n, [max(e["rms_deviation_mm"][a], 1e-9) for e in summary["iterations"]], ".--", lw=1,
-                    label=f"RMS {a}")
+        ax.semilogy(
+            n, [max(e["rms_deviation_mm"][a], 1e-9) for e in summary["iterations"]], ".--", lw=1, label=f"RMS {a}"
+        )
     ax.axhline(summary["before"]["max_distance_mm"], color="k", lw=0.8, ls=":", label="before: largest distance")
-    ax.set(xlabel="iteration", ylabel="TCP deviation at equal times [mm]",
-           title=f"{summary['job']}: compensation ({summary['method']})")
+    ax.set(
+        xlabel="iteration",
+        ylabel="TCP deviation at equal times [mm]",
+        title=f"{summary['job']}: compensation ({summary['method']})",
+    )
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     return fig
@@ -607,39 +702,97 @@ def convergence_figure(summary: dict):
 def report_sections(summary: dict) -> list[tuple[str, str]]:
     """The compensation's results as report sections (heading, escaped HTML)."""
     from ..io.report import html_table
+
     b, a = summary["before"], summary["after"]
-    rows = [[name, *d["max_deviation_mm"].values(), *d["rms_deviation_mm"].values(), d["max_distance_mm"]]
-            for name, d in (("before (the job as planned)", b), (f"after (iteration {summary['best_iteration']})", a))]
+    rows = [
+        [name, *d["max_deviation_mm"].values(), *d["rms_deviation_mm"].values(), d["max_distance_mm"]]
+        for name, d in (("before (the job as planned)", b), (f"after (iteration {summary['best_iteration']})", a))
+    ]
     head = ["TCP at equal times [mm]", "max x", "max y", "max z", "RMS x", "RMS y", "RMS z", "largest distance"]
     reduction = summary["reduction"]["max_distance"]
-    sections = [("Deviation from the planned TCP, before and after",
-                 html_table(head, rows) + (f"<p>The largest distance falls {reduction:.4g} times.</p>" if reduction
-                                          else ""))]
-    sections.append(("Iterations", html_table(
-        ["iteration", "max x [mm]", "max y [mm]", "max z [mm]", "largest distance [mm]", "samples capped by limits"],
-        [[e["iteration"], *e["max_deviation_mm"].values(), e["max_distance_mm"], e["capped_samples"]]
-         for e in summary["iterations"]])))
+    sections = [
+        (
+            "Deviation from the planned TCP, before and after",
+            html_table(head, rows) + (f"<p>The largest distance falls {reduction:.4g} times.</p>" if reduction else ""),
+        )
+    ]
+    sections.append(
+        (
+            "Iterations",
+            html_table(
+                [
+                    "iteration",
+                    "max x [mm]",
+                    "max y [mm]",
+                    "max z [mm]",
+                    "largest distance [mm]",
+                    "samples capped by limits",
+                ],
+                [
+                    [e["iteration"], *e["max_deviation_mm"].values(), e["max_distance_mm"], e["capped_samples"]]
+                    for e in summary["iterations"]
+                ],
+            ),
+        )
+    )
     f = summary["learning_filter"]
     if f is not None:
         bounds = summary["learning_filter_bounds"]
-        text = (f"<p>lead {f['lead_samples']} samples of {f['sample_time_s']:g} s, zero-phase Butterworth Q of order "
-                f"{f['order']} at {f['cutoff_hz']} Hz, gain {f['gain']:g} (per axis).</p>")
+        text = (
+            f"<p>lead {f['lead_samples']} samples of {f['sample_time_s']:g} s, zero-phase Butterworth Q of order "
+            f"{f['order']} at {f['cutoff_hz']} Hz, gain {f['gain']:g} (per axis).</p>"
+        )
         if bounds:
-            text += html_table(["loop model", *(f"axis {j + 1}" for j in range(6))],
-                               [[name, *values] for name, values in bounds.items()])
-            text += "<p>Convergence bound sup |Q| |1 - gain e^(i w lead) P(i w)| per axis: below 1, learning converges.</p>"
+            text += html_table(
+                ["loop model", *(f"axis {j + 1}" for j in range(6))],
+                [[name, *values] for name, values in bounds.items()],
+            )
+            text += (
+                "<p>Convergence bound sup |Q| |1 - gain e^(i w lead) P(i w)| per axis: below 1, learning converges.</p>"
+            )
         sections.append(("Learning filter", text))
     capped = summary["limits_capped"]
-    sections.append(("Joint limits", html_table(["axis", "limit", "first [s]", "last [s]", "samples", "smallest fraction kept"],
-                                                [[c["axis"], c["limit"], c["first_time_s"], c["last_time_s"], c["samples"],
-                                                  c["smallest_fraction_kept"]] for c in capped])
-                     if capped else "<p>No joint limit capped the correction.</p>"))
+    sections.append(
+        (
+            "Joint limits",
+            html_table(
+                ["axis", "limit", "first [s]", "last [s]", "samples", "smallest fraction kept"],
+                [
+                    [
+                        c["axis"],
+                        c["limit"],
+                        c["first_time_s"],
+                        c["last_time_s"],
+                        c["samples"],
+                        c["smallest_fraction_kept"],
+                    ]
+                    for c in capped
+                ],
+            )
+            if capped
+            else "<p>No joint limit capped the correction.</p>",
+        )
+    )
     rob = summary["robustness"]
-    sections.append(("Robustness: the targets on a perturbed twin", html_table(
-        ["twin", "without: largest distance [mm]", "with: largest distance [mm]", "reduction"],
-        [[r["perturbation"], r["without_compensation"]["max_distance_mm"], r["with_compensation"]["max_distance_mm"],
-          r["reduction"]] for r in rob]) if rob else
-        "<p>No perturbation applies (the job carries no payload, and its robot has no elastic joint).</p>"))
+    sections.append(
+        (
+            "Robustness: the targets on a perturbed twin",
+            html_table(
+                ["twin", "without: largest distance [mm]", "with: largest distance [mm]", "reduction"],
+                [
+                    [
+                        r["perturbation"],
+                        r["without_compensation"]["max_distance_mm"],
+                        r["with_compensation"]["max_distance_mm"],
+                        r["reduction"],
+                    ]
+                    for r in rob
+                ],
+            )
+            if rob
+            else "<p>No perturbation applies (the job carries no payload, and its robot has no elastic joint).</p>",
+        )
+    )
     return sections
 
 
@@ -647,21 +800,43 @@ def report_figures(result: Compensation, summary: dict) -> dict[str, dict]:
     """Plotly figures: convergence, TCP deviation before and after, the correction per axis,
     and the robot along the compensated run."""
     from ..io.report import robot_animation, time_figure
+
     n = [e["iteration"] for e in summary["iterations"]]
-    figs = {"convergence": {"data": [{"type": "scatter", "mode": "lines+markers", "name": "largest distance",
-                                      "x": n, "y": [e["max_distance_mm"] for e in summary["iterations"]]}],
-                            "layout": {"title": {"text": "convergence"}, "xaxis": {"title": {"text": "iteration"}},
-                                       "yaxis": {"title": {"text": "largest TCP distance [mm]"}, "type": "log"},
-                                       "height": 380}}}
+    figs = {
+        "convergence": {
+            "data": [
+                {
+                    "type": "scatter",
+                    "mode": "lines+markers",
+                    "name": "largest distance",
+                    "x": n,
+                    "y": [e["max_distance_mm"] for e in summary["iterations"]],
+                }
+            ],
+            "layout": {
+                "title": {"text": "convergence"},
+                "xaxis": {"title": {"text": "iteration"}},
+                "yaxis": {"title": {"text": "largest TCP distance [mm]"}, "type": "log"},
+                "height": 380,
+            },
+        }
+    }
     for name, run in (("before", result.before), ("after", result.after)):
         tr = run.tracks
-        figs[f"deviation-{name}"] = time_figure(tr.t, [(f"{a} actual - planned", tr.deviation[:, i] * 1e3, "solid")
-                                                       for i, a in enumerate("xyz")], "deviation [mm]",
-                                                f"TCP deviation at equal times, {name}")
+        figs[f"deviation-{name}"] = time_figure(
+            tr.t,
+            [(f"{a} actual - planned", tr.deviation[:, i] * 1e3, "solid") for i, a in enumerate("xyz")],
+            "deviation [mm]",
+            f"TCP deviation at equal times, {name}",
+        )
     t = np.arange(len(result.targets)) * result.T
     correction = np.degrees(result.targets - result.reference)
-    figs["correction"] = time_figure(t, [(f"axis {j + 1}", correction[:, j], "solid") for j in range(6)],
-                                     "correction [deg]", "corrected minus planned joint targets (DH)")
+    figs["correction"] = time_figure(
+        t,
+        [(f"axis {j + 1}", correction[:, j], "solid") for j in range(6)],
+        "correction [deg]",
+        "corrected minus planned joint targets (DH)",
+    )
     figs["robot3d"] = robot_animation(result.after, result.job.spec.output.animation_frames)
     return figs
 
@@ -670,9 +845,17 @@ def write_compensation(result: Compensation, out, with_robustness: bool = True) 
     """Write the compensation's files into `out` (each atomically; the summary last); returns their names."""
     import yaml
     import matplotlib.pyplot as plt
-    from ..io.files import (json_text, output_folder, remove_files, save_figure, spare_inputs, write_table,
-                            write_text_atomically)
+    from ..io.files import (
+        json_text,
+        output_folder,
+        remove_files,
+        save_figure,
+        spare_inputs,
+        write_table,
+        write_text_atomically,
+    )
     from ..io.report import write_report
+
     out = output_folder(out)
     names = [*OUTPUT_FILES, WRENCH_FILE]
     spare_inputs(out, names, result.job.input_files())
@@ -684,13 +867,19 @@ def write_compensation(result: Compensation, out, with_robustness: bool = True) 
     if result.wrench is not None:
         write_table(wrench_columns(result), out / WRENCH_FILE)
     text = yaml.safe_dump(compensated_job(result), sort_keys=False, width=120, default_flow_style=None)
-    write_text_atomically(out / "compensated-job.yaml",
-                          f"# servoarm compensate ({result.method}) of {result.job.source}: run it with\n"
-                          f"#   servoarm run {out / 'compensated-job.yaml'} --out DIR\n" + text)
+    write_text_atomically(
+        out / "compensated-job.yaml",
+        f"# servoarm compensate ({result.method}) of {result.job.source}: run it with\n"
+        f"#   servoarm run {out / 'compensated-job.yaml'} --out DIR\n" + text,
+    )
     fig = convergence_figure(summary)
     save_figure(fig, out / "convergence.png")
     plt.close(fig)
-    write_report(out / "report.html", f"{result.job.name}: compensation", report_sections(summary),
-                 report_figures(result, summary))
+    write_report(
+        out / "report.html",
+        f"{result.job.name}: compensation",
+        report_sections(summary),
+        report_figures(result, summary),
+    )
     write_text_atomically(out / "summary.json", json_text(summary))
     return list(OUTPUT_FILES) + ([WRENCH_FILE] if result.wrench is not None else [])

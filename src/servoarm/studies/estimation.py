@@ -68,8 +68,10 @@ def stack(model: TorqueModel, samples_list) -> Stack:
     W, y, axis = np.concatenate(Ws), np.concatenate(ys), np.concatenate(axes)
     for i in range(6):
         if np.sum(axis == i) == 0:
-            raise ServoarmError(f"axis {i + 1} never moves in the data (its speed stays below the standstill "
-                                "threshold): nothing can be identified for it")
+            raise ServoarmError(
+                f"axis {i + 1} never moves in the data (its speed stays below the standstill "
+                "threshold): nothing can be identified for it"
+            )
     return Stack(W, y, axis)
 
 
@@ -79,7 +81,7 @@ def _independent_share(residual: np.ndarray) -> float:
     if r @ r == 0:
         return 1.0
     spectrum = np.fft.rfft(r, 2 * len(r))
-    ac = np.fft.irfft(spectrum * np.conj(spectrum))[:len(r)]
+    ac = np.fft.irfft(spectrum * np.conj(spectrum))[: len(r)]
     ac = ac / ac[0]
     first_negative = np.argmax(ac < 0) if np.any(ac < 0) else len(ac)
     return float(1.0 / max(1.0, 1.0 + 2.0 * ac[1:first_negative].sum()))
@@ -93,13 +95,15 @@ def _base_solve(W: np.ndarray, y: np.ndarray, base: BaseParameters, parameters) 
     if s[-1] < 1e-9 * s[0]:
         weak = vt[-1] / scale
         names = [parameters[base.independent[k]].name for k in np.argsort(-np.abs(weak))[:4]]
-        raise ServoarmError("the excitation does not identify every base parameter (rank-deficient regressor): "
-                            f"the data cannot tell apart {', '.join(names)}; excite more, or use --method physical "
-                            "(priors from the robot file)")
+        raise ServoarmError(
+            "the excitation does not identify every base parameter (rank-deficient regressor): "
+            f"the data cannot tell apart {', '.join(names)}; excite more, or use --method physical "
+            "(priors from the robot file)"
+        )
     beta = (vt.T @ ((u.T @ y) / s)) / scale
     dof = max(1, len(y) - len(beta))
     sigma2 = float(np.sum((Wb @ beta - y) ** 2) / dof)
-    cov = (vt.T / s ** 2) @ vt / np.outer(scale, scale)
+    cov = (vt.T / s**2) @ vt / np.outer(scale, scale)
     return beta, np.sqrt(np.maximum(np.diag(cov) * sigma2, 0.0)), float(s[0] / s[-1])
 
 
@@ -112,8 +116,9 @@ def ordinary(st: Stack, model: TorqueModel, base: BaseParameters, weighted: bool
     if weighted:
         w = 1.0 / np.maximum(axis_sigma, 1e-12)
         beta, sigma, cond = _base_solve(W * w[st.axis, None], y * w[st.axis], base, model.parameters)
-    return Estimate("wls" if weighted else "ols", base.theta(beta, model.prior), None, beta, sigma, cond,
-                    axis_sigma, [])
+    return Estimate(
+        "wls" if weighted else "ols", base.theta(beta, model.prior), None, beta, sigma, cond, axis_sigma, []
+    )
 
 
 # Pseudo-inertia parameterisation of one body's ten parameters (Wensing, Kim, Slotine 2017).
@@ -172,7 +177,7 @@ def prior_sigma(model: TorqueModel, relative: dict = PRIOR_RELATIVE) -> np.ndarr
     for b in range(6):
         m = max(prior[10 * b], 1.0)
         floors = np.r_[0.01 * m, np.full(3, 0.002 * m), np.full(6, 0.001 * m)]
-        s[10 * b:10 * b + 10] = np.maximum(relative["body"] * np.abs(prior[10 * b:10 * b + 10]), floors)
+        s[10 * b : 10 * b + 10] = np.maximum(relative["body"] * np.abs(prior[10 * b : 10 * b + 10]), floors)
     for k, p in enumerate(model.parameters[60:], start=60):
         kind = p.name.split(".")[1]
         if kind == "rotor_inertia":
@@ -206,14 +211,20 @@ def physical(st: Stack, model: TorqueModel, base: BaseParameters, max_evaluation
     # Start from the prior-regularised linear solution, lifted into the feasible set.
     P = np.diag(1.0 / sp)
     start = np.linalg.lstsq(np.vstack([R, P]), np.concatenate([z, P @ prior]), rcond=None)[0]
-    x0 = np.concatenate([np.concatenate([_factor(start[10 * i:10 * i + 10]) for i in range(6)]),
-                         np.maximum(start[60:], np.where(np.isfinite(lower[60:]), 0.0, -np.inf))])
+    x0 = np.concatenate(
+        [
+            np.concatenate([_factor(start[10 * i : 10 * i + 10]) for i in range(6)]),
+            np.maximum(start[60:], np.where(np.isfinite(lower[60:]), 0.0, -np.inf)),
+        ]
+    )
     bounds = (np.r_[np.full(60, -np.inf), lower[60:]], np.full(p, np.inf))
 
     def theta_and_jacobian(x):
         theta, jac = np.empty(p), np.zeros((p, p))
         for i in range(6):
-            theta[10 * i:10 * i + 10], jac[10 * i:10 * i + 10, 10 * i:10 * i + 10] = _body_and_jacobian(x[10 * i:10 * i + 10])
+            theta[10 * i : 10 * i + 10], jac[10 * i : 10 * i + 10, 10 * i : 10 * i + 10] = _body_and_jacobian(
+                x[10 * i : 10 * i + 10]
+            )
         theta[60:] = x[60:]
         jac[60:, 60:] = np.eye(p - 60)
         return theta, jac
@@ -226,11 +237,12 @@ def physical(st: Stack, model: TorqueModel, base: BaseParameters, max_evaluation
         _, jac = theta_and_jacobian(x)
         return np.vstack([R @ jac, jac / sp[:, None]])
 
-    solution = least_squares(residual, x0, jac=jacobian, bounds=bounds, method="trf", x_scale="jac",
-                             max_nfev=max_evaluations)
+    solution = least_squares(
+        residual, x0, jac=jacobian, bounds=bounds, method="trf", x_scale="jac", max_nfev=max_evaluations
+    )
     theta, _ = theta_and_jacobian(solution.x)
     # Posterior covariance of theta, linearised (active bounds ignored).
-    information = R.T @ R + np.diag(1.0 / sp ** 2)
+    information = R.T @ R + np.diag(1.0 / sp**2)
     cov = np.linalg.inv(information)
     Wb = A[:, base.independent]
     beta = base.beta(theta)
@@ -240,12 +252,22 @@ def physical(st: Stack, model: TorqueModel, base: BaseParameters, max_evaluation
         T[:, base.dependent] = base.K
     beta_sigma = np.sqrt(np.maximum(np.diag(T @ cov @ T.T), 0.0))
     s = np.linalg.svd(Wb / np.maximum(np.linalg.norm(Wb, axis=0), 1e-300), compute_uv=False)
-    notes = [f"data weight per axis: inverse residual deviation times the square root of the share of "
-             f"independent samples {np.round(share, 4).tolist()}"]
+    notes = [
+        f"data weight per axis: inverse residual deviation times the square root of the share of "
+        f"independent samples {np.round(share, 4).tolist()}"
+    ]
     if not solution.success:
         notes.append(f"the solver stopped after {solution.nfev} evaluations: {solution.message}")
-    return Estimate("physical", theta, np.sqrt(np.maximum(np.diag(cov), 0.0)), beta, beta_sigma,
-                    float(s[0] / s[-1]) if s[-1] > 0 else float("inf"), axis_sigma, notes)
+    return Estimate(
+        "physical",
+        theta,
+        np.sqrt(np.maximum(np.diag(cov), 0.0)),
+        beta,
+        beta_sigma,
+        float(s[0] / s[-1]) if s[-1] > 0 else float("inf"),
+        axis_sigma,
+        notes,
+    )
 
 
 def estimate(st: Stack, model: TorqueModel, base: BaseParameters, method: str) -> Estimate:
@@ -253,8 +275,10 @@ def estimate(st: Stack, model: TorqueModel, base: BaseParameters, method: str) -
     if method not in METHODS:
         raise ServoarmError(f"--method {method!r} is not one of {', '.join(METHODS)}")
     if len(st.y) < 2 * len(base.independent):
-        raise ServoarmError(f"{len(st.y)} moving samples (rows over all axes) are too few for "
-                            f"{len(base.independent)} base parameters (at least twice as many are needed)")
+        raise ServoarmError(
+            f"{len(st.y)} moving samples (rows over all axes) are too few for "
+            f"{len(base.independent)} base parameters (at least twice as many are needed)"
+        )
     if method in ("ols", "wls"):
         return ordinary(st, model, base, weighted=method == "wls")
     return physical(st, model, base)

@@ -77,8 +77,15 @@ def _one_branch_interval(robot, q, lo: float, hi: float) -> tuple[float, float]:
     return a, max(b, a)
 
 
-def design_excitation(robot, harmonics: int = 5, period: float = 10.0, samples: int = 80,
-                      margin: float = 0.1, max_iterations: int = 40, seed: int = 0) -> Excitation:
+def design_excitation(
+    robot,
+    harmonics: int = 5,
+    period: float = 10.0,
+    samples: int = 80,
+    margin: float = 0.1,
+    max_iterations: int = 40,
+    seed: int = 0,
+) -> Excitation:
     """An excitation trajectory for `robot` (with dynamics).
 
     Parameters
@@ -132,8 +139,15 @@ def design_excitation(robot, harmonics: int = 5, period: float = 10.0, samples: 
     def limits(x):
         q, qd, qdd = motion(x)
         wrist = np.abs(np.sin(q[:, 4] + theta5_offset)) - np.sin(WRIST_CLEARANCE)
-        return np.concatenate([(q - lo_in).ravel(), (hi_in - q).ravel(), (v_max - np.abs(qd)).ravel(),
-                               (a_max - np.abs(qdd)).ravel(), wrist])
+        return np.concatenate(
+            [
+                (q - lo_in).ravel(),
+                (hi_in - q).ravel(),
+                (v_max - np.abs(qd)).ravel(),
+                (a_max - np.abs(qdd)).ravel(),
+                wrist,
+            ]
+        )
 
     rng = np.random.default_rng(seed)
     w = 2 * np.pi / period
@@ -150,8 +164,13 @@ def design_excitation(robot, harmonics: int = 5, period: float = 10.0, samples: 
         if limits(x0).min() >= 0:
             break
         x0[6:] *= 0.5
-    result = minimize(objective, x0, method="SLSQP", constraints=[{"type": "ineq", "fun": limits}],
-                      options={"maxiter": max_iterations, "ftol": 1e-4})
+    result = minimize(
+        objective,
+        x0,
+        method="SLSQP",
+        constraints=[{"type": "ineq", "fun": limits}],
+        options={"maxiter": max_iterations, "ftol": 1e-4},
+    )
     x = result.x.copy()
     for _ in range(50):  # SLSQP may end a little outside: shrink the amplitudes until inside
         if limits(x).min() >= 0:

@@ -61,7 +61,7 @@ def metrics(measured: np.ndarray, predicted: np.ndarray, moving: np.ndarray) -> 
     out = {"rmse_Nm": [], "nrmse": [], "r2": [], "samples": []}
     for i in range(6):
         rows = moving[:, i]
-        e = fit_errors(predicted[rows, i:i + 1], measured[rows, i:i + 1])
+        e = fit_errors(predicted[rows, i : i + 1], measured[rows, i : i + 1])
         for key, name in (("rmse_Nm", "rmse"), ("nrmse", "nrmse"), ("r2", "r2")):
             out[key].append(float(e[name][0]))
         out["samples"].append(int(rows.sum()))
@@ -73,8 +73,15 @@ def load_samples(paths, columns_path, gear, options: SignalOptions, need_torque=
     return [prepare(read_recording(p, spec, gear, str(columns_path)), gear, options, need_torque) for p in paths]
 
 
-def identify(robot: Robot, data, columns_path, validate=(), method: str = "physical",
-             options: SignalOptions = SignalOptions(), stribeck: bool = False) -> Fit:
+def identify(
+    robot: Robot,
+    data,
+    columns_path,
+    validate=(),
+    method: str = "physical",
+    options: SignalOptions = SignalOptions(),
+    stribeck: bool = False,
+) -> Fit:
     """Identify the dynamic parameters of `robot` from the measured files `data` (read through
     the column map `columns_path`), validated on the files `validate`.
 
@@ -98,6 +105,7 @@ def identify(robot: Robot, data, columns_path, validate=(), method: str = "physi
     Fit
     """
     from threadpoolctl import threadpool_limits
+
     model = TorqueModel(robot, stribeck)
     fitted = load_samples(data, columns_path, model.gear, options)
     # Validation files are compared sample by sample: no decimation.
@@ -115,10 +123,12 @@ def _physical(fit: Fit) -> list[str]:
     """Why the estimate's bodies cannot go into a robot file (empty if they can)."""
     problems = []
     for b, name in enumerate(BODIES):
-        body = body_from_parameters(fit.estimate.theta[10 * b:10 * b + 10])
+        body = body_from_parameters(fit.estimate.theta[10 * b : 10 * b + 10])
         moments = np.linalg.eigvalsh(body.inertia)
         if body.mass <= 0 or moments.min() < -1e-9 * max(1.0, abs(moments).max()):
-            problems.append(f"{name}: mass {body.mass:.4g} kg, principal moments {np.round(moments, 4).tolist()} kg m^2")
+            problems.append(
+                f"{name}: mass {body.mass:.4g} kg, principal moments {np.round(moments, 4).tolist()} kg m^2"
+            )
     return problems
 
 
@@ -130,11 +140,20 @@ def identified_robot_text(robot: Robot, fit: Fit, sources: str) -> str:
     dyn = data["dynamics"]
     theta = fit.estimate.theta
     for b in range(6):
-        body = body_from_parameters(theta[10 * b:10 * b + 10])
+        body = body_from_parameters(theta[10 * b : 10 * b + 10])
         i = body.inertia
-        entry = {"mass": float(body.mass), "com": [float(x) for x in body.com],
-                 "inertia": {"ixx": float(i[0, 0]), "iyy": float(i[1, 1]), "izz": float(i[2, 2]),
-                             "ixy": float(i[0, 1]), "ixz": float(i[0, 2]), "iyz": float(i[1, 2])}}
+        entry = {
+            "mass": float(body.mass),
+            "com": [float(x) for x in body.com],
+            "inertia": {
+                "ixx": float(i[0, 0]),
+                "iyy": float(i[1, 1]),
+                "izz": float(i[2, 2]),
+                "ixy": float(i[0, 1]),
+                "ixz": float(i[0, 2]),
+                "iyz": float(i[1, 2]),
+            },
+        }
         if b < 5:
             dyn["links"][b] = entry
         else:
@@ -153,15 +172,27 @@ def identified_robot_text(robot: Robot, fit: Fit, sources: str) -> str:
             drive["rotor_inertia"] = value
         else:
             drive.setdefault("friction", {})[kind] = value
-    data["sources"] = {key: value for key, value in (data.get("sources") or {}).items()
-                       if not key.startswith(("dynamics.links", "dynamics.payload", "dynamics.drives.friction",
-                                              "dynamics.drives.rotor_inertia", "dynamics.balancer"))}
+    data["sources"] = {
+        key: value
+        for key, value in (data.get("sources") or {}).items()
+        if not key.startswith(
+            (
+                "dynamics.links",
+                "dynamics.payload",
+                "dynamics.drives.friction",
+                "dynamics.drives.rotor_inertia",
+                "dynamics.balancer",
+            )
+        )
+    }
     data["sources"]["dynamics.identified"] = sources
     data["name"] = f"{robot.name}-identified"
     out = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=120, allow_unicode=True)
     parse_robot_spec(out, "identified robot")  # it must load as it is written
-    return (f"# {data['name']}: dynamics identified by servoarm (links 1-5, payload, rotor inertias,\n"
-            f"# friction, balancer); everything else as in {_origin(robot)}.\n" + out)
+    return (
+        f"# {data['name']}: dynamics identified by servoarm (links 1-5, payload, rotor inertias,\n"
+        f"# friction, balancer); everything else as in {_origin(robot)}.\n" + out
+    )
 
 
 def _is_bundled(robot: Robot) -> bool:
@@ -181,51 +212,105 @@ def summary(robot: Robot, fit: Fit, data, validate, columns_path, method: str, o
     parameters = []
     for k, p in enumerate(model.parameters):
         sigma = None if est.theta_sigma is None else float(est.theta_sigma[k])
-        parameters.append({"name": p.name, "unit": p.unit, "meaning": p.meaning, "value": float(est.theta[k]),
-                           "sigma": sigma, "prior": float(model.prior[k])})
+        parameters.append(
+            {
+                "name": p.name,
+                "unit": p.unit,
+                "meaning": p.meaning,
+                "value": float(est.theta[k]),
+                "sigma": sigma,
+                "prior": float(model.prior[k]),
+            }
+        )
     if est.theta_sigma is None:  # OLS/WLS: sigma of a parameter that is a base parameter by itself
         for j, col in enumerate(fit.base.independent):
             if not np.any(fit.base.K[j]):
                 parameters[col]["sigma"] = float(est.beta_sigma[j])
 
     def on(samples_list, files):
-        return [{"file": str(f), **metrics(s.torque_raw, fit.predict(s), s.moving)} for s, f in zip(samples_list, files)]
+        return [
+            {"file": str(f), **metrics(s.torque_raw, fit.predict(s), s.moving)} for s, f in zip(samples_list, files)
+        ]
 
-    return {"robot": robot.name, "robot_file": robot.source, "method": method,
-            "data": [str(p) for p in data], "validation_data": [str(p) for p in validate],
-            "columns": str(columns_path), "signals": asdict(options),
-            "condition_number": est.condition_number,
-            "base_parameters": [{"grouping": g, "value": float(v), "sigma": float(s)}
-                                for g, v, s in zip(beta_names, est.beta, est.beta_sigma)],
-            "structurally_unidentifiable": [model.parameters[k].name for k in fit.base.unseen],
-            "parameters": parameters,
-            "fit": on(fit.fitted, data), "validation": on(fit.validation, validate),
-            "notes": est.notes, "metrics_on": "raw measured motor torques, samples outside standstill per axis"}
+    return {
+        "robot": robot.name,
+        "robot_file": robot.source,
+        "method": method,
+        "data": [str(p) for p in data],
+        "validation_data": [str(p) for p in validate],
+        "columns": str(columns_path),
+        "signals": asdict(options),
+        "condition_number": est.condition_number,
+        "base_parameters": [
+            {"grouping": g, "value": float(v), "sigma": float(s)}
+            for g, v, s in zip(beta_names, est.beta, est.beta_sigma)
+        ],
+        "structurally_unidentifiable": [model.parameters[k].name for k in fit.base.unseen],
+        "parameters": parameters,
+        "fit": on(fit.fitted, data),
+        "validation": on(fit.validation, validate),
+        "notes": est.notes,
+        "metrics_on": "raw measured motor torques, samples outside standstill per axis",
+    }
 
 
 def _report(path, robot: Robot, fit: Fit, s: dict) -> None:
     from ..io.report import html_table, time_figure, write_report
-    rows = [[name, f["file"], *[round(x, 4) for x in f["rmse_Nm"]]] for name, group in (("fit", s["fit"]),
-            ("validation", s["validation"])) for f in group]
-    sections = [("Torque prediction, RMSE per axis [Nm]", html_table(["data", "file", *[f"axis {i}" for i in range(1, 7)]], rows)),
-                ("Base parameters", f"<p>condition number {s['condition_number']:.4g}</p>" + html_table(
-                    ["base parameter", "value", "σ"], [[b["grouping"], b["value"], b["sigma"]] for b in s["base_parameters"]])),
-                ("Parameters", html_table(["parameter", "unit", "prior", "identified", "σ"],
-                                          [[p["name"], p["unit"], p["prior"], p["value"], p["sigma"]] for p in s["parameters"]]))]
+
+    rows = [
+        [name, f["file"], *[round(x, 4) for x in f["rmse_Nm"]]]
+        for name, group in (("fit", s["fit"]), ("validation", s["validation"]))
+        for f in group
+    ]
+    sections = [
+        (
+            "Torque prediction, RMSE per axis [Nm]",
+            html_table(["data", "file", *[f"axis {i}" for i in range(1, 7)]], rows),
+        ),
+        (
+            "Base parameters",
+            f"<p>condition number {s['condition_number']:.4g}</p>"
+            + html_table(
+                ["base parameter", "value", "σ"],
+                [[b["grouping"], b["value"], b["sigma"]] for b in s["base_parameters"]],
+            ),
+        ),
+        (
+            "Parameters",
+            html_table(
+                ["parameter", "unit", "prior", "identified", "σ"],
+                [[p["name"], p["unit"], p["prior"], p["value"], p["sigma"]] for p in s["parameters"]],
+            ),
+        ),
+    ]
     figures = {}
     for label, group, files in (("fit", fit.fitted, s["fit"]), ("validation", fit.validation, s["validation"])):
         for n, (samples, f) in enumerate(zip(group, files)):
             predicted = fit.predict(samples)
             for i in range(6):
                 figures[f"{label}{n}-axis{i + 1}"] = time_figure(
-                    samples.t, [("measured", samples.torque_raw[:, i], "solid"), ("predicted", predicted[:, i], "dash"),
-                                ("residual", samples.torque_raw[:, i] - predicted[:, i], "dot")],
-                    "motor torque [Nm]", f"{label}: {Path(f['file']).name}, axis {i + 1}")
+                    samples.t,
+                    [
+                        ("measured", samples.torque_raw[:, i], "solid"),
+                        ("predicted", predicted[:, i], "dash"),
+                        ("residual", samples.torque_raw[:, i] - predicted[:, i], "dot"),
+                    ],
+                    "motor torque [Nm]",
+                    f"{label}: {Path(f['file']).name}, axis {i + 1}",
+                )
     write_report(path, f"Identification of {robot.name}", sections, figures)
 
 
-def run_identify(robot_name, data, columns_path, out, validate=(), method="physical",
-                 options: SignalOptions = SignalOptions(), stribeck=False) -> dict:
+def run_identify(
+    robot_name,
+    data,
+    columns_path,
+    out,
+    validate=(),
+    method="physical",
+    options: SignalOptions = SignalOptions(),
+    stribeck=False,
+) -> dict:
     """`servoarm identify`: writes DIR/<robot>-identified.yaml, summary.json and report.html."""
     robot = Robot.load(robot_name)
     folder = output_folder(out)
@@ -237,12 +322,17 @@ def run_identify(robot_name, data, columns_path, out, validate=(), method="physi
     problems = _physical(fit)
     if problems:
         s["identified_robot_file"] = None
-        s["notes"].append("no robot file written: the estimate is not physically consistent ("
-                          + "; ".join(problems) + "); use --method physical")
+        s["notes"].append(
+            "no robot file written: the estimate is not physically consistent ("
+            + "; ".join(problems)
+            + "); use --method physical"
+        )
     else:
         when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
-        sources = (f"servoarm identify --method {method} ({when}) from {', '.join(Path(p).name for p in data)} "
-                   f"through the column map {Path(columns_path).name}, prior {_origin(robot)}")
+        sources = (
+            f"servoarm identify --method {method} ({when}) from {', '.join(Path(p).name for p in data)} "
+            f"through the column map {Path(columns_path).name}, prior {_origin(robot)}"
+        )
         write_text_atomically(robot_file, identified_robot_text(robot, fit, sources))
         s["identified_robot_file"] = str(robot_file)
     _report(folder / "report.html", robot, fit, s)
@@ -285,11 +375,13 @@ def run_excite(robot_name, out, harmonics: int = 5, period: float = 10.0) -> dic
     excitation-job.yaml) and its coefficients (excitation.json)."""
     from ..kinematics.poses import angles_from_rotation
     from .excitation import design_excitation
+
     robot = Robot.load(robot_name)
     folder = output_folder(out)
     spare_inputs(folder, EXCITE_OUTPUTS, [robot.source])
     remove_files(folder, EXCITE_OUTPUTS)
     from threadpoolctl import threadpool_limits
+
     with threadpool_limits(limits=1, user_api="blas"):  # as in identify: small matrices
         ex = design_excitation(robot, harmonics, period)
     dt = robot.require_dynamics().sample_times.position
@@ -301,8 +393,15 @@ def run_excite(robot_name, out, harmonics: int = 5, period: float = 10.0) -> dic
     write_table(columns, csv_path=folder / "excitation.csv")
     tcp = robot.fk_batch(q)
     angles = angles_from_rotation(tcp[:, :3, :3], "paper")
-    path = {"t_s": t, "x_m": tcp[:, 0, 3], "y_m": tcp[:, 1, 3], "z_m": tcp[:, 2, 3],
-            "a_rad": angles[:, 0], "b_rad": angles[:, 1], "c_rad": angles[:, 2]}
+    path = {
+        "t_s": t,
+        "x_m": tcp[:, 0, 3],
+        "y_m": tcp[:, 1, 3],
+        "z_m": tcp[:, 2, 3],
+        "a_rad": angles[:, 0],
+        "b_rad": angles[:, 1],
+        "c_rad": angles[:, 2],
+    }
     write_table(path, csv_path=folder / "excitation-path.csv")
     # Does the twin's IK, following the path from the start joints, give the designed joints back?
     tracked, note = None, None
@@ -312,27 +411,58 @@ def run_excite(robot_name, out, harmonics: int = 5, period: float = 10.0) -> dic
         tracked = bool(solved == len(q) and not off.any())
         if not tracked:
             first = int(np.argmax(off)) if off.any() else solved
-            note = (f"along the TCP path the IK leaves the designed joints at t = {t[first]:.3f} s (a singularity or "
-                    "another branch): excitation-job.yaml runs another motion; use the joint targets in excitation.csv")
+            note = (
+                f"along the TCP path the IK leaves the designed joints at t = {t[first]:.3f} s (a singularity or "
+                "another branch): excitation-job.yaml runs another motion; use the joint targets in excitation.csv"
+            )
     source = robot.name if _is_bundled(robot) else str(Path(robot.source).resolve())
     # The simulator's explicit friction step needs h * slope / rotor inertia <= 1 (h = T_Ai / substeps).
     dyn = robot.dynamics
-    slopes = [d.friction.viscous + (d.friction.coulomb + d.friction.stribeck) / d.friction.smoothing_speed
-              + d.friction.second_coulomb / d.friction.second_smoothing_speed for d in dyn.spec.drives]
-    substeps = max([1] + [int(np.ceil(dyn.sample_times.current * slope / d.rotor_inertia))
-                          for slope, d in zip(slopes, dyn.spec.drives) if d.rotor_inertia > 0])
-    job = {"format": "servoarm-job/1", "name": f"excitation of {robot.name}", "robot": source,
-           "task": {"angle_set": "paper", "start": {"joints": [float(x) for x in q[0]], "joints_are": "dh"},
-                    "moves": [{"type": "path", "csv": "excitation-path.csv"}]},
-           "simulation": {"velocity_feedforward": 1, "torque_feedforward": 1, "substeps": substeps}}
-    write_text_atomically(folder / "excitation-job.yaml",
-                          f"# Runs the excitation of {robot.name} through the twin: servoarm run excitation-job.yaml\n"
-                          + yaml.safe_dump(job, sort_keys=False, default_flow_style=None))
-    info = {"robot": robot.name, "period_s": period, "harmonics": harmonics,
-            "condition_number": ex.condition_number, "start_condition_number": ex.start_condition_number,
-            "iterations": ex.iterations, "job_follows_the_joints": tracked, "note": note,
-            "q0_rad": ex.q0.tolist(), "a_rad_s": ex.a.tolist(), "b_rad_s": ex.b.tolist(),
-            "law": "q_i(t) = q0_i + sum_k a_ik/(k w) sin(k w t) - b_ik/(k w) cos(k w t), w = 2 pi / period",
-            "peak_speed_rad_s": np.abs(qd).max(axis=0).tolist(), "peak_acceleration_rad_s2": np.abs(qdd).max(axis=0).tolist()}
+    slopes = [
+        d.friction.viscous
+        + (d.friction.coulomb + d.friction.stribeck) / d.friction.smoothing_speed
+        + d.friction.second_coulomb / d.friction.second_smoothing_speed
+        for d in dyn.spec.drives
+    ]
+    substeps = max(
+        [1]
+        + [
+            int(np.ceil(dyn.sample_times.current * slope / d.rotor_inertia))
+            for slope, d in zip(slopes, dyn.spec.drives)
+            if d.rotor_inertia > 0
+        ]
+    )
+    job = {
+        "format": "servoarm-job/1",
+        "name": f"excitation of {robot.name}",
+        "robot": source,
+        "task": {
+            "angle_set": "paper",
+            "start": {"joints": [float(x) for x in q[0]], "joints_are": "dh"},
+            "moves": [{"type": "path", "csv": "excitation-path.csv"}],
+        },
+        "simulation": {"velocity_feedforward": 1, "torque_feedforward": 1, "substeps": substeps},
+    }
+    write_text_atomically(
+        folder / "excitation-job.yaml",
+        f"# Runs the excitation of {robot.name} through the twin: servoarm run excitation-job.yaml\n"
+        + yaml.safe_dump(job, sort_keys=False, default_flow_style=None),
+    )
+    info = {
+        "robot": robot.name,
+        "period_s": period,
+        "harmonics": harmonics,
+        "condition_number": ex.condition_number,
+        "start_condition_number": ex.start_condition_number,
+        "iterations": ex.iterations,
+        "job_follows_the_joints": tracked,
+        "note": note,
+        "q0_rad": ex.q0.tolist(),
+        "a_rad_s": ex.a.tolist(),
+        "b_rad_s": ex.b.tolist(),
+        "law": "q_i(t) = q0_i + sum_k a_ik/(k w) sin(k w t) - b_ik/(k w) cos(k w t), w = 2 pi / period",
+        "peak_speed_rad_s": np.abs(qd).max(axis=0).tolist(),
+        "peak_acceleration_rad_s2": np.abs(qdd).max(axis=0).tolist(),
+    }
     write_text_atomically(folder / "excitation.json", json_text(info))
     return info

@@ -55,6 +55,7 @@ def _inline_task(job: dict, folder: Path) -> dict:
     """The job with its task file's fields inline (task CSV paths made absolute), so that task
     fields can be varied and the run id covers the task."""
     from ..motion.task import FORMAT as TASK_FORMAT, TaskSpec
+
     path = folder / job["task_file"]
     text = read_text_file(path, "task")
     validate_yaml(TaskSpec, text, str(path), "task", TASK_FORMAT)
@@ -70,6 +71,7 @@ def _base_job(spec: SweepSpec, source: str, folder: Path) -> tuple[dict, str, Pa
     """The base job as a mapping, validated (and loaded once, so that a broken base fails here),
     its source name and its folder."""
     from ..twin.job import FORMAT as JOB_FORMAT, Job, JobSpec
+
     if isinstance(spec.job, str):
         path = folder / spec.job
         text = read_text_file(path, "job")
@@ -90,6 +92,7 @@ def _inputs_digest(job: dict, folder: Path, file_digests: dict) -> str:
     file_digests caches each file's hash by path."""
     from importlib.metadata import version
     from ..model.robot import bundled_robot_files
+
     files = [bundled_robot_files().get(job["robot"], folder / job["robot"])]
     files += [folder / m["csv"] for m in job.get("task", {}).get("moves", []) if m.get("csv")]
     parts = [version("servoarm")]
@@ -116,9 +119,13 @@ class _Where:
 
     def __init__(self, text: str, source: str, spec: SweepSpec):
         self.lines, self.source = yaml_line_numbers(text), source
-        self.blocks = {name: (i, kind) for i, b in enumerate(spec.vary)
-                       for kind in ("grid", "zip", "random") if getattr(b, kind) is not None
-                       for name in (getattr(b, kind) if kind != "random" else b.random.fields)}
+        self.blocks = {
+            name: (i, kind)
+            for i, b in enumerate(spec.vary)
+            for kind in ("grid", "zip", "random")
+            if getattr(b, kind) is not None
+            for name in (getattr(b, kind) if kind != "random" else b.random.fields)
+        }
 
     def __call__(self, name: str) -> str:
         i, kind = self.blocks[name]
@@ -139,7 +146,7 @@ def _check_fields(names: list[str], where: _Where) -> dict[str, tuple]:
         except ValueError as exc:
             raise ServoarmError(f"{where(name)}: {exc}") from None
     for a, b in itertools.permutations(paths, 2):
-        if paths[b][:len(paths[a])] == paths[a]:
+        if paths[b][: len(paths[a])] == paths[a]:
             raise ServoarmError(f"{where(b)}: varied already as part of '{a}' (each field once)")
     return paths
 
@@ -148,6 +155,7 @@ def job_with(base: dict, values: dict, paths: dict, where=None) -> dict:
     """A copy of the job mapping `base` with `values` ({field name: value}) placed at `paths`
     ({field name: parsed path}); where(name) names a field in the error message."""
     from ..twin.job import JobSpec
+
     job = copy.deepcopy(base)
     for name, value in values.items():
         try:
@@ -162,7 +170,7 @@ def _refusal(exc: ValidationError, values: dict, paths: dict, where: _Where) -> 
     lines = []
     for e in exc.errors():
         loc = tuple(str(p) for p in e["loc"] if not str(p).startswith("function-"))
-        name = next((n for n, p in paths.items() if p[:len(loc)] == loc or loc[:len(p)] == p), None)
+        name = next((n for n, p in paths.items() if p[: len(loc)] == loc or loc[: len(p)] == p), None)
         why = describe_error(e, "the job", {}).removeprefix("the job: ")
         if name is None:
             lines.append(f"the job with {json.dumps(values)}: {why}")
@@ -196,6 +204,7 @@ def parse_sweep(text: str, source: str, folder: Path, progress=None) -> Sweep:
         Naming the file, line and field of the first mistake.
     """
     from ..twin.job import JobSpec
+
     spec = validate_yaml(SweepSpec, text, source, "sweep", FORMAT)
     where = _Where(text, source, spec)
     sets = [block_values(b) for b in spec.vary]
@@ -216,16 +225,19 @@ def parse_sweep(text: str, source: str, folder: Path, progress=None) -> Sweep:
             raise ServoarmError(_refusal(exc, values, paths, where)) from None
         run = Run(_run_id(job, _inputs_digest(job, job_folder, file_digests)), values)
         if run.id in seen:
-            raise ServoarmError(f"{source}: field 'vary': runs {seen[run.id] + 1} and {len(runs) + 1} are the same job "
-                                f"({json.dumps(values)}); give each run once")
+            raise ServoarmError(
+                f"{source}: field 'vary': runs {seen[run.id] + 1} and {len(runs) + 1} are the same job "
+                f"({json.dumps(values)}); give each run once"
+            )
         seen[run.id] = len(runs)
         runs.append(run)
         if progress is not None:
             progress(len(runs), total)
     flat = [flatten(r.parameters[n], n) for r in runs for n in names]
     columns = {c: _column_kind([f.get(c) for f in flat if c in f]) for c in dict.fromkeys(k for f in flat for k in f)}
-    return Sweep(spec.name or Path(source).stem, job_source, job_folder, base, paths, runs, list(spec.plot_values),
-                 columns)
+    return Sweep(
+        spec.name or Path(source).stem, job_source, job_folder, base, paths, runs, list(spec.plot_values), columns
+    )
 
 
 def read_sweep(path, progress=None) -> Sweep:

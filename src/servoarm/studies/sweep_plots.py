@@ -29,10 +29,14 @@ def write_summary(sweep: Sweep, out) -> tuple[Any, list[str]]:
         The recorded runs, and the names of the files written.
     """
     from ..io.files import write_table
+
     out = Path(out)
     table = RunStore(out, sweep).read()
-    columns = {name: np.asarray(table.column(name).to_pylist(), dtype=object)
-               for name in table.column_names if name != "parameters"}
+    columns = {
+        name: np.asarray(table.column(name).to_pylist(), dtype=object)
+        for name in table.column_names
+        if name != "parameters"
+    }
     write_table(columns, csv_path=out / "summary.csv")
     return table, ["summary.csv"] + plot_sweep(sweep, table, out)
 
@@ -71,13 +75,21 @@ def plot_sweep(sweep: Sweep, table, out: Path) -> list[str]:
 
 def _plot_against(table, x: str, group: Optional[str], sweep: Sweep, path: Path) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from ..io.files import save_figure
+
     xv = _numeric(table.column(x).to_pylist())
     groups = table.column(group).to_pylist() if group else [None] * len(xv)
-    fig, axes = plt.subplots(len(sweep.plot_values), 1, figsize=(8, 3.2 * len(sweep.plot_values)), sharex=True,
-                             constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(
+        len(sweep.plot_values),
+        1,
+        figsize=(8, 3.2 * len(sweep.plot_values)),
+        sharex=True,
+        constrained_layout=True,
+        squeeze=False,
+    )
     for ax, y in zip(axes[:, 0], sweep.plot_values):
         yv = _numeric(table.column(y).to_pylist())
         for g in dict.fromkeys(groups):

@@ -30,17 +30,20 @@ def summary_values(summary) -> dict:
         One value (float, int or None) per name of VALUE_NAMES, in that order.
     """
     tcp, moves = summary.tcp, summary.moves
-    return {"duration_s": summary.duration_s,
-            **{f"max_deviation_{a}_mm": v for a, v in zip("xyz", tcp.max_deviation_mm)},
-            **{f"rms_deviation_{a}_mm": v for a, v in zip("xyz", tcp.rms_deviation_mm)},
-            "max_distance_mm": tcp.max_distance_mm, "max_orientation_deviation_deg": tcp.max_orientation_deviation_deg,
-            "rms_orientation_deviation_deg": tcp.rms_orientation_deviation_deg,
-            "peak_start_deviation_mm": max(m.start.peak_deviation_mm for m in moves),
-            "max_overshoot_mm": max(m.end.overshoot_mm for m in moves),
-            # The last move's: moves that run into the next without a dwell have none of their own.
-            "final_settling_time_s": moves[-1].end.settling_time_s if moves else None,
-            **{f"peak_motor_torque{j + 1}_Nm": v for j, v in enumerate(summary.peaks.motor_torque_Nm)},
-            "limits_reached": len(summary.limits_reached)}
+    return {
+        "duration_s": summary.duration_s,
+        **{f"max_deviation_{a}_mm": v for a, v in zip("xyz", tcp.max_deviation_mm)},
+        **{f"rms_deviation_{a}_mm": v for a, v in zip("xyz", tcp.rms_deviation_mm)},
+        "max_distance_mm": tcp.max_distance_mm,
+        "max_orientation_deviation_deg": tcp.max_orientation_deviation_deg,
+        "rms_orientation_deviation_deg": tcp.rms_orientation_deviation_deg,
+        "peak_start_deviation_mm": max(m.start.peak_deviation_mm for m in moves),
+        "max_overshoot_mm": max(m.end.overshoot_mm for m in moves),
+        # The last move's: moves that run into the next without a dwell have none of their own.
+        "final_settling_time_s": moves[-1].end.settling_time_s if moves else None,
+        **{f"peak_motor_torque{j + 1}_Nm": v for j, v in enumerate(summary.peaks.motor_torque_Nm)},
+        "limits_reached": len(summary.limits_reached),
+    }
 
 
 def run_one(job: dict, folder: str, source: str) -> dict:
@@ -62,6 +65,7 @@ def run_one(job: dict, folder: str, source: str) -> dict:
         values), the summary values (summary_values), the error text, the wall time [s].
     """
     from ..twin.job import job_from_dict, run_job
+
     start = time.perf_counter()
     try:
         result = run_job(job_from_dict(job, source, Path(folder)))
@@ -88,8 +92,12 @@ def available_cores() -> int:
 # The embedded cluster's housekeeping at a slower pace (event loop tick, system and memory
 # monitors) and without the sampling profiler, whose thread interrupts the runs every 10 ms:
 # together some 4 % of a core per process when idle, with Dask's defaults.
-LOCAL_CLUSTER_CONFIG = {"distributed.admin.tick.interval": "200ms", "distributed.admin.system-monitor.interval": "2s",
-                        "distributed.worker.memory.monitor-interval": "1s", "distributed.worker.profile.enabled": False}
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.worker.profile.enabled": False,
+}
 MAX_BATCH = 8  # runs per Dask task at most
 
 
@@ -100,6 +108,7 @@ def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
     import logging
     import dask
     from distributed import Client, LocalCluster
+
     if scheduler is not None:
         try:
             client = Client(scheduler)  # timeout: dask's distributed.comm.timeouts.connect
@@ -108,9 +117,17 @@ def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
         with client:
             yield client
         return
-    with dask.config.set(LOCAL_CLUSTER_CONFIG), \
-            LocalCluster(n_workers=workers or available_cores(), threads_per_worker=1, processes=True,
-                         dashboard_address=":0", silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
+    with (
+        dask.config.set(LOCAL_CLUSTER_CONFIG),
+        LocalCluster(
+            n_workers=workers or available_cores(),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            silence_logs=logging.CRITICAL,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         yield client
 
 
@@ -122,6 +139,7 @@ def run_batch(runs: list[tuple[str, dict]], folder: str, source: str, topic: Opt
         records.append((run_id, run_one(job, folder, source)))
         if topic is not None:
             from distributed import get_worker
+
             get_worker().log_event(topic, records[-1])
     return records
 
@@ -134,7 +152,7 @@ def batches(runs: list, workers: int, size: Optional[int] = None) -> list[list]:
     out, i = [], 0
     while i < len(runs):
         k = size or max(1, min(MAX_BATCH, (len(runs) - i) // (2 * max(1, workers))))
-        out.append(runs[i:i + k])
+        out.append(runs[i : i + k])
         i += k
     return out
 
@@ -192,8 +210,15 @@ class _Recorder:
         self.bar.update(finished, f"{o.failed} failed, {len(o.lost)} lost, {o.total - finished} left")
 
 
-def run_sweep(sweep: Sweep, out, scheduler: Optional[str] = None, workers: Optional[int] = None,
-              show_progress: bool = True, on_record=None, batch: Optional[int] = None) -> Outcome:
+def run_sweep(
+    sweep: Sweep,
+    out,
+    scheduler: Optional[str] = None,
+    workers: Optional[int] = None,
+    show_progress: bool = True,
+    on_record=None,
+    batch: Optional[int] = None,
+) -> Outcome:
     """Run the sweep's runs that the folder `out` holds no file of, on Dask, and write each
     run's record the moment it arrives.
 
@@ -219,6 +244,7 @@ def run_sweep(sweep: Sweep, out, scheduler: Optional[str] = None, workers: Optio
     Outcome
     """
     from ..io.progress import ProgressBar
+
     bar = ProgressBar(len(sweep.runs), f"sweep {sweep.name}", "runs", enabled=show_progress)
     recorder = _Recorder(sweep, out, on_record, bar)
     todo = recorder.todo()
@@ -236,6 +262,7 @@ def _run_on(client, todo: list[Run], sweep: Sweep, recorder: _Recorder, batch: O
     """Submit the runs in batches and record what comes back (in this thread) until every batch is done."""
     import queue
     import uuid
+
     arrived = queue.SimpleQueue()  # ("event", (run id, record)) or ("batch", runs, future), from Dask's thread
     topic = f"servoarm-sweep-{uuid.uuid4().hex}"
     client.subscribe_topic(topic, lambda event: arrived.put(("event", event[1])))
@@ -243,8 +270,14 @@ def _run_on(client, todo: list[Run], sweep: Sweep, recorder: _Recorder, batch: O
     folder = str(sweep.folder)
     cut = batches(todo, workers, batch)
     for runs in cut:
-        future = client.submit(run_batch, [(r.id, sweep.job(r)) for r in runs], folder, sweep.source, topic,
-                               key=f"servoarm-runs-{runs[0].id}-{len(runs)}")
+        future = client.submit(
+            run_batch,
+            [(r.id, sweep.job(r)) for r in runs],
+            folder,
+            sweep.source,
+            topic,
+            key=f"servoarm-runs-{runs[0].id}-{len(runs)}",
+        )
         future.add_done_callback(lambda f, runs=runs: arrived.put(("batch", runs, f)))
     left = len(cut)
     try:

@@ -21,13 +21,18 @@ FORMAT = "servoarm-sweep/1"
 MAX_RUNS = 1_000_000
 
 # The summary values of one run, each a column of the dataset: (name, float or int).
-VALUES = (("duration_s", float),
-          *((f"{kind}_deviation_{axis}_mm", float) for kind in ("max", "rms") for axis in "xyz"),
-          ("max_distance_mm", float), ("max_orientation_deviation_deg", float),
-          ("rms_orientation_deviation_deg", float), ("peak_start_deviation_mm", float),
-          ("max_overshoot_mm", float), ("final_settling_time_s", float),
-          *((f"peak_motor_torque{j}_Nm", float) for j in range(1, 7)),
-          ("limits_reached", int))
+VALUES = (
+    ("duration_s", float),
+    *((f"{kind}_deviation_{axis}_mm", float) for kind in ("max", "rms") for axis in "xyz"),
+    ("max_distance_mm", float),
+    ("max_orientation_deviation_deg", float),
+    ("rms_orientation_deviation_deg", float),
+    ("peak_start_deviation_mm", float),
+    ("max_overshoot_mm", float),
+    ("final_settling_time_s", float),
+    *((f"peak_motor_torque{j}_Nm", float) for j in range(1, 7)),
+    ("limits_reached", int),
+)
 VALUE_NAMES = tuple(name for name, _ in VALUES)
 
 
@@ -102,10 +107,12 @@ class SweepSpec(Strict):
     job: Union[Annotated[str, Field(min_length=1)], dict[str, Any]]
     vary: Annotated[list[BlockSpec], Field(min_length=1)]
     plot_values: Annotated[list[Literal[VALUE_NAMES]], Field(min_length=1)] = (  # type: ignore[valid-type]
-        ["max_distance_mm", "max_orientation_deviation_deg"])
+        ["max_distance_mm", "max_orientation_deviation_deg"]
+    )
 
 
 # Field paths into a job
+
 
 def parse_path(text: str) -> tuple[str, ...]:
     """'controller.axes[0].K_v' or 'controller.axes.0.K_v' as ('controller', 'axes', '0', 'K_v')."""
@@ -184,11 +191,12 @@ def flatten(value, prefix: str) -> dict[str, Any]:
 
 # Variations
 
+
 def _unit_draws(rng: np.random.Generator, n: int) -> np.ndarray:
     """n numbers in (0, 1) from the generator's raw 64-bit stream (which numpy keeps stable
     across versions, unlike its distributions)."""
     raw = rng.bit_generator.random_raw(n).astype(np.uint64)
-    return ((raw >> np.uint64(11)).astype(float) + 0.5) * 2.0 ** -53
+    return ((raw >> np.uint64(11)).astype(float) + 0.5) * 2.0**-53
 
 
 def _draw(spec: DistributionSpec, rng: np.random.Generator):
@@ -203,8 +211,9 @@ def _draw(spec: DistributionSpec, rng: np.random.Generator):
     elif kind == "log_uniform":
         x = np.exp(np.log(a) + (np.log(b) - np.log(a)) * u)
     elif kind == "normal":
-        x = np.array([statistics.NormalDist(m, s).inv_cdf(p) if s > 0 else m
-                      for m, s, p in zip(a.ravel(), b.ravel(), u.ravel())]).reshape(a.shape)
+        x = np.array(
+            [statistics.NormalDist(m, s).inv_cdf(p) if s > 0 else m for m, s, p in zip(a.ravel(), b.ravel(), u.ravel())]
+        ).reshape(a.shape)
     else:
         x = np.minimum(np.floor(a + (b - a + 1) * u), b).astype(int)
     return x.tolist()
@@ -218,5 +227,4 @@ def block_values(block: BlockSpec) -> list[dict[str, Any]]:
     if block.zip is not None:
         return [dict(zip(block.zip, values)) for values in zip(*block.zip.values())]
     rng = np.random.Generator(np.random.PCG64(block.random.seed))
-    return [{name: _draw(dist, rng) for name, dist in block.random.fields.items()}
-            for _ in range(block.random.samples)]
+    return [{name: _draw(dist, rng) for name, dist in block.random.fields.items()} for _ in range(block.random.samples)]

@@ -13,12 +13,25 @@ import numpy as np
 
 from .. import _core
 from ..kinematics.poses import rotation_angle
-from .results import (XYZ, LimitReached, MoveEnd, MoveStart, MoveTransients, Peaks, RunSummary, TargetActual,
-                      TcpDeviation)
+from .results import (
+    XYZ,
+    LimitReached,
+    MoveEnd,
+    MoveStart,
+    MoveTransients,
+    Peaks,
+    RunSummary,
+    TargetActual,
+    TcpDeviation,
+)
 
 SPEED_BAND = 0.02  # settled at the start of a move: speed errors within 2 % of the peak target speed
-SATURATIONS = {"torque limit": _core.TORQUE_LIMIT, "voltage limit": _core.VOLTAGE_LIMIT,
-               "speed limit": _core.SPEED_LIMIT, "joint range": _core.JOINT_LIMIT}
+SATURATIONS = {
+    "torque limit": _core.TORQUE_LIMIT,
+    "voltage limit": _core.VOLTAGE_LIMIT,
+    "speed limit": _core.SPEED_LIMIT,
+    "joint range": _core.JOINT_LIMIT,
+}
 
 
 @dataclass(frozen=True)
@@ -56,8 +69,13 @@ def tracks(robot, plan, sim) -> Tracks:
     the actual joints) TCP."""
     jerk = np.gradient(sim.a, sim.t, axis=0) if len(sim.t) > 1 else np.zeros_like(sim.a)
     target = sim.q_ref if plan.reference is None else _interpolate(sim.t, plan.t, plan.reference)
-    return Tracks(sim.t, robot.fk_batch(target), robot.fk_batch(sim.q),
-                  *(_interpolate(sim.t, plan.t, x) for x in (plan.qd, plan.qdd, plan.qddd)), jerk)
+    return Tracks(
+        sim.t,
+        robot.fk_batch(target),
+        robot.fk_batch(sim.q),
+        *(_interpolate(sim.t, plan.t, x) for x in (plan.qd, plan.qdd, plan.qddd)),
+        jerk,
+    )
 
 
 def deviation_summary(tr: Tracks) -> TcpDeviation:
@@ -74,9 +92,13 @@ def deviation_summary(tr: Tracks) -> TcpDeviation:
     TcpDeviation
     """
     d, turn = tr.deviation * 1e3, np.degrees(tr.orientation_deviation)
-    return TcpDeviation(XYZ(*(float(np.abs(d[:, i]).max()) for i in range(3))),
-                        XYZ(*(float(np.sqrt(np.mean(d[:, i] ** 2))) for i in range(3))),
-                        float(np.linalg.norm(d, axis=1).max()), float(turn.max()), float(np.sqrt(np.mean(turn ** 2))))
+    return TcpDeviation(
+        XYZ(*(float(np.abs(d[:, i]).max()) for i in range(3))),
+        XYZ(*(float(np.sqrt(np.mean(d[:, i] ** 2))) for i in range(3))),
+        float(np.linalg.norm(d, axis=1).max()),
+        float(turn.max()),
+        float(np.sqrt(np.mean(turn**2))),
+    )
 
 
 def _span(t: np.ndarray, start: float, end: float, at_least_one: bool = True) -> slice:
@@ -108,15 +130,18 @@ def _move_start(plan, sim, tr: Tracks, k: np.ndarray, t_end: float, band: float)
     t0 = float(plan.t[k[0]])
     speeding_up = _span(tr.t, t0, float(plan.t[k[0] + np.argmax(np.abs(plan.s_dot[k]))]))
     from_start = _span(tr.t, t0, np.inf)
-    onset = [tr.t[from_start][np.linalg.norm(T[from_start, :3, 3] - T[from_start.start, :3, 3], axis=1) > band]
-             for T in (tr.target, tr.actual)]
+    onset = [
+        tr.t[from_start][np.linalg.norm(T[from_start, :3, 3] - T[from_start.start, :3, 3], axis=1) > band]
+        for T in (tr.target, tr.actual)
+    ]
     first_half = _span(tr.t, t0, (t0 + t_end) / 2)
     speed_error = np.abs(sim.v[first_half] - tr.qd_target[first_half]).max(axis=1)
     peak_target = np.abs(tr.qd_target[_span(tr.t, t0, t_end)]).max()
-    return MoveStart(float(onset[1][0] - onset[0][0]) if len(onset[0]) and len(onset[1]) else None,
-                     float(np.linalg.norm(tr.deviation[speeding_up], axis=1).max() * 1e3),
-                     (_settling_time(tr.t[first_half], speed_error, SPEED_BAND * peak_target, t0)
-                      if peak_target > 1e-6 else 0.0))
+    return MoveStart(
+        float(onset[1][0] - onset[0][0]) if len(onset[0]) and len(onset[1]) else None,
+        float(np.linalg.norm(tr.deviation[speeding_up], axis=1).max() * 1e3),
+        (_settling_time(tr.t[first_half], speed_error, SPEED_BAND * peak_target, t0) if peak_target > 1e-6 else 0.0),
+    )
 
 
 def _move_end(plan, sim, tr: Tracks, k: np.ndarray, k_end: int, t_next: float, band: float) -> MoveEnd:
@@ -134,9 +159,11 @@ def _move_end(plan, sim, tr: Tracks, k: np.ndarray, k_end: int, t_next: float, b
     norm = np.linalg.norm(direction)
     along = err @ (direction / norm) if norm > 1e-12 else np.linalg.norm(err, axis=1)
     beyond = np.sign(plan.q[k_end] - plan.q[k[0]]) * (sim.q[after] - plan.q[k_end])
-    return MoveEnd(float(max(0.0, along.max()) * 1e3),
-                   _settling_time(tr.t[after], np.linalg.norm(err, axis=1), band, t_end),
-                   [float(max(0.0, b)) for b in beyond.max(axis=0)])
+    return MoveEnd(
+        float(max(0.0, along.max()) * 1e3),
+        _settling_time(tr.t[after], np.linalg.norm(err, axis=1), band, t_end),
+        [float(max(0.0, b)) for b in beyond.max(axis=0)],
+    )
 
 
 def _speed_overshoot(sim, tr: Tracks, t0: float, t_end: float) -> list:
@@ -178,9 +205,16 @@ def move_transients(plan, sim, tr: Tracks, band: float) -> list[MoveTransients]:
         k_end = min(int(moving[-1]) + 1 if len(moving) else int(k[0]), len(plan.t) - 1)
         t_end = float(plan.t[k_end]) + 0.0
         t_next = float(plan.t[np.nonzero(plan.move == moves[number + 1])[0][0]]) if number + 1 < len(moves) else np.inf
-        out.append(MoveTransients(int(m) + 1, t0, t_end, _speed_overshoot(sim, tr, t0, t_end),
-                                  _move_start(plan, sim, tr, k, t_end, band),
-                                  _move_end(plan, sim, tr, k, k_end, t_next, band)))
+        out.append(
+            MoveTransients(
+                int(m) + 1,
+                t0,
+                t_end,
+                _speed_overshoot(sim, tr, t0, t_end),
+                _move_start(plan, sim, tr, k, t_end, band),
+                _move_end(plan, sim, tr, k, k_end, t_next, band),
+            )
+        )
     return out
 
 
@@ -198,10 +232,17 @@ def peaks(sim, tr: Tracks) -> Peaks:
     -------
     Peaks
     """
+
     def peak(x):
         return np.abs(x).max(axis=0).tolist()
-    return Peaks(TargetActual(peak(tr.qd_target), peak(sim.v)), TargetActual(peak(tr.qdd_target), peak(sim.a)),
-                 TargetActual(peak(tr.qddd_target), peak(tr.jerk)), peak(sim.motor_torque), peak(sim.current))
+
+    return Peaks(
+        TargetActual(peak(tr.qd_target), peak(sim.v)),
+        TargetActual(peak(tr.qdd_target), peak(sim.a)),
+        TargetActual(peak(tr.qddd_target), peak(tr.jerk)),
+        peak(sim.motor_torque),
+        peak(sim.current),
+    )
 
 
 def limits_reached(robot, sim) -> list[LimitReached]:
@@ -261,8 +302,16 @@ def summarize(robot, plan, sim, tr: Tracks, band: float, /, **run) -> RunSummary
     RunSummary
     """
     limits = limits_reached(robot, sim)
-    return RunSummary(**run, duration_s=float(tr.t[-1]), log_samples=int(len(tr.t)),
-                      log_interval_s=float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else None,
-                      tcp=deviation_summary(tr), moves=move_transients(plan, sim, tr, band), settle_band_m=band,
-                      peaks=peaks(sim, tr), limits_reached=limits, warnings=[e.describe() for e in limits],
-                      plan_events=list(plan.events))
+    return RunSummary(
+        **run,
+        duration_s=float(tr.t[-1]),
+        log_samples=int(len(tr.t)),
+        log_interval_s=float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else None,
+        tcp=deviation_summary(tr),
+        moves=move_transients(plan, sim, tr, band),
+        settle_band_m=band,
+        peaks=peaks(sim, tr),
+        limits_reached=limits,
+        warnings=[e.describe() for e in limits],
+        plan_events=list(plan.events),
+    )

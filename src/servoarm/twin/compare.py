@@ -27,10 +27,12 @@ from ..io.errors import ServoarmError
 from ..kinematics.poses import rotation_angle, rotation_from_angles
 
 ONSET_LENGTH = 1e-3  # m: the TCP has started to move once it is this far from where it began
-ONSET_ANGLE = 1e-3   # rad, the same for the joints
+ONSET_ANGLE = 1e-3  # rad, the same for the joints
 COMPARISON_FILES = ("compare.json", "comparison.csv", "comparison.png")
-_ALLOWED = ("t_s, x_m|x_mm, y_.., z_.., a_rad|a_deg, b_.., c_.., q1_rad|q1_deg .. q6_.., "
-            "controller_q1_rad|controller_q1_deg .. controller_q6_.., motor_torque1_Nm .. motor_torque6_Nm")
+_ALLOWED = (
+    "t_s, x_m|x_mm, y_.., z_.., a_rad|a_deg, b_.., c_.., q1_rad|q1_deg .. q6_.., "
+    "controller_q1_rad|controller_q1_deg .. controller_q6_.., motor_torque1_Nm .. motor_torque6_Nm"
+)
 
 
 @dataclass
@@ -58,9 +60,14 @@ def _group(cols: dict, names: list[str], what: str, path) -> Optional[np.ndarray
 def read_measurement(path, angle_set: str, robot_loader) -> Measurement:
     """A measured CSV (see the module text). Controller joints are mapped to DH by the robot
     that robot_loader() returns (called only if the file has them)."""
-    units = {"t": TIME, **{n: LENGTH for n in "xyz"}, **{n: ANGLE for n in "abc"},
-             **{f"q{j}": ANGLE for j in range(1, 7)}, **{f"controller_q{j}": ANGLE for j in range(1, 7)},
-             **{f"motor_torque{j}": TORQUE for j in range(1, 7)}}
+    units = {
+        "t": TIME,
+        **{n: LENGTH for n in "xyz"},
+        **{n: ANGLE for n in "abc"},
+        **{f"q{j}": ANGLE for j in range(1, 7)},
+        **{f"controller_q{j}": ANGLE for j in range(1, 7)},
+        **{f"motor_torque{j}": TORQUE for j in range(1, 7)},
+    }
     cols = read_unit_csv(path, units, _ALLOWED)
     if "t" not in cols:
         raise ServoarmError(f"{path}: the column t_s (time) is required")
@@ -70,10 +77,13 @@ def read_measurement(path, angle_set: str, robot_loader) -> Measurement:
     controller = _group(cols, [f"controller_q{j}" for j in range(1, 7)], "controller joint", path)
     if joints is not None and controller is not None:
         raise ServoarmError(f"{path}: give DH joints (q1..) or controller joints (controller_q1..), not both")
-    m = Measurement(cols["t"], _group(cols, list("xyz"), "position (x, y, z)", path),
-                    None if angles is None else rotation_from_angles(angles, angle_set),
-                    joints if controller is None else robot_loader().dh_from_controller(controller),
-                    _group(cols, [f"motor_torque{j}" for j in range(1, 7)], "motor torque", path))
+    m = Measurement(
+        cols["t"],
+        _group(cols, list("xyz"), "position (x, y, z)", path),
+        None if angles is None else rotation_from_angles(angles, angle_set),
+        joints if controller is None else robot_loader().dh_from_controller(controller),
+        _group(cols, [f"motor_torque{j}" for j in range(1, 7)], "motor torque", path),
+    )
     return checked_measurement(m, str(path))
 
 
@@ -82,6 +92,7 @@ def checked_measurement(meas: Measurement, source: str = "measurement") -> Measu
     in Python): increasing finite times, finite values of the right shapes, proper rotations,
     an orientation only with a position, and something to compare."""
     from ..kinematics.poses import check_rotation
+
     t = np.asarray(meas.t, dtype=float)
     if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise ServoarmError(f"{source}: t needs at least two finite times [s] that increase")
@@ -124,17 +135,22 @@ class Simulated:
         """The run's robot, from its file, which must not have changed since the run."""
         import hashlib
         from ..model.robot import Robot
+
         if self.robot_file is None:
-            raise ServoarmError("the run's robot was built in Python, not read from a file; controller joints "
-                                "need its file")
+            raise ServoarmError(
+                "the run's robot was built in Python, not read from a file; controller joints need its file"
+            )
         try:
             data = Path(self.robot_file).read_bytes()
         except OSError as exc:
-            raise ServoarmError(f"the run's robot file {self.robot_file} cannot be read ({exc.strerror}); "
-                                "controller joints need it") from None
+            raise ServoarmError(
+                f"the run's robot file {self.robot_file} cannot be read ({exc.strerror}); controller joints need it"
+            ) from None
         if hashlib.sha256(data).hexdigest() != self.robot_file_sha256:
-            raise ServoarmError(f"the run's robot file {self.robot_file} has changed since the run; "
-                                "run the job again to compare controller joints")
+            raise ServoarmError(
+                f"the run's robot file {self.robot_file} has changed since the run; "
+                "run the job again to compare controller joints"
+            )
         return Robot.from_file(self.robot_file)
 
 
@@ -152,6 +168,7 @@ def read_result(folder) -> Simulated:
     Simulated
     """
     from .results import read_results
+
     run = read_results(folder)
     s = run.summary
     try:
@@ -159,8 +176,17 @@ def read_result(folder) -> Simulated:
         joints, torque = run.axes("q", "rad"), run.axes("motor_torque", "Nm")
     except KeyError as exc:
         raise ServoarmError(f"{folder}: the time series of the run cannot be read (no column {exc})") from None
-    return Simulated(run.t, position, rotation_from_angles(angles, s.angle_set), joints, torque, s.angle_set,
-                     s.robot_file, s.robot_file_sha256, s.error)
+    return Simulated(
+        run.t,
+        position,
+        rotation_from_angles(angles, s.angle_set),
+        joints,
+        torque,
+        s.angle_set,
+        s.robot_file,
+        s.robot_file_sha256,
+        s.error,
+    )
 
 
 def onset(t: np.ndarray, values: np.ndarray, threshold: float) -> Optional[float]:
@@ -209,6 +235,7 @@ def nearest_on_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     cloud of resting samples 1e-10 m apart is not searched through); that starts as the
     nearest vertex (a k-d tree)."""
     from scipy.spatial import cKDTree
+
     points, path = np.asarray(points, float), np.asarray(path, float)
     vertices = path[np.r_[True, np.any(np.diff(path, axis=0) != 0, axis=1)]]
     distance, nearest_vertex = cKDTree(vertices).query(points)
@@ -216,8 +243,9 @@ def nearest_on_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     if len(vertices) > 1:
         boxes = _segment_boxes(vertices)
         for start in range(0, len(points), POINTS_AT_ONCE):
-            _search_boxes(points, np.arange(start, min(start + POINTS_AT_ONCE, len(points))), vertices, boxes,
-                          distance, best)
+            _search_boxes(
+                points, np.arange(start, min(start + POINTS_AT_ONCE, len(points))), vertices, boxes, distance, best
+            )
     return best
 
 
@@ -264,8 +292,10 @@ def _search_boxes(points, who, vertices, boxes, distance, best) -> None:
 
 
 def _axis_stats(d: np.ndarray, scale: float, names) -> dict:
-    return {"max": {n: float(np.abs(d[:, i]).max() * scale) for i, n in enumerate(names)},
-            "rms": {n: float(np.sqrt(np.mean(d[:, i] ** 2)) * scale) for i, n in enumerate(names)}}
+    return {
+        "max": {n: float(np.abs(d[:, i]).max() * scale) for i, n in enumerate(names)},
+        "rms": {n: float(np.sqrt(np.mean(d[:, i] ** 2)) * scale) for i, n in enumerate(names)},
+    }
 
 
 def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -> tuple[dict, dict]:
@@ -278,36 +308,54 @@ def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -
     t = meas.t + offset
     inside = (t >= sim.t[0]) & (t <= sim.t[-1])
     if inside.sum() < 2:
-        raise ServoarmError(f"the measurement ({meas.t[0]:.4g} to {meas.t[-1]:.4g} s, shifted by {offset:.4g} s) "
-                            f"does not overlap the simulated run ({sim.t[0]:.4g} to {sim.t[-1]:.4g} s)")
+        raise ServoarmError(
+            f"the measurement ({meas.t[0]:.4g} to {meas.t[-1]:.4g} s, shifted by {offset:.4g} s) "
+            f"does not overlap the simulated run ({sim.t[0]:.4g} to {sim.t[-1]:.4g} s)"
+        )
     cols = {"t_measured_s": meas.t[inside], "t_s": t[inside]}
-    out = {"time_offset_s": offset, "time_alignment": how, "samples_compared": int(inside.sum()),
-           "samples_outside_the_run": int((~inside).sum()), "run_error": sim.error}
+    out = {
+        "time_offset_s": offset,
+        "time_alignment": how,
+        "samples_compared": int(inside.sum()),
+        "samples_outside_the_run": int((~inside).sum()),
+        "run_error": sim.error,
+    }
     equal = {}
     if meas.position is not None:
         p = meas.position[inside]
         d = p - _interpolate(t[inside], sim.t, sim.position)
-        equal["tcp_position_mm"] = {**_axis_stats(d, 1e3, "xyz"),
-                                    "max_distance": float(np.linalg.norm(d, axis=1).max() * 1e3)}
+        equal["tcp_position_mm"] = {
+            **_axis_stats(d, 1e3, "xyz"),
+            "max_distance": float(np.linalg.norm(d, axis=1).max() * 1e3),
+        }
         # In space: all measured points (timing does not matter), against the whole simulated path.
         nearest = nearest_on_path(meas.position, sim.position)
         s = meas.position - nearest
-        out["spatial"] = {"tcp_position_mm": {**_axis_stats(s, 1e3, "xyz"),
-                                              "max_distance": float(np.linalg.norm(s, axis=1).max() * 1e3)},
-                          "samples": int(len(s))}
+        out["spatial"] = {
+            "tcp_position_mm": {
+                **_axis_stats(s, 1e3, "xyz"),
+                "max_distance": float(np.linalg.norm(s, axis=1).max() * 1e3),
+            },
+            "samples": int(len(s)),
+        }
         for i, n in enumerate("xyz"):
             cols[f"d{n}_equal_time_m"] = d[:, i]
             cols[f"d{n}_spatial_m"] = s[inside, i]
         cols["distance_to_path_m"] = np.linalg.norm(s[inside], axis=1)
     if meas.rotation is not None:
         from scipy.spatial.transform import Rotation, Slerp
+
         simulated = Slerp(sim.t, Rotation.from_matrix(sim.rotation))(t[inside]).as_matrix()
         turn = rotation_angle(simulated, meas.rotation[inside])
-        equal["tcp_orientation_deg"] = {"max": float(np.degrees(turn.max())),
-                                        "rms": float(np.degrees(np.sqrt(np.mean(turn ** 2))))}
+        equal["tcp_orientation_deg"] = {
+            "max": float(np.degrees(turn.max())),
+            "rms": float(np.degrees(np.sqrt(np.mean(turn**2)))),
+        }
         cols["orientation_deviation_rad"] = turn
-    for key, name, values, scale in (("joints_rad", "q", meas.joints, 1.0),
-                                     ("motor_torque_Nm", "motor_torque", meas.motor_torque, 1.0)):
+    for key, name, values, scale in (
+        ("joints_rad", "q", meas.joints, 1.0),
+        ("motor_torque_Nm", "motor_torque", meas.motor_torque, 1.0),
+    ):
         if values is None:
             continue
         simulated = sim.joints if name == "q" else sim.motor_torque
@@ -322,8 +370,16 @@ def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -
 def write_comparison(result_dir, measured_csv, out, offset: Optional[float] = None) -> dict:
     """Compare, and write comparison.csv, comparison.png (with TCP positions) and, last,
     compare.json into `out`, after removing those of an earlier comparison there."""
-    from ..io.files import (json_text, output_folder, remove_files, save_figure, spare_inputs, write_table,
-                            write_text_atomically)
+    from ..io.files import (
+        json_text,
+        output_folder,
+        remove_files,
+        save_figure,
+        spare_inputs,
+        write_table,
+        write_text_atomically,
+    )
+
     sim = read_result(result_dir)
     meas = read_measurement(measured_csv, sim.angle_set, sim.load_robot)
     summary, cols = compare(sim, meas, offset)
@@ -334,6 +390,7 @@ def write_comparison(result_dir, measured_csv, out, offset: Optional[float] = No
     write_table(cols, folder / "comparison.csv")
     if meas.position is not None:
         import matplotlib.pyplot as plt
+
         fig = comparison_figure(sim, meas, summary["time_offset_s"], cols)
         save_figure(fig, folder / "comparison.png")
         plt.close(fig)
@@ -344,8 +401,10 @@ def write_comparison(result_dir, measured_csv, out, offset: Optional[float] = No
 def comparison_figure(sim: Simulated, meas: Measurement, offset: float, cols: dict):
     """Simulated and measured x, y, z over time, and the two deviations [mm] over time."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True, constrained_layout=True)
     for i, n in enumerate("xyz"):
         ax[i].plot(sim.t, sim.position[:, i] * 1e3, label="simulated")

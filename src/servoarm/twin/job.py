@@ -81,7 +81,8 @@ class AnalysisSpec(Strict):
 
 class OutputSpec(Strict):
     formats: Annotated[list[Literal["parquet", "csv"]], Field(min_length=1)] = Field(
-        default_factory=lambda: ["parquet", "csv"])
+        default_factory=lambda: ["parquet", "csv"]
+    )
     # timeseries.csv every position-loop cycle T_Ax (default) or every logged sample; the
     # Parquet file always holds every logged sample.
     csv_rate: Literal["position", "log"] = "position"
@@ -112,14 +113,17 @@ class JobSpec(Strict):
 def _load_robot(name: str, folder: Path, source: str) -> Robot:
     """A bundled robot, or a robot file relative to the job's folder."""
     from ..model.robot import bundled_robot_files
+
     bundled = bundled_robot_files()
     if name in bundled:
         robot = Robot.from_file(bundled[name])
     elif (folder / name).is_file():
         robot = Robot.from_file(folder / name)
     else:
-        raise ServoarmError(f"{source}: field 'robot' = {name!r}: neither a bundled robot "
-                            f"({', '.join(sorted(bundled))}) nor a robot file in {folder}")
+        raise ServoarmError(
+            f"{source}: field 'robot' = {name!r}: neither a bundled robot "
+            f"({', '.join(sorted(bundled))}) nor a robot file in {folder}"
+        )
     if robot.dynamics is None:
         raise ServoarmError(f"{source}: field 'robot': {robot.name} has no dynamics block, which a job needs")
     return robot
@@ -144,6 +148,7 @@ class Job:
         """robot: an already loaded robot to use instead of loading spec.robot; the job's robot
         is a copy of it with the job's payload (the one given stays as it is)."""
         from ..model.dynamics import BodyInertia
+
         self.spec, self.source, self.name = spec, source, spec.name or Path(source).stem
         self.folder = Path(folder)  # where its relative robot and task files are
         robot = robot if robot is not None else _load_robot(spec.robot, folder, source)
@@ -173,9 +178,11 @@ class Job:
     def plan(self):
         """The task's setpoints every T_Ax (a servoarm.setpoints.Plan)."""
         from ..motion.planner import Planner
+
         spec = self.task.spec
-        return Planner(self.robot, self.task.limits, spec.profile, spec.on_joint_limit).plan(self.task.moves,
-                                                                                             self.task.start)
+        return Planner(self.robot, self.task.limits, spec.profile, spec.on_joint_limit).plan(
+            self.task.moves, self.task.start
+        )
 
 
 def job_from_dict(data: dict, source: str = "<job>", folder: Path = Path(".")) -> Job:
@@ -221,8 +228,11 @@ class RunResult:
 
 def _finite_rows(sim):
     """The log of a diverged run up to its last finite sample."""
-    arrays = {f.name: getattr(sim, f.name) for f in dataclasses.fields(sim)
-              if isinstance(getattr(sim, f.name), np.ndarray) and f.name != "t"}  # the (n, 6) channels
+    arrays = {
+        f.name: getattr(sim, f.name)
+        for f in dataclasses.fields(sim)
+        if isinstance(getattr(sim, f.name), np.ndarray) and f.name != "t"
+    }  # the (n, 6) channels
     finite = np.all([np.isfinite(a).all(axis=1) for a in arrays.values()], axis=0)
     n = int(np.argmin(finite)) if not finite.all() else len(finite)
     return dataclasses.replace(sim, t=sim.t[:n], **{k: a[:n] for k, a in arrays.items()})
@@ -270,8 +280,16 @@ def run_plan(job: Job, plan, progress=None, wrench=None) -> RunResult:
     if from_task:
         wrench = process_wrench(wrench_spec, plan, job.task.folder, f"{job.task.source}: wrench")
     try:
-        sim = simulate(job.robot, job.controllers, plan.q, job.options, v_targets=plan.qd, a_targets=plan.qdd,
-                       progress=(lambda t: progress("simulating", t, total)) if progress else None, wrench=wrench)
+        sim = simulate(
+            job.robot,
+            job.controllers,
+            plan.q,
+            job.options,
+            v_targets=plan.qd,
+            a_targets=plan.qdd,
+            progress=(lambda t: progress("simulating", t, total)) if progress else None,
+            wrench=wrench,
+        )
     except SimulationDiverged as exc:
         sim, error = _finite_rows(exc.result), str(exc)
     if len(sim.t) == 0:
@@ -280,9 +298,20 @@ def run_plan(job: Job, plan, progress=None, wrench=None) -> RunResult:
         progress("analysing", total, total)
     tr = analysis.tracks(job.robot, plan, sim)
     controller = ControllerSummary(job.spec.controller.preset, [t.to_dict() for t in job.controllers])
-    summary = analysis.summarize(job.robot, plan, sim, tr, job.spec.analysis.settle_band, job=job.name,
-                                 robot=job.robot.name, **_robot_file(job.robot), angle_set=job.angle_set,
-                                 controller=controller, simulation=job.spec.simulation.model_dump(), error=error)
+    summary = analysis.summarize(
+        job.robot,
+        plan,
+        sim,
+        tr,
+        job.spec.analysis.settle_band,
+        job=job.name,
+        robot=job.robot.name,
+        **_robot_file(job.robot),
+        angle_set=job.angle_set,
+        controller=controller,
+        simulation=job.spec.simulation.model_dump(),
+        error=error,
+    )
     if from_task and error is None:
         summary = dataclasses.replace(summary, process_wrench=_load_deviation(job, plan, tr, wrench))
     return RunResult(job, plan, sim, tr, summary, error)
@@ -291,13 +320,22 @@ def run_plan(job: Job, plan, progress=None, wrench=None) -> RunResult:
 def _load_deviation(job: Job, plan, loaded: analysis.Tracks, wrench: np.ndarray) -> ProcessWrenchEffect:
     """What the process wrench does to the TCP: the run again without it, and the difference of
     the two actual TCP paths at equal times (loaded less unloaded)."""
-    free = analysis.tracks(job.robot, plan, simulate(job.robot, job.controllers, plan.q, job.options,
-                                                     v_targets=plan.qd, a_targets=plan.qdd))
+    free = analysis.tracks(
+        job.robot,
+        plan,
+        simulate(job.robot, job.controllers, plan.q, job.options, v_targets=plan.qd, a_targets=plan.qdd),
+    )
     shift = loaded.actual[:, :3, 3] - free.actual[:, :3, 3]
     distance = np.linalg.norm(shift, axis=1)
     return ProcessWrenchEffect(
-        job.task.spec.wrench.frame, float(np.linalg.norm(wrench[:, :3], axis=1).max()),
+        job.task.spec.wrench.frame,
+        float(np.linalg.norm(wrench[:, :3], axis=1).max()),
         float(np.linalg.norm(wrench[:, 3:], axis=1).max()),
         "the run repeated without the wrench; the difference of the actual TCP at equal times",
-        LoadDeviation(float(distance.max() * 1e3), float(np.sqrt(np.mean(distance ** 2)) * 1e3),
-                      (np.abs(shift).max(axis=0) * 1e3).tolist(), (shift[-1] * 1e3).tolist()))
+        LoadDeviation(
+            float(distance.max() * 1e3),
+            float(np.sqrt(np.mean(distance**2)) * 1e3),
+            (np.abs(shift).max(axis=0) * 1e3).tolist(),
+            (shift[-1] * 1e3).tolist(),
+        ),
+    )

@@ -29,19 +29,33 @@ TABLE4_ROBOT = [0.1, -5.89, -5.94, 0.0, -1.52, 0.02]
 def pose_difference(a: np.ndarray, b: Pose) -> dict:
     """Position distance [m] and rotation angle [rad] between pose row `a` (paper set) and `b`."""
     target = Pose.from_xyzabc(a, "paper")
-    return {"position_m": float(np.linalg.norm(b.position - target.position)),
-            "rotation_rad": float(rotation_angle(target.rotation, b.rotation))}
+    return {
+        "position_m": float(np.linalg.norm(b.position - target.position)),
+        "rotation_rad": float(rotation_angle(target.rotation, b.rotation)),
+    }
 
 
 # The paper gives no speed for its P1 -> P2 move; servoarm runs it at this path speed.
 PAPER_MOVE_SPEED = 0.5  # m/s
 PAPER_DEVIATION_MM = {"x": 0.3, "y": 0.3}
 # Table 2 (axis 1) as printed.
-TABLE2_AXIS1 = {"T_Ei": 3.6e-4, "T_En": 0.0012, "T_N": 6.1e-4, "K_P": 6.3934, "T_n": 0.0024, "T_Gn": 0.0024,
-                "T_x": 0.0096, "K_v": 0.5210}
+TABLE2_AXIS1 = {
+    "T_Ei": 3.6e-4,
+    "T_En": 0.0012,
+    "T_N": 6.1e-4,
+    "K_P": 6.3934,
+    "T_n": 0.0024,
+    "T_Gn": 0.0024,
+    "T_x": 0.0096,
+    "K_v": 0.5210,
+}
 # How servoarm runs the move: the consistent tuning with speed and torque feedforward.
-PAPER_SIMULATION = {"velocity_feedforward": 1.0, "torque_feedforward": 1.0, "fine_interpolation": True,
-                    "settle_time": 0.5}
+PAPER_SIMULATION = {
+    "velocity_feedforward": 1.0,
+    "torque_feedforward": 1.0,
+    "fine_interpolation": True,
+    "settle_time": 0.5,
+}
 # Other ways to run it, to show what each part of the controller does.
 PAPER_VARIANTS = {
     "without feedforward (a plain P-PI cascade)": {"velocity_feedforward": 0.0, "torque_feedforward": 0.0},
@@ -53,8 +67,10 @@ def joints_at(robot: Robot, pose) -> np.ndarray:
     """The DH joints [rad] of a paper pose row [X Y Z A B C] in the configuration of P0."""
     found = robot.ik(Pose.from_xyzabc(pose, "paper")).select(*P0_CONFIG).solutions
     if not found:
-        raise ServoarmError(f"robot {robot.name}: the paper's pose {list(pose)} has no IK solution in the "
-                            f"configuration {P0_CONFIG} inside the joint limits")
+        raise ServoarmError(
+            f"robot {robot.name}: the paper's pose {list(pose)} has no IK solution in the "
+            f"configuration {P0_CONFIG} inside the joint limits"
+        )
     return found[0].joints
 
 
@@ -62,11 +78,22 @@ def paper_job(robot: Robot, preset: str = "consistent", **simulation):
     """The P1 -> P2 LIN as a job: from IK(P1) in the configuration of P0, at PAPER_MOVE_SPEED,
     controllers tuned by `preset`, simulated with PAPER_SIMULATION updated by `simulation`."""
     from .job import Job, JobSpec
-    spec = JobSpec.model_validate({
-        "format": "servoarm-job/1", "name": "paper: LIN P1 -> P2", "robot": robot.name,
-        "task": {"angle_set": "paper", "start": {"joints": joints_at(robot, P1).tolist()},
-                 "limits": {"path_speed": PAPER_MOVE_SPEED}, "moves": [{"type": "lin", "to": P2.tolist()}]},
-        "controller": {"preset": preset}, "simulation": {**PAPER_SIMULATION, **simulation}})
+
+    spec = JobSpec.model_validate(
+        {
+            "format": "servoarm-job/1",
+            "name": "paper: LIN P1 -> P2",
+            "robot": robot.name,
+            "task": {
+                "angle_set": "paper",
+                "start": {"joints": joints_at(robot, P1).tolist()},
+                "limits": {"path_speed": PAPER_MOVE_SPEED},
+                "moves": [{"type": "lin", "to": P2.tolist()}],
+            },
+            "controller": {"preset": preset},
+            "simulation": {**PAPER_SIMULATION, **simulation},
+        }
+    )
     return Job(spec, "paper", robot=robot)
 
 
@@ -85,11 +112,17 @@ def trajectory_summary(run) -> dict:
         [mm, deg], the transients at the start and end of the move, the paper's deviation.
     """
     tcp, move = run.summary.tcp, run.summary.moves[0]
-    return {"preset": run.job.spec.controller.preset, "path_speed_m_s": PAPER_MOVE_SPEED,
-            "duration_s": float(run.plan.t[-1]), "max_deviation_mm": tcp.max_deviation_mm.to_dict(),
-            "rms_deviation_mm": tcp.rms_deviation_mm.to_dict(),
-            "max_orientation_deviation_deg": tcp.max_orientation_deviation_deg,
-            "start": move.start.to_dict(), "end": move.end.to_dict(), "paper_max_deviation_mm": PAPER_DEVIATION_MM}
+    return {
+        "preset": run.job.spec.controller.preset,
+        "path_speed_m_s": PAPER_MOVE_SPEED,
+        "duration_s": float(run.plan.t[-1]),
+        "max_deviation_mm": tcp.max_deviation_mm.to_dict(),
+        "rms_deviation_mm": tcp.rms_deviation_mm.to_dict(),
+        "max_orientation_deviation_deg": tcp.max_orientation_deviation_deg,
+        "start": move.start.to_dict(),
+        "end": move.end.to_dict(),
+        "paper_max_deviation_mm": PAPER_DEVIATION_MM,
+    }
 
 
 def reproduce(robot: Robot | None = None):
@@ -119,6 +152,7 @@ def reproduce(robot: Robot | None = None):
     if robot.dynamics is not None:
         from .job import run_job
         from ..drives.tuning import tuning_report
+
         result["controller"] = tuning_report(robot, "paper")
         result["holding_torque_p0"] = robot.dynamics.motor_holding_torque(np.zeros(6)).tolist()
         result["holding_torque_p0_paper_simulation"] = TABLE4_SIMULATION
@@ -126,8 +160,9 @@ def reproduce(robot: Robot | None = None):
         result["table2_axis1_paper"] = TABLE2_AXIS1
         run = run_job(paper_job(robot))
         result["trajectory"] = trajectory_summary(run)
-        result["trajectory_variants"] = {name: trajectory_summary(run_job(paper_job(robot, **change)))
-                                         for name, change in PAPER_VARIANTS.items()}
+        result["trajectory_variants"] = {
+            name: trajectory_summary(run_job(paper_job(robot, **change))) for name, change in PAPER_VARIANTS.items()
+        }
     return result, run
 
 
@@ -164,13 +199,26 @@ def paper_tables(result: dict) -> list[Table]:
     deg = 180 / np.pi
     names = ["X [m]", "Y [m]", "Z [m]", "A [rad]", "B [rad]", "C [rad]"]
     d = result["fk_zero_difference"]
-    tables = [Table("Forward transformation FK(0) (paper: P0)", ["", "servoarm", "paper"],
-                    [[n, *_rounded([a, b])] for n, a, b in zip(names, result["fk_zero"], result["fk_zero_paper"])],
-                    [f"difference {d['position_m'] * 1e3:.4f} mm, {d['rotation_rad'] * deg:.5f} deg "
-                     "(the paper prints P0 to 5 digits)"])]
+    tables = [
+        Table(
+            "Forward transformation FK(0) (paper: P0)",
+            ["", "servoarm", "paper"],
+            [[n, *_rounded([a, b])] for n, a, b in zip(names, result["fk_zero"], result["fk_zero_paper"])],
+            [
+                f"difference {d['position_m'] * 1e3:.4f} mm, {d['rotation_rad'] * deg:.5f} deg "
+                "(the paper prints P0 to 5 digits)"
+            ],
+        )
+    ]
     poses = ("p0", "p1", "p2")
-    rows = [[f"theta{j + 1} [deg]", *_rounded([None if result[f"ik_{p}"] is None else result[f"ik_{p}"][j] * deg
-                                               for p in poses]), 0.0] for j in range(6)]
+    rows = [
+        [
+            f"theta{j + 1} [deg]",
+            *_rounded([None if result[f"ik_{p}"] is None else result[f"ik_{p}"][j] * deg for p in poses]),
+            0.0,
+        ]
+        for j in range(6)
+    ]
     notes = []
     for p in poses:
         if result[f"ik_{p}"] is None:
@@ -178,37 +226,75 @@ def paper_tables(result: dict) -> list[Table]:
             continue
         miss = result[f"ik_{p}_fk_difference"]
         controller = ", ".join(f"{v * deg:.4f}" for v in result[f"ik_{p}_controller"])
-        notes.append(f"IK({p.upper()}): controller joints [{controller}] deg; FK of it misses the pose by "
-                     f"{miss['position_m']:.1e} m, {miss['rotation_rad']:.1e} rad")
-    notes.append("The paper: 'During this movement [P1 to P2], theta_1 must rotate by -90 deg' (the controller's "
-                 "count; the DH theta1 turns by +90 deg)")
-    tables.append(Table(f"Inverse transformation, configuration ARM, ELBOW, FLIP = {P0_CONFIG} (DH joints)",
-                        ["", "IK(P0)", "IK(P1)", "IK(P2)", "paper IK(P0)"], rows, notes))
+        notes.append(
+            f"IK({p.upper()}): controller joints [{controller}] deg; FK of it misses the pose by "
+            f"{miss['position_m']:.1e} m, {miss['rotation_rad']:.1e} rad"
+        )
+    notes.append(
+        "The paper: 'During this movement [P1 to P2], theta_1 must rotate by -90 deg' (the controller's "
+        "count; the DH theta1 turns by +90 deg)"
+    )
+    tables.append(
+        Table(
+            f"Inverse transformation, configuration ARM, ELBOW, FLIP = {P0_CONFIG} (DH joints)",
+            ["", "IK(P0)", "IK(P1)", "IK(P2)", "paper IK(P0)"],
+            rows,
+            notes,
+        )
+    )
     if "controller" not in result:
         return tables
     axes = result["controller"]["axes"]
-    tables.append(Table("Table 2: controller parameters (preset paper; SI units)",
-                        ["", "paper (axis 1)", *(f"axis {j + 1}" for j in range(6))],
-                        [[p, TABLE2_AXIS1[p], *(a[p] for a in axes)] for p in TABLE2_AXIS1], list(axes[0]["notes"])))
-    rows = [[j + 1, *_rounded([a, b, c])] for j, (a, b, c) in enumerate(zip(result["holding_torque_p0"],
-                                                               result["holding_torque_p0_paper_simulation"],
-                                                               result["holding_torque_p0_paper_robot"]))]
-    tables.append(Table("Table 4: motor torques holding P0 [Nm]",
-                        ["axis", "servoarm", "paper simulation", "real Comau NJ130 2.05"], rows,
-                        ["servoarm's gear ratios of axes 2, 3, 5 are calibrated to the paper's simulation column "
-                         "(see the robot file)."]))
+    tables.append(
+        Table(
+            "Table 2: controller parameters (preset paper; SI units)",
+            ["", "paper (axis 1)", *(f"axis {j + 1}" for j in range(6))],
+            [[p, TABLE2_AXIS1[p], *(a[p] for a in axes)] for p in TABLE2_AXIS1],
+            list(axes[0]["notes"]),
+        )
+    )
+    rows = [
+        [j + 1, *_rounded([a, b, c])]
+        for j, (a, b, c) in enumerate(
+            zip(
+                result["holding_torque_p0"],
+                result["holding_torque_p0_paper_simulation"],
+                result["holding_torque_p0_paper_robot"],
+            )
+        )
+    ]
+    tables.append(
+        Table(
+            "Table 4: motor torques holding P0 [Nm]",
+            ["axis", "servoarm", "paper simulation", "real Comau NJ130 2.05"],
+            rows,
+            [
+                "servoarm's gear ratios of axes 2, 3, 5 are calibrated to the paper's simulation column "
+                "(see the robot file)."
+            ],
+        )
+    )
     rows = []
-    for name, tr in [("servoarm (consistent preset, feedforward)", result["trajectory"]),
-                     *result["trajectory_variants"].items()]:
+    for name, tr in [
+        ("servoarm (consistent preset, feedforward)", result["trajectory"]),
+        *result["trajectory_variants"].items(),
+    ]:
         m = tr["max_deviation_mm"]
         rows.append([name, m["x"], m["y"], m["z"], tr["start"]["peak_deviation_mm"], tr["end"]["overshoot_mm"]])
     p = result["trajectory"]["paper_max_deviation_mm"]
     rows.append(["paper (Figure 6)", p["x"], p["y"], None, None, None])
-    tables.append(Table(f"LIN P1 -> P2 at {PAPER_MOVE_SPEED} m/s (the paper gives no speed): largest deviation of the "
-                        "actual from the target TCP at equal times",
-                        ["run", "x [mm]", "y [mm]", "z [mm]", "start: peak deviation [mm]", "end: overshoot [mm]"],
-                        rows, [f"the move takes {result['trajectory']['duration_s']:.2f} s; the paper's Figure 6 "
-                               "shows 'oscillations at the beginning'"]))
+    tables.append(
+        Table(
+            f"LIN P1 -> P2 at {PAPER_MOVE_SPEED} m/s (the paper gives no speed): largest deviation of the "
+            "actual from the target TCP at equal times",
+            ["run", "x [mm]", "y [mm]", "z [mm]", "start: peak deviation [mm]", "end: overshoot [mm]"],
+            rows,
+            [
+                f"the move takes {result['trajectory']['duration_s']:.2f} s; the paper's Figure 6 "
+                "shows 'oscillations at the beginning'"
+            ],
+        )
+    )
     return tables
 
 
@@ -226,8 +312,11 @@ def report_sections(result: dict) -> list[tuple[str, str]]:
     """
     import html
     from ..io.report import html_table
-    return [(t.heading, html_table(t.header, t.rows) + "".join(f"<p>{html.escape(n)}</p>" for n in t.notes))
-            for t in paper_tables(result)]
+
+    return [
+        (t.heading, html_table(t.header, t.rows) + "".join(f"<p>{html.escape(n)}</p>" for n in t.notes))
+        for t in paper_tables(result)
+    ]
 
 
 def paper_text(result: dict) -> str:
@@ -244,8 +333,11 @@ def paper_text(result: dict) -> str:
         Lines of text, the last without a line end.
     """
     from ..io.tables import text_table
-    lines = [f"servoarm reproduces: Schleinitz et al., 6DoF robot model, robot {result['robot']}",
-             "poses [X Y Z (m), A B C (rad)] in the paper's angle set, R = Rz(C) Ry(B) Rx(A)"]
+
+    lines = [
+        f"servoarm reproduces: Schleinitz et al., 6DoF robot model, robot {result['robot']}",
+        "poses [X Y Z (m), A B C (rad)] in the paper's angle set, R = Rz(C) Ry(B) Rx(A)",
+    ]
     for t in paper_tables(result):
         lines += ["", t.heading, *("  " + line for line in text_table(t.header, t.rows)), *("  " + n for n in t.notes)]
     return "\n".join(lines)

@@ -52,12 +52,12 @@ def fit_errors(predicted, measured) -> dict[str, np.ndarray]:
     if p.shape != m.shape or p.ndim != 2 or len(p) < 2:
         raise ServoarmError(f"predicted {p.shape} and measured {m.shape} must be the same (n >= 2, k) shape")
     error = p - m
-    rmse = np.sqrt(np.mean(error ** 2, axis=0))
+    rmse = np.sqrt(np.mean(error**2, axis=0))
     spread = np.ptp(m, axis=0)
     variance = np.sum((m - m.mean(axis=0)) ** 2, axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         nrmse = np.where(spread > 0, rmse / spread, np.nan)
-        r2 = np.where(variance > 0, 1 - np.sum(error ** 2, axis=0) / variance, np.nan)
+        r2 = np.where(variance > 0, 1 - np.sum(error**2, axis=0) / variance, np.nan)
     return {"rmse": rmse, "nrmse": nrmse, "r2": r2}
 
 
@@ -95,7 +95,7 @@ def read_controllers(path, robot) -> list:
     return _apply_gains(tune_robot(robot, spec.preset, spec.damping, spec.speed_rule, at), spec.axes, str(path))
 
 
-CHANNELS = {   # name: (label, unit)
+CHANNELS = {  # name: (label, unit)
     "motor_torque": ("motor torque", "Nm"),
     "motor_angle": ("motor-encoder angle (joint side)", "rad"),
     "link_angle": ("link-encoder angle", "rad"),
@@ -132,13 +132,22 @@ class Replay:
     def summary(self) -> dict:
         """Errors per channel and axis (RMSE in the channel's unit, NRMSE over the measured range,
         R^2), JSON-ready: a value the data cannot give (a constant measured signal) is None."""
+
         def listed(values):
             return [_finite(v) for v in values]
-        return {"settings": self.settings,
-                "channels": {name: {"label": CHANNELS[name][0], "unit": CHANNELS[name][1],
-                                    "axes": [a + 1 for a in c.axes],
-                                    **{k: listed(v) for k, v in c.errors.items()}}
-                             for name, c in self.channels.items()}}
+
+        return {
+            "settings": self.settings,
+            "channels": {
+                name: {
+                    "label": CHANNELS[name][0],
+                    "unit": CHANNELS[name][1],
+                    "axes": [a + 1 for a in c.axes],
+                    **{k: listed(v) for k, v in c.errors.items()},
+                }
+                for name, c in self.channels.items()
+            },
+        }
 
 
 def _reference_on_grid(recording, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -148,9 +157,11 @@ def _reference_on_grid(recording, times) -> tuple[np.ndarray, np.ndarray, np.nda
         series = recording.reference[quantity]
         missing = [i + 1 for i in range(6) if i not in series]
         if missing:
-            raise ServoarmError(f"{recording.source}: the column map names no reference {quantity} for axes "
-                                f"{', '.join(map(str, missing))}; a replay needs the reference angle, speed and "
-                                "acceleration of every axis")
+            raise ServoarmError(
+                f"{recording.source}: the column map names no reference {quantity} for axes "
+                f"{', '.join(map(str, missing))}; a replay needs the reference angle, speed and "
+                "acceleration of every axis"
+            )
         out.append(np.stack([np.interp(times, recording.time, series[i]) for i in range(6)], axis=1))
     return tuple(out)
 
@@ -181,6 +192,7 @@ def replay(robot, recording, controllers=None, substeps: int = 1) -> Replay:
     Replay
     """
     from ..drives.simulate import SimulationOptions, simulate
+
     dyn = robot.require_dynamics()
     if recording.time is None:
         raise ServoarmError(f"{recording.source}: the column map gives no time column; a replay needs one")
@@ -188,8 +200,9 @@ def replay(robot, recording, controllers=None, substeps: int = 1) -> Replay:
         raise ServoarmError(f"{recording.source}: the column map gives no motor torque for every axis")
     missing = [i + 1 for i in range(6) if i not in recording.angle["motor"]]
     if missing:
-        raise ServoarmError(f"{recording.source}: the column map names no motor-encoder angle for axes "
-                            f"{', '.join(map(str, missing))}")
+        raise ServoarmError(
+            f"{recording.source}: the column map names no motor-encoder angle for axes {', '.join(map(str, missing))}"
+        )
     t0, t1 = float(recording.time[0]), float(recording.time[-1])
     step = dyn.sample_times.position
     grid = t0 + step * np.arange(int(np.floor((t1 - t0) / step + 1e-9)) + 1)
@@ -210,7 +223,7 @@ def replay(robot, recording, controllers=None, substeps: int = 1) -> Replay:
     def add(name, axes, predicted, measured, centre=False):
         if not axes:
             return
-        if centre:   # encoder zero offsets: only the variation is meaningful
+        if centre:  # encoder zero offsets: only the variation is meaningful
             predicted, measured = predicted - predicted.mean(axis=0), measured - measured.mean(axis=0)
         channels[name] = Channel(tuple(axes), predicted, measured, fit_errors(predicted, measured))
 
@@ -223,13 +236,23 @@ def replay(robot, recording, controllers=None, substeps: int = 1) -> Replay:
         link = np.stack([recording.angle["link"][i][inside] for i in link_axes], axis=1)
         q_link = at_samples(sim.q)[:, link_axes]
         add("link_angle", link_axes, q_link, link)
-        add("link_minus_motor", link_axes, q_link - at_samples(theta)[:, link_axes], link - motor[:, link_axes],
-            centre=True)
-    settings = {"robot": robot.name, "recording": recording.source, "elastic_joints":
-                [int(j) + 1 for j in np.flatnonzero(dyn.elasticity.elastic)], "position_sample_time_s": step,
-                "substeps": int(sim.substeps), "feedforward": "reference speed, and the model's full motor torque "
-                "of the reference (gravity, balancer, friction, inertia)",
-                "controllers": [{"K_v": c.K_v, "K_P": c.K_P, "T_n": c.T_n, "T_Gn": c.T_Gn} for c in sim.tuning]}
+        add(
+            "link_minus_motor",
+            link_axes,
+            q_link - at_samples(theta)[:, link_axes],
+            link - motor[:, link_axes],
+            centre=True,
+        )
+    settings = {
+        "robot": robot.name,
+        "recording": recording.source,
+        "elastic_joints": [int(j) + 1 for j in np.flatnonzero(dyn.elasticity.elastic)],
+        "position_sample_time_s": step,
+        "substeps": int(sim.substeps),
+        "feedforward": "reference speed, and the model's full motor torque "
+        "of the reference (gravity, balancer, friction, inertia)",
+        "controllers": [{"K_v": c.K_v, "K_P": c.K_P, "T_n": c.T_n, "T_Gn": c.T_Gn} for c in sim.tuning],
+    }
     return Replay(t, channels, sim, settings)
 
 
@@ -245,6 +268,7 @@ def write_replay(replays: dict[str, Replay], out, title: str) -> list[str]:
     """
     from ..io.files import json_text, output_folder, write_table, write_text_atomically
     from ..io.report import html_table, time_figure, write_report
+
     out = output_folder(out)
     first = next(iter(replays.values()))
     columns = {"t_s": first.t}
@@ -265,11 +289,20 @@ def write_replay(replays: dict[str, Replay], out, title: str) -> list[str]:
         for k, axis in enumerate(channel.axes):
             series = [("measured", channel.measured[:, k], "solid")]
             series += [(twin, r.channels[name].predicted[:, k], "dash") for twin, r in replays.items()]
-            figures[f"{name}_{axis + 1}"] = time_figure(first.t, series, f"{label} [{unit}]", f"axis {axis + 1}: {label}")
-    notes = "".join(f"<li>{html_escape(twin)}: {html_escape(json_text(r.settings))}</li>" for twin, r in replays.items())
-    sections.append(("Settings", f"<ul>{notes}</ul><p>NRMSE is the RMSE over the measured signal's range "
-                                 "(max - min); the link - motor difference is compared without its mean (the "
-                                 "encoders' zero offsets).</p>"))
+            figures[f"{name}_{axis + 1}"] = time_figure(
+                first.t, series, f"{label} [{unit}]", f"axis {axis + 1}: {label}"
+            )
+    notes = "".join(
+        f"<li>{html_escape(twin)}: {html_escape(json_text(r.settings))}</li>" for twin, r in replays.items()
+    )
+    sections.append(
+        (
+            "Settings",
+            f"<ul>{notes}</ul><p>NRMSE is the RMSE over the measured signal's range "
+            "(max - min); the link - motor difference is compared without its mean (the "
+            "encoders' zero offsets).</p>",
+        )
+    )
     write_table(columns, csv_path=out / "series.csv")
     write_report(out / "report.html", title, sections, figures)
     # last, so that a folder with a summary holds the whole replay

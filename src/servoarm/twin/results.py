@@ -26,18 +26,37 @@ if TYPE_CHECKING:
 
 SUMMARY_FILE = "summary.json"
 TIMESERIES = "timeseries"  # timeseries.parquet (every logged sample), timeseries.csv (see csv_stride)
-SETPOINTS = "setpoints"    # setpoints.parquet, setpoints.csv (the plan, every T_Ax)
+SETPOINTS = "setpoints"  # setpoints.parquet, setpoints.csv (the plan, every T_Ax)
 FIGURES = ("tcp.png", "joints.png")
 REPORT_FILE = "report.html"
-RESULT_FILES = (SUMMARY_FILE, f"{TIMESERIES}.parquet", f"{TIMESERIES}.csv", f"{SETPOINTS}.parquet",
-                f"{SETPOINTS}.csv", *FIGURES, REPORT_FILE)
+RESULT_FILES = (
+    SUMMARY_FILE,
+    f"{TIMESERIES}.parquet",
+    f"{TIMESERIES}.csv",
+    f"{SETPOINTS}.parquet",
+    f"{SETPOINTS}.csv",
+    *FIGURES,
+    REPORT_FILE,
+)
 
 # Per-axis columns of the time series: (quantity, unit); the column of axis j (1..6) is
 # f"{quantity}{j}_{unit}" (axis_column).
-AXIS_QUANTITIES = (("q_target", "rad"), ("qd_target", "rad_s"), ("qdd_target", "rad_s2"),
-                   ("qddd_target", "rad_s3"), ("q", "rad"), ("qd", "rad_s"), ("qdd", "rad_s2"), ("qddd", "rad_s3"),
-                   ("following_error", "rad"), ("motor_speed_ref", "rad_s"), ("motor_speed", "rad_s"),
-                   ("torque_command", "Nm"), ("motor_torque", "Nm"), ("current", "A"))
+AXIS_QUANTITIES = (
+    ("q_target", "rad"),
+    ("qd_target", "rad_s"),
+    ("qdd_target", "rad_s2"),
+    ("qddd_target", "rad_s3"),
+    ("q", "rad"),
+    ("qd", "rad_s"),
+    ("qdd", "rad_s2"),
+    ("qddd", "rad_s3"),
+    ("following_error", "rad"),
+    ("motor_speed_ref", "rad_s"),
+    ("motor_speed", "rad_s"),
+    ("torque_command", "Nm"),
+    ("motor_torque", "Nm"),
+    ("current", "A"),
+)
 TIME_COLUMN = "t_s"
 
 
@@ -105,11 +124,23 @@ def timeseries_columns(sim, tr: Tracks, angle_set: str) -> dict[str, np.ndarray]
         One (n,) array per column, in the order of the files.
     """
     from ..kinematics.poses import angles_from_rotation
-    values = {"q_target": sim.q_ref, "qd_target": tr.qd_target, "qdd_target": tr.qdd_target,
-              "qddd_target": tr.qddd_target, "q": sim.q, "qd": sim.v, "qdd": sim.a, "qddd": tr.jerk,
-              "following_error": sim.following_error, "motor_speed_ref": sim.speed_ref,
-              "motor_speed": sim.motor_speed, "torque_command": sim.torque_command,
-              "motor_torque": sim.motor_torque, "current": sim.current}
+
+    values = {
+        "q_target": sim.q_ref,
+        "qd_target": tr.qd_target,
+        "qdd_target": tr.qdd_target,
+        "qddd_target": tr.qddd_target,
+        "q": sim.q,
+        "qd": sim.v,
+        "qdd": sim.a,
+        "qddd": tr.jerk,
+        "following_error": sim.following_error,
+        "motor_speed_ref": sim.speed_ref,
+        "motor_speed": sim.motor_speed,
+        "torque_command": sim.torque_command,
+        "motor_torque": sim.motor_torque,
+        "current": sim.current,
+    }
     cols = {TIME_COLUMN: tr.t}
     for quantity, unit in AXIS_QUANTITIES:
         for j, name in enumerate(axis_columns(quantity, unit)):
@@ -132,6 +163,7 @@ def timeseries_columns(sim, tr: Tracks, angle_set: str) -> dict[str, np.ndarray]
 # ---------------------------------------------------------------------------------------------
 # The summary and its parts
 # ---------------------------------------------------------------------------------------------
+
 
 class _Record:
     """to_dict() and from_dict() for the frozen dataclasses below: the JSON keys are the field
@@ -160,8 +192,13 @@ def _build(kind, value):
         return [_build(item, v) for v in value]
     if dataclasses.is_dataclass(kind):
         hints = typing.get_type_hints(kind)
-        return kind(**{f.name: _build(hints[f.name], value[f.name]) for f in dataclasses.fields(kind)
-                       if f.name in value or f.default is dataclasses.MISSING})
+        return kind(
+            **{
+                f.name: _build(hints[f.name], value[f.name])
+                for f in dataclasses.fields(kind)
+                if f.name in value or f.default is dataclasses.MISSING
+            }
+        )
     return value
 
 
@@ -255,8 +292,9 @@ class LimitReached(_Record):
 
     def describe(self) -> str:
         """The limit as one line of text (the summary's warnings)."""
-        return (f"axis {self.axis} reached its {self.limit} at t = {self.first_time_s:.4f} s "
-                f"({self.samples} log samples)")
+        return (
+            f"axis {self.axis} reached its {self.limit} at t = {self.first_time_s:.4f} s ({self.samples} log samples)"
+        )
 
 
 @dataclass(frozen=True)
@@ -335,6 +373,7 @@ class RunSummary(_Record):
 # Writing and reading the folder
 # ---------------------------------------------------------------------------------------------
 
+
 def csv_stride(log_interval: Optional[float], position_period: float, rate: str) -> int:
     """Every how many logged samples timeseries.csv takes one.
 
@@ -358,8 +397,9 @@ def csv_stride(log_interval: Optional[float], position_period: float, rate: str)
     return max(1, round(position_period / log_interval))
 
 
-def write_results(result: RunResult, out, title: str = "", extra_sections=(),
-                  summary_name: str = SUMMARY_FILE) -> list[str]:
+def write_results(
+    result: RunResult, out, title: str = "", extra_sections=(), summary_name: str = SUMMARY_FILE
+) -> list[str]:
     """Write a run's files into `out`, each atomically, and return their names.
 
     The files of an earlier run in `out` are removed first and the summary is written last, so
@@ -386,14 +426,16 @@ def write_results(result: RunResult, out, title: str = "", extra_sections=(),
     """
     from ..io.files import json_text, output_folder, remove_files, spare_inputs, write_table, write_text_atomically
     from ..motion.task import plan_columns
+
     out = output_folder(out)
     job, spec = result.job, result.job.spec.output
     spare_inputs(out, RESULT_FILES + (summary_name,), job.input_files())
     remove_files(out, RESULT_FILES + (summary_name,))
     written = []
     columns = timeseries_columns(result.sim, result.tracks, job.angle_set)
-    stride = csv_stride(result.summary.log_interval_s, job.robot.require_dynamics().sample_times.position,
-                        spec.csv_rate)
+    stride = csv_stride(
+        result.summary.log_interval_s, job.robot.require_dynamics().sample_times.position, spec.csv_rate
+    )
     setpoints = plan_columns(result.plan, job.robot, job.angle_set)
     for stem, cols, every in ((TIMESERIES, columns, stride), (SETPOINTS, setpoints, 1)):
         paths = {fmt: out / f"{stem}.{fmt}" for fmt in spec.formats}
@@ -404,9 +446,11 @@ def write_results(result: RunResult, out, title: str = "", extra_sections=(),
         written += [p.name for p in paths.values()]
     if spec.plots:
         from ..io.figures import save_run_figures
+
         written += save_run_figures(result, out, title or job.name)
     if spec.report:
         from ..io.report import write_run_report
+
         write_run_report(result, out / REPORT_FILE, title or job.name, extra_sections)
         written.append(REPORT_FILE)
     write_text_atomically(out / summary_name, json_text(result.summary.to_dict()))
@@ -434,8 +478,10 @@ class ResultFolder:
     def tcp(self, which: str = "actual") -> tuple[np.ndarray, np.ndarray]:
         """The TCP's positions (n, 3) [m] and angles (n, 3) [rad, in the run's angle set]."""
         position, angle = tcp_columns(which, self.summary.angle_set)
-        return (np.stack([self.columns[c] for c in position], axis=1),
-                np.stack([self.columns[c] for c in angle], axis=1))
+        return (
+            np.stack([self.columns[c] for c in position], axis=1),
+            np.stack([self.columns[c] for c in angle], axis=1),
+        )
 
 
 def read_results(folder) -> ResultFolder:
@@ -457,6 +503,7 @@ def read_results(folder) -> ResultFolder:
     """
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
+
     folder = Path(folder)
     try:
         summary = RunSummary.from_dict(json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8")))
