@@ -322,3 +322,19 @@ def test_aba_and_rnea_agree_on_random_robots(links, gears, b, c2, c3):
         scale = 1.0 + np.abs(a).max()
         assert np.abs(dyn.forward_dynamics(q, v, dyn.inverse_dynamics(q, v, a)) - a).max() < 1e-9 * scale
         assert np.abs(dyn.forward_dynamics_motor(q, v, dyn.motor_torque(q, v, a)) - a).max() < 1e-9 * scale
+
+
+def test_the_model_and_its_workspace_hand_out_copies(nj130):
+    """The C++ model is immutable and shared by every run's workspace: what it hands out are
+    copies, so writing into them changes nothing that computes."""
+    dyn = nj130.dynamics
+    q = np.array([0.2, -0.4, 0.3, 0.1, 0.5, -0.2])
+    before = dyn.motor_torque(q, np.ones(6), np.zeros(6))
+    drives = dyn.model.drives
+    drives[1].gear_ratio = 0.0
+    drives[1].friction.viscous = 1e6
+    dyn.model.gravity[2] = np.nan
+    dyn.workspace().payload.mass = 1e9
+    assert dyn.model.drives[1].gear_ratio == nj130.dynamics.drive.gear_ratio[1]
+    assert np.all(np.isfinite(dyn.model.gravity))
+    assert np.array_equal(dyn.motor_torque(q, np.ones(6), np.zeros(6)), before)

@@ -129,3 +129,13 @@ def test_select_and_nearest_give_what_the_solution_objects_give(robots, name):
                 assert (a is None) == (b is None)
                 if a is not None:
                     assert np.array_equal(a.joints, b.joints) and (a.arm, a.elbow, a.flip) == (b.arm, b.elbow, b.flip)
+
+
+def test_an_ik_result_keeps_its_own_reference(nj130):
+    p1 = nj130.fk(np.array([0.1, -0.5, 0.3, 0.2, 0.6, -0.1]))
+    reference = np.array([0.1, -0.5, 0.3, 0.2, 0.6, -0.1])
+    result = nj130.ik(p1, reference)
+    nearest = result.nearest().joints.copy()
+    reference[:] = [3.0, 0.0, 0.0, 3.0, 0.0, 3.0]  # the caller reuses its array
+    assert np.array_equal(result.reference, [0.1, -0.5, 0.3, 0.2, 0.6, -0.1])
+    assert np.array_equal(result.nearest().joints, nearest)

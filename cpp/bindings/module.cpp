@@ -355,10 +355,12 @@ NB_MODULE(_core, m) {
                       const std::array<Drive, kJoints>&, const SpringBalancer&>(),
              "chain"_a, "links"_a, "gravity"_a, "drives"_a, "balancer"_a,
              "links: six BodyInertia (DH link i in DH frame i); gravity (3,) [m/s^2]; six Drive; a SpringBalancer.")
-        .def_prop_ro("links", &DynamicsModel::links)
-        .def_prop_ro("gravity", &DynamicsModel::gravity)
-        .def_prop_ro("drives", &DynamicsModel::drives)
-        .def_prop_ro("balancer", &DynamicsModel::balancer)
+        // Copies: the model is immutable (and shared by workspaces on other threads).
+        .def_prop_ro("links", &DynamicsModel::links, nb::rv_policy::copy, "six BodyInertia (a copy)")
+        .def_prop_ro(
+            "gravity", [](const DynamicsModel& d) -> Eigen::Vector3d { return d.gravity(); }, "(3,) [m/s^2] (a copy)")
+        .def_prop_ro("drives", &DynamicsModel::drives, nb::rv_policy::copy, "six Drive (a copy)")
+        .def_prop_ro("balancer", &DynamicsModel::balancer, nb::rv_policy::copy, "the SpringBalancer (a copy)")
         .def(
             "balancer_torque",
             [](const DynamicsModel& d, const Vector6d& q) -> Vector6d {
@@ -369,7 +371,7 @@ NB_MODULE(_core, m) {
     nb::class_<Dynamics>(m, "Dynamics", "A workspace on a DynamicsModel with a payload: one thread at a time.")
         .def(nb::init<const DynamicsModel&, const BodyInertia&>(), "model"_a, "payload"_a = BodyInertia{},
              nb::keep_alive<1, 2>(), "payload: a BodyInertia in the flange frame (DH frame 6); mass 0: none.")
-        .def_prop_ro("payload", &Dynamics::payload)
+        .def_prop_ro("payload", &Dynamics::payload, nb::rv_policy::copy, "the BodyInertia mounted (a copy)")
         .def(
             "inverse_dynamics",
             [](Dynamics& d, const Vector6d& q, const Vector6d& v, const Vector6d& a) -> Vector6d {
@@ -423,6 +425,7 @@ NB_MODULE(_core, m) {
     auto seconds_per_call = [](Dynamics& dyn, auto forward, const Vector6d& q, const Vector6d& v, const Vector6d& tau,
                                int calls) {
         if (calls < 1) throw std::invalid_argument("calls must be >= 1");
+        checked_vector(q, "q"), checked_vector(v, "v"), checked_vector(tau, "tau");
         nb::gil_scoped_release release;
         Vector6d sink = Vector6d::Zero();
         const auto t0 = std::chrono::steady_clock::now();
@@ -585,7 +588,8 @@ NB_MODULE(_core, m) {
         .def(nb::init<Dynamics&, const std::array<AxisCascade, kJoints>&, const SampleTimes&, const SimulationOptions&,
                       const JointLimits&>(),
              "dynamics"_a, "axes"_a, "times"_a, "options"_a, "limits"_a, nb::keep_alive<1, 2>(),
-             "dynamics: the run's workspace (with its payload); axes: six AxisCascade.")
+             "dynamics: the run's workspace (with its payload); axes: six AxisCascade. One run at a time per\n"
+             "Simulator and per workspace: run() changes both (servoarm.drives.simulate makes a workspace per run).")
         .def(
             "run",
             [](Simulator& sim, const JointArray& q_targets, const std::optional<JointArray>& v_targets,

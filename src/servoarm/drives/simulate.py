@@ -285,7 +285,7 @@ def simulate(
     options.check()
     tuning = controllers if controllers is not None else tune_robot(robot, "consistent")
     if len(tuning) != 6 or not all(isinstance(t, AxisTuning) for t in tuning):
-        raise ServoarmError("controllers: six AxisTuning (servoarm.tuning) are needed, one per axis")
+        raise ServoarmError("controllers: six AxisTuning (servoarm.drives.tuning) are needed, one per axis")
     arrays = []
     for x, name in ((targets, "targets"), (v_targets, "v_targets"), (a_targets, "a_targets")):
         if x is None:

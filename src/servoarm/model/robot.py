@@ -828,6 +828,8 @@ class Robot:
             )
         if single is not None:
             q_all, status_all, reach_code = single
+            if reference is not None:  # the caller's array: the result keeps its own
+                reference = reference.copy()
             if reach_code:
                 return IKResult(_REACH[reach_code], [], reference)
             return IKResult._of_branches(

@@ -60,7 +60,7 @@ class ControllerSpec(Strict):
 
 
 class SimulationSpec(Strict):
-    """servoarm.simulate.SimulationOptions as a file section; settle_time defaults to 0.5 s here."""
+    """servoarm.drives.simulate.SimulationOptions as a file section; settle_time defaults to 0.5 s here."""
 
     integrator: Literal["euler", "rk4"] = _DEFAULT.integrator
     substeps: Annotated[int, Field(ge=1, le=1000)] = _DEFAULT.substeps
@@ -176,7 +176,7 @@ class Job:
         return self.task.spec.angle_set
 
     def plan(self):
-        """The task's setpoints every T_Ax (a servoarm.setpoints.Plan)."""
+        """The task's setpoints every T_Ax (a servoarm.motion.plan.Plan)."""
         from ..motion.planner import Planner
 
         spec = self.task.spec
