@@ -208,13 +208,10 @@ def plot_axis_analysis(tuning: AxisTuning, J: float, times: SampleTimes, title: 
     """A matplotlib Figure: speed steps with and without filter, position step, ramp following
     error, and the Bode plot of both open loops (labelled units). `steps` may hand in the
     responses already simulated ("speed_step_without_filter", "speed_step", "position_step")."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..io.figures import new_figure
 
     steps = steps or {}
-    fig, ax = plt.subplots(2, 3, figsize=(15, 8))
+    fig, ax = new_figure(2, 3, figsize=(15, 8), layout=None)
     for with_filter, style in ((False, "--"), (True, "-")):
         r = steps.get("speed_step" if with_filter else "speed_step_without_filter") or speed_step(
             tuning, J, times, with_filter

@@ -47,6 +47,32 @@ def thinned(t, y, points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
     return t[keep], y[keep]
 
 
+def new_figure(rows: int = 1, cols: int = 1, figsize=(8.0, 4.5), layout: str | None = "constrained", **subplots):
+    """A plain matplotlib Figure with a grid of axes: not pyplot's, so no global backend is
+    chosen for the caller and it is freed like any object; it draws to PNG as it is.
+
+    Parameters
+    ----------
+    rows, cols : int
+        The grid of axes.
+    figsize : (float, float)
+        Width and height [inch].
+    layout : {"constrained", None}
+        matplotlib's layout engine, or fixed margins.
+    **subplots
+        Passed to `matplotlib.figure.Figure.subplots` (sharex, squeeze, ...).
+
+    Returns
+    -------
+    (matplotlib.figure.Figure, axes)
+        The figure and its axes as `Figure.subplots` gives them.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout=layout)
+    return fig, fig.subplots(rows, cols, **subplots)
+
+
 def _figure(rows: int, height: float, width: float = 9.0):
     """A figure of `rows` panels over one time axis, `width` x `height` inches, with fixed margins
     (room for the tick labels on the left and the legends on the right): a layout engine would

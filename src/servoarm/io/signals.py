@@ -54,6 +54,12 @@ class Samples:
     moving: np.ndarray
 
 
+def interpolate_columns(t_new, t, values: np.ndarray) -> np.ndarray:
+    """Each column of `values` (n, k), sampled at the increasing times (or path parameters) t
+    (n,), taken linearly at t_new (m,), held at the ends: an (m, k) array."""
+    return np.stack([np.interp(t_new, t, values[:, j]) for j in range(values.shape[1])], axis=1)
+
+
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
     """Zero-phase 4th-order Butterworth low-pass of `x` (n, ...) along axis 0, sampled every
     `dt` [s], cut-off `cutoff_hz` [Hz] (limited to 0.4 of the Nyquist frequency)."""

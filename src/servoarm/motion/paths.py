@@ -11,6 +11,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..io.errors import ServoarmError
+from ..io.signals import interpolate_columns
 from ..kinematics.poses import Pose, rotation_angle
 from .moves import CartesianLimits
 
@@ -201,5 +202,5 @@ class PolylinePath(CartesianPath):
 
     def poses(self, s):
         s = np.clip(s, 0, self.length)
-        p = np.stack([np.interp(s, self.s_points, self.positions[:, i]) for i in range(3)], axis=1)
+        p = interpolate_columns(s, self.s_points, self.positions)
         return _transforms(p, self.slerp(s).as_matrix())

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..io.errors import ServoarmError
+from ..io.signals import interpolate_columns
 from ..kinematics.poses import Pose
 from .plan import joint_derivatives
 from .segments import Segment
@@ -69,7 +70,7 @@ def _sample_joint_path(planner: Planner, segment: Segment, t, s, sd, sdd) -> dic
     grid = np.arange(len(given.joints))
 
     def at(x):
-        return np.stack([np.interp(index, grid, x[:, j]) for j in range(6)], axis=1)
+        return interpolate_columns(index, grid, x)
 
     q = at(given.joints)
     qd, qdd, qddd = joint_derivatives(q, planner.T)

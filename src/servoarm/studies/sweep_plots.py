@@ -74,21 +74,13 @@ def plot_sweep(sweep: Sweep, table, out: Path) -> list[str]:
 
 
 def _plot_against(table, x: str, group: Optional[str], sweep: Sweep, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..io.figures import new_figure
     from ..io.files import save_figure
 
     xv = _numeric(table.column(x).to_pylist())
     groups = table.column(group).to_pylist() if group else [None] * len(xv)
-    fig, axes = plt.subplots(
-        len(sweep.plot_values),
-        1,
-        figsize=(8, 3.2 * len(sweep.plot_values)),
-        sharex=True,
-        constrained_layout=True,
-        squeeze=False,
+    fig, axes = new_figure(
+        len(sweep.plot_values), 1, figsize=(8, 3.2 * len(sweep.plot_values)), sharex=True, squeeze=False
     )
     for ax, y in zip(axes[:, 0], sweep.plot_values):
         yv = _numeric(table.column(y).to_pylist())
@@ -104,7 +96,6 @@ def _plot_against(table, x: str, group: Optional[str], sweep: Sweep, path: Path)
     axes[-1, 0].set_xlabel(x)
     axes[0, 0].set_title(f"sweep {sweep.name}: {table.num_rows} runs against {x}")
     save_figure(fig, path)
-    plt.close(fig)
 
 
 def _medians(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _core
+from ..io.signals import interpolate_columns
 from ..kinematics.poses import rotation_angle
 from .results import (
     XYZ,
@@ -59,21 +60,17 @@ class Tracks:
         return rotation_angle(self.target[:, :3, :3], self.actual[:, :3, :3])
 
 
-def _interpolate(t_new: np.ndarray, t: np.ndarray, values: np.ndarray) -> np.ndarray:
-    return np.stack([np.interp(t_new, t, values[:, j]) for j in range(values.shape[1])], axis=1)
-
-
 def tracks(robot, plan, sim) -> Tracks:
     """Target (FK of the interpolated joint targets, or of the plan's reference where it has
     one: a compensated run is measured against the path planned before) and actual (FK of
     the actual joints) TCP."""
     jerk = np.gradient(sim.a, sim.t, axis=0) if len(sim.t) > 1 else np.zeros_like(sim.a)
-    target = sim.q_ref if plan.reference is None else _interpolate(sim.t, plan.t, plan.reference)
+    target = sim.q_ref if plan.reference is None else interpolate_columns(sim.t, plan.t, plan.reference)
     return Tracks(
         sim.t,
         robot.fk_batch(target),
         robot.fk_batch(sim.q),
-        *(_interpolate(sim.t, plan.t, x) for x in (plan.qd, plan.qdd, plan.qddd)),
+        *(interpolate_columns(sim.t, plan.t, x) for x in (plan.qd, plan.qdd, plan.qddd)),
         jerk,
     )
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from ..io.csvfiles import ANGLE, LENGTH, TIME, TORQUE, increasing_times, read_unit_csv
 from ..io.errors import ServoarmError
+from ..io.signals import interpolate_columns
 from ..kinematics.poses import rotation_angle, rotation_from_angles
 
 ONSET_LENGTH = 1e-3  # m: the TCP has started to move once it is this far from where it began
@@ -217,10 +218,6 @@ def time_offset(sim: Simulated, meas: Measurement) -> tuple[float, str]:
     return t_sim - t_meas, f"motion onsets aligned ({what})"
 
 
-def _interpolate(t_new, t, values):
-    return np.stack([np.interp(t_new, t, values[:, j]) for j in range(values.shape[1])], axis=1)
-
-
 PAIRS_AT_ONCE = 1 << 18  # (point, box) pairs a search holds at once: bounds its memory (~30 MB)
 POINTS_AT_ONCE = 1 << 14
 NEAREST_TOLERANCE = 1e-9  # m: the distance found is at most this much above the shortest
@@ -323,7 +320,7 @@ def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -
     equal = {}
     if meas.position is not None:
         p = meas.position[inside]
-        d = p - _interpolate(t[inside], sim.t, sim.position)
+        d = p - interpolate_columns(t[inside], sim.t, sim.position)
         equal["tcp_position_mm"] = {
             **_axis_stats(d, 1e3, "xyz"),
             "max_distance": float(np.linalg.norm(d, axis=1).max() * 1e3),
@@ -359,7 +356,7 @@ def compare(sim: Simulated, meas: Measurement, offset: Optional[float] = None) -
         if values is None:
             continue
         simulated = sim.joints if name == "q" else sim.motor_torque
-        d = values[inside] - _interpolate(t[inside], sim.t, simulated)
+        d = values[inside] - interpolate_columns(t[inside], sim.t, simulated)
         equal[key] = _axis_stats(d, scale, [str(j) for j in range(1, 7)])
         for j in range(6):
             cols[f"d{name}{j + 1}_{'rad' if name == 'q' else 'Nm'}"] = d[:, j]
@@ -389,23 +386,16 @@ def write_comparison(result_dir, measured_csv, out, offset: Optional[float] = No
     remove_files(folder, COMPARISON_FILES)
     write_table(cols, folder / "comparison.csv")
     if meas.position is not None:
-        import matplotlib.pyplot as plt
-
-        fig = comparison_figure(sim, meas, summary["time_offset_s"], cols)
-        save_figure(fig, folder / "comparison.png")
-        plt.close(fig)
+        save_figure(comparison_figure(sim, meas, summary["time_offset_s"], cols), folder / "comparison.png")
     write_text_atomically(folder / "compare.json", json_text(summary))
     return summary
 
 
 def comparison_figure(sim: Simulated, meas: Measurement, offset: float, cols: dict):
     """Simulated and measured x, y, z over time, and the two deviations [mm] over time."""
-    import matplotlib
+    from ..io.figures import new_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True, constrained_layout=True)
+    fig, ax = new_figure(4, 1, figsize=(9, 9), sharex=True)
     for i, n in enumerate("xyz"):
         ax[i].plot(sim.t, sim.position[:, i] * 1e3, label="simulated")
         ax[i].plot(meas.t + offset, meas.position[:, i] * 1e3, "--", label="measured")

@@ -20,6 +20,7 @@ from pydantic import Field
 from ..drives.tuning import tune_robot
 from ..io.errors import ServoarmError
 from ..io.schema import Strict
+from ..io.signals import interpolate_columns
 from ..io.yamlfiles import read_spec
 from .job import ControllerSpec, _apply_gains
 
@@ -215,7 +216,7 @@ def replay(robot, recording, controllers=None, substeps: int = 1) -> Replay:
     t = recording.time[inside]
 
     def at_samples(values):
-        return np.stack([np.interp(t - t0, sim.t, values[:, j]) for j in range(values.shape[1])], axis=1)
+        return interpolate_columns(t - t0, sim.t, values)
 
     theta = sim.motor_angle if sim.motor_angle is not None else sim.q
     channels = {}
