@@ -67,6 +67,9 @@ def test_the_tutorials_ran_and_show_their_results(site):
     # The build's own numbers: FK(0) of the NJ130 is the paper's P0 (1.37158 m, 1.62 m).
     assert re.search(r"FK\(0\)\s+\[1\.37158, -?0\.0, 1\.62, ", paper)
     assert "_images/" in paper  # its figure was drawn while the site was built
+    # A command a tutorial runs reports its errors as text, which the build does not catch.
+    failed = [t.name for t in tutorials if re.search(r"servoarm [a-z-]+: error:", t.read_text())]
+    assert failed == []
 
 
 def test_the_api_reference_and_schemas_are_generated_from_the_package(site):

@@ -417,3 +417,12 @@ def test_numeric_ik_covers_chains_outside_the_class(nj130):
         assert err[0] < 1e-10 and err[1] < 1e-10
     result = robot.ik(robot.fk([0.2, 0.1, 0.3, 0.1, 0.6, -0.2]))
     assert result.reach == "reachable" and len(result.solutions) == 1 and result.solutions[0].arm is None
+
+
+def test_one_pose_is_named_as_one(nj130):
+    bad = np.eye(4)
+    bad[0, 3] = np.nan
+    with pytest.raises(ServoarmError, match=r"^pose: has a non-finite value"):
+        nj130.ik(bad)
+    with pytest.raises(ServoarmError, match=r"^poses: has a non-finite value"):
+        nj130.ik_batch(bad[None])

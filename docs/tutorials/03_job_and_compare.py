@@ -10,7 +10,6 @@ sets a run beside measurements from a real robot.
 
 # %%
 # The example job: a LIN and a CIRC on the Comau NJ130 (``examples/jobs/lin-circ.yaml``).
-import json
 import tempfile
 from pathlib import Path
 
@@ -28,8 +27,10 @@ print((examples / "jobs" / "lin-circ.yaml").read_text())
 # peaks and every limit reached.
 out = Path(tempfile.mkdtemp())
 main(["run", str(examples / "jobs" / "lin-circ.yaml"), "--out", str(out / "run"), "--quiet"])
-summary = json.loads((out / "run" / "summary.json").read_text())
-print("max deviation [mm]", summary["tcp"]["max_deviation_mm"])
+from servoarm.twin.results import read_results
+
+summary = read_results(out / "run").summary  # the result folder read back: a typed RunSummary
+print("max deviation [mm]", summary.tcp.max_deviation_mm)
 print("written:", sorted(p.name for p in (out / "run").iterdir()))
 
 # %%
@@ -42,7 +43,7 @@ sim = read_result(out / "run")
 tau = np.arange(0.0, sim.t[-1], 0.01)
 warped = tau + 0.1 * sim.t[-1] / np.pi * np.sin(np.pi * tau / sim.t[-1])
 rows = np.column_stack([tau] + [np.interp(warped, sim.t, sim.position[:, i]) for i in range(3)])
-np.savetxt(out / "measured.csv", rows, delimiter=",", header="t_s,tcp_x_m,tcp_y_m,tcp_z_m", comments="")
+np.savetxt(out / "measured.csv", rows, delimiter=",", header="t_s,x_m,y_m,z_m", comments="")
 main(["compare", str(out / "run"), str(out / "measured.csv"), "--out", str(out / "compare")])
 
 # %%

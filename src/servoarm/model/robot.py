@@ -677,20 +677,21 @@ class Robot:
         """
         if isinstance(poses, Pose):
             return poses.matrix[None]
+        name = "pose" if single else "poses"
         try:
             t = np.asarray(poses, dtype=float)
         except (TypeError, ValueError):
-            raise ServoarmError(f"poses: {poses!r} is not an array of 4x4 transforms") from None
+            raise ServoarmError(f"{name}: {poses!r} is not an array of 4x4 transforms") from None
         if t.shape == (4, 4):
             t = t[None]
         if t.ndim != 3 or t.shape[1:] != (4, 4) or (single and len(t) != 1):
-            raise ServoarmError(f"poses: shape {t.shape} is not {'(4, 4)' if single else '(N, 4, 4)'}")
+            raise ServoarmError(f"{name}: shape {t.shape} is not {'(4, 4)' if single else '(N, 4, 4)'}")
         if not np.all(np.isfinite(t)):
-            raise ServoarmError("poses: has a non-finite value (NaN or Inf)")
+            raise ServoarmError(f"{name}: has a non-finite value (NaN or Inf)")
         bad = np.flatnonzero(np.abs(t[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) > 1e-12)
         if len(bad):
-            raise ServoarmError(f"poses: pose {bad[0]} has the last row {t[bad[0], 3].tolist()}, not [0, 0, 0, 1]")
-        check_rotation(t[:, :3, :3], "poses (rotation part)")
+            raise ServoarmError(f"{name}: pose {bad[0]} has the last row {t[bad[0], 3].tolist()}, not [0, 0, 0, 1]")
+        check_rotation(t[:, :3, :3], f"{name} (rotation part)")
         return np.ascontiguousarray(t)
 
     def ik_batch(self, poses, reference=None) -> IKBatch:
