@@ -21,6 +21,20 @@ def joint_jerk_limits(robot: Robot) -> np.ndarray:
     return robot.jerk if robot.jerk is not None else robot.acceleration / 0.05
 
 
+def limit_ratios(planner: Planner, piece: dict, exact_scaling: bool = True, check_jerk: bool = True) -> list:
+    """Per sample and joint, the sampled speed, acceleration and jerk of `piece` over their
+    limits: three (N, 6) arrays. exact_scaling: as the factors by which a smooth move must be
+    slowed down for each (the ratio, its square root, its cube root); check_jerk: else the
+    jerk's are 0."""
+    r = planner.robot
+    ratios = [
+        np.abs(piece["qd"]) / r.velocity,
+        np.abs(piece["qdd"]) / r.acceleration,
+        np.abs(piece["qddd"]) / planner.jerk * check_jerk,
+    ]
+    return [ratios[0], np.sqrt(ratios[1]), np.cbrt(ratios[2])] if exact_scaling else ratios
+
+
 def joint_limit_factor(
     planner: Planner, index: int, piece: dict, exact_scaling: bool = True, check_jerk: bool = True
 ) -> float:
@@ -30,13 +44,7 @@ def joint_limit_factor(
     by f^3 (exact_scaling). At a corner of a path the sampled acceleration and jerk fall only
     with 1/f, so later attempts take the ratios as they are. check_jerk: also the jerk limits."""
     r = planner.robot
-    ratios = [
-        np.abs(piece["qd"]) / r.velocity,
-        np.abs(piece["qdd"]) / r.acceleration,
-        np.abs(piece["qddd"]) / planner.jerk * check_jerk,
-    ]
-    if exact_scaling:
-        ratios = [ratios[0], np.sqrt(ratios[1]), np.cbrt(ratios[2])]
+    ratios = limit_ratios(planner, piece, exact_scaling, check_jerk)
     worst = [float(x.max(initial=0.0)) for x in ratios]
     if max(worst) <= 1.0 + 1e-6:  # what sampling the slowed profile anew can leave
         return 1.0

@@ -156,16 +156,17 @@ class WarpedProfile:
         return self.base.length
 
     @property
-    def _t(self) -> np.ndarray:
+    def real_times(self) -> np.ndarray:
+        """t(tau) [s] on the tau grid: the trapezoidal integral of k."""
         return np.concatenate([[0.0], np.cumsum((self.k[1:] + self.k[:-1]) / 2 * np.diff(self.tau))])
 
     @property
     def duration(self) -> float:
-        return float(self._t[-1] + max(self.base.duration - self.tau[-1], 0.0))
+        return float(self.real_times[-1] + max(self.base.duration - self.tau[-1], 0.0))
 
     def sample(self, t):
         t = np.asarray(t, float)
-        times = self._t
+        times = self.real_times
         inside = t <= times[-1]
         tau = np.where(inside, np.interp(t, times, self.tau), self.tau[-1] + (t - times[-1]))
         k = np.where(inside, np.interp(t, times, self.k), 1.0)

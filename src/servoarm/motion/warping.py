@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .limits import limit_ratios
 from .plan import MAX_SAMPLES
 from .profiles import WarpedProfile
 from .segments import Segment
@@ -20,15 +21,7 @@ if TYPE_CHECKING:
 
 def needed_slowing(planner: Planner, piece: dict) -> np.ndarray:
     """Per sample, how many times slower the move must run there to keep the joint limits."""
-    r = planner.robot
-    ratios = np.stack(
-        [
-            np.abs(piece["qd"]) / r.velocity,
-            np.sqrt(np.abs(piece["qdd"]) / r.acceleration),
-            np.cbrt(np.abs(piece["qddd"]) / planner.jerk),
-        ]
-    )
-    return np.maximum(ratios.max(axis=(0, 2)), 1.0)
+    return np.maximum(np.stack(limit_ratios(planner, piece)).max(axis=(0, 2)), 1.0)
 
 
 def slow_where_needed(planner: Planner, segment: Segment, piece: dict, k0: float, last: bool):
@@ -68,6 +61,6 @@ def slow_where_needed(planner: Planner, segment: Segment, piece: dict, k0: float
             piece = sample(planner, warped, np.arange(k0, k1 + 1) * planner.T)
         except TrackingJump:
             return None
-        times = warped_profile._t
+        times = warped_profile.real_times
         piece["tau"] = np.interp(piece["t"] - segment.t_start, times, tau)
     return None
