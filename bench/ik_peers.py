@@ -126,6 +126,25 @@ class PinocchioIK(Solver):
         return None
 
 
+def opw_peer():
+    """py-opw-kinematics' Robot of comau-nj130: its OPW set of comau-nj130-data.md 2.2 (c3 = d4 of
+    Table 3), radians and metres (ImportError if the package is missing)."""
+    from py_opw_kinematics import _internal as opw
+
+    model = opw.KinematicModel(
+        a1=0.4,
+        a2=-0.21,
+        b=0.0,
+        c1=0.55,
+        c2=0.86,
+        c3=0.7615773,
+        c4=0.21,
+        offsets=(0, 0, 0, 0, 0, 0),
+        flip_axes=(True, False, True, True, False, True),
+    )
+    return opw.Robot(model, degrees=False)
+
+
 class OpwIK(Solver):
     """py-opw-kinematics (Rust, analytic): Robot.inverse of one pose, all branches, the one
     nearest the seed (controller angles of the OPW model, mapped to DH angles)."""
@@ -133,21 +152,7 @@ class OpwIK(Solver):
     name = "py-opw-kinematics (inverse)"
 
     def __init__(self, robot):
-        from py_opw_kinematics import _internal as opw
-
-        # comau-nj130 as the OPW set of comau-nj130-data.md 2.2 (c3 = d4 of Table 3), as bench/run.py.
-        model = opw.KinematicModel(
-            a1=0.4,
-            a2=-0.21,
-            b=0.0,
-            c1=0.55,
-            c2=0.86,
-            c3=0.7615773,
-            c4=0.21,
-            offsets=(0, 0, 0, 0, 0, 0),
-            flip_axes=(True, False, True, True, False, True),
-        )
-        self.peer, self.robot = opw.Robot(model, degrees=False), robot
+        self.peer, self.robot = opw_peer(), robot
 
     def call(self, target, seed):
         return self.peer.inverse(target)  # the target is a C-contiguous float64 (4, 4) array

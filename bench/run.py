@@ -117,24 +117,13 @@ def python_benchmarks(robot, n: int, repeats: int) -> dict:
     results["servoarm_failures"] = int(np.sum(np.where(reaching, err, 0) > POSE_TOL_M))
     results["servoarm_branches"] = int(reaching.sum())
 
+    from ik_peers import opw_peer
+
     try:
-        from py_opw_kinematics import _internal as opw
+        peer = opw_peer()
     except ImportError:
         results["peer"] = None
         return results
-    # comau-nj130 as the OPW set of comau-nj130-data.md 2.2 (c3 = d4 of Table 3), radians and metres.
-    model = opw.KinematicModel(
-        a1=0.4,
-        a2=-0.21,
-        b=0.0,
-        c1=0.55,
-        c2=0.86,
-        c3=0.7615773,
-        c4=0.21,
-        offsets=(0, 0, 0, 0, 0, 0),
-        flip_axes=(True, False, True, True, False, True),
-    )
-    peer = opw.Robot(model, degrees=False)
     flat = np.ascontiguousarray(poses.reshape(n, 16))
     peer_q = peer.reach(flat, threads=1)[0]
     peer_times = time_repeats(lambda: peer.reach(flat, threads=1), repeats)

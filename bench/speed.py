@@ -24,29 +24,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from run import ROOT, cpp_benchmark, machine  # noqa: E402
+from ik_peers import opw_peer  # noqa: E402
 from sections import span  # noqa: E402
 
 ROUNDS, CALLS = 15, 2000
 POSES = 100_000
 MARK_BEGIN, MARK_END = "<!-- speed.py: begin -->", "<!-- speed.py: end -->"
-
-
-def opw_peer():
-    from py_opw_kinematics import _internal as opw
-
-    # comau-nj130 as the OPW set of comau-nj130-data.md 2.2, as bench/run.py and bench/ik_peers.py.
-    model = opw.KinematicModel(
-        a1=0.4,
-        a2=-0.21,
-        b=0.0,
-        c1=0.55,
-        c2=0.86,
-        c3=0.7615773,
-        c4=0.21,
-        offsets=(0, 0, 0, 0, 0, 0),
-        flip_axes=(True, False, True, True, False, True),
-    )
-    return opw.Robot(model, degrees=False)
 
 
 def single_calls(robot, rounds: int = ROUNDS, calls_per_round: int = CALLS) -> dict:

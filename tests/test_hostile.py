@@ -235,9 +235,9 @@ def test_ctrl_c_during_a_run_prints_one_line_and_exits_130(tmp_path):
 
     job = job_folder(tmp_path)
     job.write_text(job.read_text().replace("settle_time: 0.01", "settle_time: 600"))
-    # A Ctrl-C reaches the run as from a terminal: SIGINT at its default in the child, whatever an
-    # earlier test in this process did with it (an ignored SIGINT is inherited, and Python then
-    # installs no KeyboardInterrupt handler).
+    # A Ctrl-C reaches the run as from a terminal: SIGINT at its default in the child, however
+    # pytest was started (a shell starts a background job `cmd &` with SIGINT ignored; children
+    # inherit that, and Python then installs no KeyboardInterrupt handler).
     proc = subprocess.Popen(
         [SCRIPT, "run", str(job), "--out", str(tmp_path / "out")],
         stdout=subprocess.PIPE,
