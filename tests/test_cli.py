@@ -177,3 +177,75 @@ def test_every_command_prints_its_help():
         assert text.startswith("usage: ") and name in text.splitlines()[0], name
     ik_usage = commands["ik"].format_usage()
     assert ik_usage.count("x y z a b c") == 1 and "robot" in ik_usage
+
+
+PLAN_TASK = """format: servoarm-task/1
+units: {length: mm, angle: deg}
+angle_set: paper
+start: {pose: [1397.5, 0, 1346.9, 0, 90, 0], config: [-1, -1, 1]}
+moves:
+  - {type: lin, to: [1397.5, 200, 1346.9, 0, 90, 0], speed: 500}
+"""
+
+
+def test_the_commands_as_a_user_runs_them(tmp_path):
+    """robots, show, fk, holding, tune, axis, plan, export-urdf and import-urdf-inertials through
+    the installed console script: their results, and one line and exit 2 for a user error."""
+    from conftest import servoarm_cli
+
+    def ok(*argv):
+        proc = servoarm_cli(*argv)
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout
+
+    def refused(command, *argv, says):
+        proc = servoarm_cli(command, *argv)
+        assert proc.returncode == 2 and proc.stderr.strip() == f"servoarm {command}: error: {says}", proc.stderr
+
+    assert "comau-nj130" in {r["name"] for r in json.loads(ok("robots", "--json"))}
+    assert ok("show", "comau-nj130").startswith("comau-nj130: Comau NJ 130-2.0")
+    assert np.allclose(json.loads(ok("fk", "comau-nj130", *["0"] * 6, "--json"))["position"], P0[:3], atol=1e-5)
+    held = json.loads(ok("holding", "comau-nj130", *["0"] * 6, "--json"))["motor_torque"]
+    assert np.allclose(held, [0, -6, -5.741, 0, -1.572, 0], rtol=0.01, atol=1e-9)  # the paper's Table 4
+    axis1 = json.loads(ok("tune", "comau-nj130", "--preset", "paper", "--json"))["axes"][0]
+    assert axis1["K_P"] == pytest.approx(6.3934, rel=1e-4) and axis1["T_N"] == pytest.approx(6.1e-4)  # Table 2
+    ok("axis", "comau-nj130", "--axis", "2", "--out", tmp_path / "axis")
+    overshoot = json.loads((tmp_path / "axis" / "axis-2.json").read_text())["speed_step_without_filter"]["overshoot"]
+    assert 0.38 < overshoot < 0.48
+    (tmp_path / "task.yaml").write_text(PLAN_TASK)
+    ok("plan", "comau-nj130", tmp_path / "task.yaml", "--out", tmp_path / "plan")
+    rows = (tmp_path / "plan" / "setpoints.csv").read_text().splitlines()
+    assert len(rows) > 100  # 200 mm at 0.5 m/s: over 0.4 s of samples every 4 ms
+    ok("export-urdf", "comau-nj130", tmp_path / "nj130.urdf")
+    assert yaml_links(ok("import-urdf-inertials", "comau-nj130", tmp_path / "nj130.urdf"))[1]["mass"] == 136.0
+
+    refused(
+        "show",
+        "nosuch",
+        says="robot 'nosuch' is neither a bundled robot (abb-irb2400, comau-nj130, "
+        "comau-nj130-elastic, fanuc-r2000ic-165f, kuka-kr300-r2500-ultra, kuka-kr6-r700-sixx, ur10) nor a "
+        "robot file",
+    )
+    refused("tune", "comau-nj130", "--damping", "-1", says="damping -1.0: must lie in [0.001, 1000]")
+    refused(
+        "plan",
+        "comau-nj130",
+        tmp_path / "none.yaml",
+        "--out",
+        tmp_path / "p2",
+        says=f"{tmp_path / 'none.yaml'}: cannot read task file (No such file or directory)",
+    )
+    refused(
+        "import-urdf-inertials",
+        "comau-nj130",
+        tmp_path / "none.urdf",
+        says=f"{tmp_path / 'none.urdf'}: no such URDF file",
+    )
+    refused(
+        "holding",
+        "comau-nj130",
+        *["0"] * 6,
+        "--payload",
+        "-5",
+        says="--payload -5.0: must be a mass of 0 to 100000 kg",
+    )
