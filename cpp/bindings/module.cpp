@@ -569,7 +569,7 @@ NB_MODULE(_core, m) {
     channel("torque_command", &SimulationLog::torque_command);
     channel("saturation", &SimulationLog::saturation);
     // The channels of elastic joints (None without them).
-    auto elastic_channel = [&log_class](const char* name, std::vector<double> SimulationLog::* member) {
+    auto elastic_channel = [&log_class](const char* name, LogChannel<double> SimulationLog::* member) {
         using Channel = nb::ndarray<nb::numpy, double, nb::ndim<2>>;
         log_class.def_prop_ro(
             name,

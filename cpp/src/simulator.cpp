@@ -351,6 +351,36 @@ private:
     std::array<double, kJoints> decay_tau_{}, decay_{};
 };
 
+/// The log's per-axis channels of doubles that every run fills.
+std::array<LogChannel<double>*, 10> rigid_channels(SimulationLog& log) {
+    return {&log.q,       &log.v,         &log.a,          &log.q_ref,       &log.following_error,
+            &log.motor_torque, &log.current, &log.speed_ref, &log.motor_speed, &log.torque_command};
+}
+
+/// Those only runs with elastic joints fill (empty otherwise).
+std::array<LogChannel<double>*, 3> elastic_channels(SimulationLog& log) {
+    return {&log.motor_angle, &log.motor_velocity, &log.spring_torque};
+}
+
+/// Room for `rows` rows in every channel the run fills, not yet written.
+void make_room(SimulationLog& log, std::size_t rows, bool elastic) {
+    for (LogChannel<double>* channel : rigid_channels(log)) channel->resize(rows * kJoints);
+    if (elastic)
+        for (LogChannel<double>* channel : elastic_channels(log)) channel->resize(rows * kJoints);
+    log.t.resize(rows);
+    log.saturation.resize(rows * kJoints);
+}
+
+/// The log cut to the `rows` rows written: the rest of its room holds no values.
+void cut_to(SimulationLog& log, std::size_t rows) {
+    log.samples = rows;
+    for (LogChannel<double>* channel : rigid_channels(log)) channel->resize(rows * kJoints);
+    for (LogChannel<double>* channel : elastic_channels(log))
+        if (!channel->empty()) channel->resize(rows * kJoints);
+    log.t.resize(rows);
+    log.saturation.resize(rows * kJoints);
+}
+
 }  // namespace
 
 Simulator::Simulator(Dynamics& dynamics, const std::array<AxisCascade, kJoints>& axes, const SampleTimes& times,
@@ -448,15 +478,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
 
     SimulationLog log;
     log.substeps = substeps;
-    const std::size_t capacity = speed_ticks / opt_.log_every + 1;
-    for (auto* channel : {&log.q, &log.v, &log.a, &log.q_ref, &log.following_error, &log.motor_torque, &log.current,
-                          &log.speed_ref, &log.motor_speed, &log.torque_command})
-        channel->resize(capacity * kJoints);
-    if (elastic)
-        for (auto* channel : {&log.motor_angle, &log.motor_velocity, &log.spring_torque})
-            channel->resize(capacity * kJoints);
-    log.t.resize(capacity);
-    log.saturation.resize(capacity * kJoints);
+    make_room(log, speed_ticks / opt_.log_every + 1, elastic);
 
     ClosedLoop loop(dyn_, axes_, times_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets},
                     inputs, substeps);
@@ -472,7 +494,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                     msg << "the simulation was stopped at t = " << t << " s";
                     log.error = msg.str();
                     log.interrupted = true;
-                    log.samples = row;
+                    cut_to(log, row);
                     return log;
                 }
                 loop.position_step(std::min(k / ticks_per_position, n_targets - 1));
@@ -482,7 +504,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                 loop.log_row(log, row++, t, double(k) / double(ticks_per_position), speed_ref);
             if (std::string why = loop.divergence(t); !why.empty()) {
                 log.error = std::move(why);
-                log.samples = row;
+                cut_to(log, row);
                 return log;
             }
             loop.speed_step(speed_ref, double(k) / double(ticks_per_position));
@@ -491,7 +513,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
         loop.current_step();
         loop.integrate(double(k) / double(ticks_per_position));
     }
-    log.samples = row;
+    cut_to(log, row);
     return log;
 }
 

@@ -791,10 +791,12 @@ std::vector<double> ramp(const Vector6d& q0, const Vector6d& q1, std::size_t n) 
 /// Checks the log's sizes, times and finiteness; returns the largest |following error| per axis.
 Vector6d check_log(const SimulationLog& log, std::size_t expected_samples, double dt, const std::string& where) {
     CHECK(log.samples == expected_samples, where << ": " << log.samples << " samples, expected " << expected_samples);
+    CHECK(log.t.size() == log.samples && log.saturation.size() == log.samples * kJoints,
+          where << ": the log is cut to its samples");
     const std::size_t n = std::min(log.samples, log.t.size());
     for (const auto* channel : {&log.q, &log.v, &log.a, &log.q_ref, &log.following_error, &log.motor_torque,
                                 &log.current, &log.speed_ref, &log.motor_speed, &log.torque_command})
-        CHECK(channel->size() >= n * kJoints, where << ": a channel holds " << channel->size() << " values");
+        CHECK(channel->size() == n * kJoints, where << ": a channel holds " << channel->size() << " values");
     Vector6d worst = Vector6d::Zero();
     bool all_finite = true;
     for (std::size_t k = 0; k < n; ++k) {
@@ -950,6 +952,7 @@ void test_simulator_progress() {
     CHECK(log.interrupted && log.error.find("the simulation was stopped at t = 0.1 s") != std::string::npos,
           "progress: interrupted " << log.interrupted << ", error '" << log.error << "'");
     CHECK(log.samples == kProgressEvery * 32, "progress: " << log.samples << " samples kept");
+    check_log(log, kProgressEvery * 32, SampleTimes{}.speed, "progress");  // cut to the rows written
 }
 
 void test_simulator_divergence() {
@@ -969,6 +972,8 @@ void test_simulator_divergence() {
               log.error.find(" on axis ") != std::string::npos,
           "divergence: error '" << log.error << "'");
     CHECK(log.samples > 10 && log.samples < 8641, "divergence: " << log.samples << " samples kept");
+    CHECK(log.q.size() == log.samples * kJoints && log.t.size() == log.samples,
+          "divergence: the log is cut to its " << log.samples << " samples");
     // The log up to the divergence is kept: times and the first samples as they were.
     for (std::size_t k = 0; k < log.samples; ++k)
         CHECK(std::abs(log.t[k] - double(k) * SampleTimes{}.speed) < 1e-12,

@@ -15,6 +15,7 @@
 #include "servoarm/dynamics.hpp"
 #include "servoarm/elastic_plant.hpp"
 #include "servoarm/ik.hpp"
+#include "servoarm/log_storage.hpp"
 
 namespace servoarm {
 
@@ -78,22 +79,22 @@ enum Saturation : std::uint8_t { kTorqueLimit = 1, kVoltageLimit = 2, kSpeedLimi
 /// The log: `samples` rows; per-axis channels are (samples, 6), row-major.
 struct SimulationLog {
     std::size_t samples = 0;
-    std::vector<double> t;                // [s]
-    std::vector<double> q, v;             // joint angle and speed [rad, rad/s]
-    std::vector<double> a;                // joint acceleration of the step that ended at t (0 at t = 0) [rad/s^2]
-    std::vector<double> q_ref;            // the target at t, linear between its samples [rad]
-    std::vector<double> following_error;  // q_ref - q [rad]
-    std::vector<double> motor_torque;     // K_m i [Nm]
-    std::vector<double> current;          // [A]
-    std::vector<double> speed_ref;       // motor speed setpoint from the position controller, before the filter [rad/s]
-    std::vector<double> motor_speed;     // measured motor speed (encoder difference) [rad/s]
-    std::vector<double> torque_command;  // the speed controller's output, feedforward included [Nm]
+    LogChannel<double> t;                // [s]
+    LogChannel<double> q, v;             // joint angle and speed [rad, rad/s]
+    LogChannel<double> a;                // joint acceleration of the step that ended at t (0 at t = 0) [rad/s^2]
+    LogChannel<double> q_ref;            // the target at t, linear between its samples [rad]
+    LogChannel<double> following_error;  // q_ref - q [rad]
+    LogChannel<double> motor_torque;     // K_m i [Nm]
+    LogChannel<double> current;          // [A]
+    LogChannel<double> speed_ref;       // motor speed setpoint from the position controller, before the filter [rad/s]
+    LogChannel<double> motor_speed;     // measured motor speed (encoder difference) [rad/s]
+    LogChannel<double> torque_command;  // the speed controller's output, feedforward included [Nm]
     // Only with elastic joints (else empty): the motor side over the gear ratio, and tau_s.
-    std::vector<double> motor_angle;       // theta [rad]; = q on rigid axes
-    std::vector<double> motor_velocity;    // theta' [rad/s]; = v on rigid axes
-    std::vector<double> spring_torque;     // tau_s [Nm]; 0 on rigid axes
+    LogChannel<double> motor_angle;       // theta [rad]; = q on rigid axes
+    LogChannel<double> motor_velocity;    // theta' [rad/s]; = v on rigid axes
+    LogChannel<double> spring_torque;     // tau_s [Nm]; 0 on rigid axes
     int substeps = 1;                      // the integration steps per T_Ai that were taken
-    std::vector<std::uint8_t> saturation;  // Saturation bits
+    LogChannel<std::uint8_t> saturation;  // Saturation bits
     std::string error;                     // empty, or why the run stopped early (the log goes up to then)
     bool interrupted = false;              // stopped by the caller's progress function, not by a fault
 };

@@ -1,0 +1,77 @@
+#pragma once
+// The storage of a run's log channels. A run writes about 20 MB of fresh log (the paper's job:
+// 11 channels of 6 doubles every T_An), and every fresh 4 KiB page costs a page fault: in a VM
+// about a microsecond each, some 0.4 us per control step. Channels of a megabyte or more are
+// therefore kept in blocks aligned to 2 MiB and advised as transparent huge pages (Linux's
+// default THP mode "madvise" gives them only to memory that asks), 512 times fewer faults.
+
+#include <cstddef>
+#include <cstdlib>
+#include <new>
+#include <utility>
+#include <vector>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
+namespace servoarm {
+
+/// A std::allocator for log channels: large blocks on huge pages where the system gives them,
+/// and elements left uninitialised by resize() (the run writes every row it keeps, and the log
+/// is cut to those rows), so that no page is touched twice.
+template <class T>
+struct LogAllocator {
+    using value_type = T;
+    static constexpr std::size_t kHugePage = std::size_t(1) << 21;  // 2 MiB, x86-64's and arm64's
+    static constexpr std::size_t kHugeFrom = std::size_t(1) << 20;  // smaller blocks: plain new
+
+    LogAllocator() = default;
+    template <class U>
+    LogAllocator(const LogAllocator<U>&) noexcept {}
+
+    T* allocate(std::size_t n) {
+        if (n > std::size_t(-1) / sizeof(T)) throw std::bad_array_new_length();
+        const std::size_t bytes = n * sizeof(T);
+        if (bytes < kHugeFrom) return static_cast<T*>(::operator new(bytes));
+        const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+        void* p = std::aligned_alloc(kHugePage, rounded);
+        if (p == nullptr) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+        madvise(p, rounded, MADV_HUGEPAGE);  // a hint: without THP the pages are ordinary ones
+#endif
+        return static_cast<T*>(p);
+    }
+
+    void deallocate(T* p, std::size_t n) noexcept {
+        if (n * sizeof(T) < kHugeFrom)
+            ::operator delete(p);
+        else
+            std::free(p);
+    }
+
+    /// resize() default-initialises (leaves doubles unwritten) instead of zeroing.
+    template <class U>
+    void construct(U* p) noexcept {
+        ::new (static_cast<void*>(p)) U;
+    }
+    template <class U, class... Args>
+    void construct(U* p, Args&&... args) {
+        ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+    }
+
+    template <class U>
+    bool operator==(const LogAllocator<U>&) const noexcept {
+        return true;
+    }
+    template <class U>
+    bool operator!=(const LogAllocator<U>&) const noexcept {
+        return false;
+    }
+};
+
+/// One channel of a run's log: rows of values, row-major.
+template <class T>
+using LogChannel = std::vector<T, LogAllocator<T>>;
+
+}  // namespace servoarm
