@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import sys
+from contextlib import nullcontext
 
 import numpy as np
 
@@ -82,6 +83,7 @@ def cmd_paper(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from ..io.figure_worker import FigureWorker
     from ..io.files import spare_inputs
     from ..io.progress import ProgressBar
     from ..twin.job import read_job, run_job
@@ -98,9 +100,11 @@ def cmd_run(args) -> int:
         bar.update(done, stage)
 
     try:
-        result = run_job(job, progress)
-        bar.update(bar.total, "writing the files")
-        written = write_results(result, out)
+        # The PNG figures' process imports matplotlib while the job is planned and simulated.
+        with FigureWorker.started() if job.spec.output.plots else nullcontext() as figures:
+            result = run_job(job, progress)
+            bar.update(bar.total, "writing the files")
+            written = write_results(result, out, figures=figures)
     finally:
         if bar is not None:
             bar.close()

@@ -88,18 +88,55 @@ def _figure(rows: int, height: float, width: float = 9.0):
     return fig, ax
 
 
-def tcp_figure(result, title: str):
-    """Target and actual TCP x, y, z [mm] over time, and their deviation [mm]."""
-    tr = result.tracks
+# The panels of joints.png: (name of its lines, the log channel (n, 6) in the units drawn, label).
+JOINT_PANELS = (
+    ("following error", lambda sim: np.degrees(sim.following_error), "following error [deg]"),
+    ("joint speed", lambda sim: np.degrees(sim.v), "joint speed [deg/s]"),
+    ("motor torque", lambda sim: sim.motor_torque, "motor torque [Nm]"),
+    ("current", lambda sim: sim.current, "current [A]"),
+)
+
+
+def run_lines(result) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The lines that a run's figures draw, thinned, by name: ``"target x"``, ``"actual x"``,
+    ``"deviation x"`` [mm] (and y, z) over the TCP's times, and ``"<panel> <axis>"`` (e.g.
+    ``"current 3"``) of JOINT_PANELS over the log's times. All that tcp_figure and
+    joints_figure need, and small enough to hand to another process.
+
+    Parameters
+    ----------
+    result : servoarm.twin.job.RunResult
+        The run.
+
+    Returns
+    -------
+    dict of str to (t, y)
+        Each line's times [s] and values, at most MAX_POINTS each.
+    """
+    tr, sim = result.tracks, result.sim
+    lines = {}
+    for i, name in enumerate("xyz"):
+        lines[f"target {name}"] = thinned(tr.t, tr.target[:, i, 3] * 1e3)
+        lines[f"actual {name}"] = thinned(tr.t, tr.actual[:, i, 3] * 1e3)
+        lines[f"deviation {name}"] = thinned(tr.t, tr.deviation[:, i] * 1e3)
+    for panel, channel, _ in JOINT_PANELS:
+        values = channel(sim)
+        for j in range(6):
+            lines[f"{panel} {j + 1}"] = thinned(sim.t, values[:, j])
+    return lines
+
+
+def tcp_figure(lines, title: str):
+    """Target and actual TCP x, y, z [mm] over time, and their deviation [mm], from run_lines."""
     fig, ax = _figure(4, 9)
     for i, name in enumerate("xyz"):
-        ax[i].plot(*thinned(tr.t, tr.target[:, i, 3] * 1e3), label="target", lw=1.5)
-        ax[i].plot(*thinned(tr.t, tr.actual[:, i, 3] * 1e3), "--", label="actual", lw=1.2)
+        ax[i].plot(*lines[f"target {name}"], label="target", lw=1.5)
+        ax[i].plot(*lines[f"actual {name}"], "--", label="actual", lw=1.2)
         ax[i].set_ylabel(f"{name} [mm]")
         ax[i].grid(alpha=0.3)
     ax[0].legend(**BESIDE)
-    for i, name in enumerate("xyz"):
-        ax[3].plot(*thinned(tr.t, tr.deviation[:, i] * 1e3), label=f"{name} actual\n- target")
+    for name in "xyz":
+        ax[3].plot(*lines[f"deviation {name}"], label=f"{name} actual\n- target")
     ax[3].set_ylabel("deviation [mm]")
     ax[3].set_xlabel("t [s]")
     ax[3].legend(**BESIDE)
@@ -109,19 +146,13 @@ def tcp_figure(result, title: str):
     return fig
 
 
-def joints_figure(result, title: str):
-    """Per axis: following error [deg], joint speed [deg/s], motor torque [Nm], current [A]."""
-    sim = result.sim
-    fig, ax = _figure(4, 10)
-    panels = (
-        (np.degrees(sim.following_error), "following error [deg]"),
-        (np.degrees(sim.v), "joint speed [deg/s]"),
-        (sim.motor_torque, "motor torque [Nm]"),
-        (sim.current, "current [A]"),
-    )
-    for a, (values, label) in zip(ax, panels):
+def joints_figure(lines, title: str):
+    """Per axis: following error [deg], joint speed [deg/s], motor torque [Nm], current [A], from
+    run_lines."""
+    fig, ax = _figure(len(JOINT_PANELS), 10)
+    for a, (panel, _, label) in zip(ax, JOINT_PANELS):
         for j in range(6):
-            a.plot(*thinned(sim.t, values[:, j]), lw=1, label=f"axis {j + 1}")
+            a.plot(*lines[f"{panel} {j + 1}"], lw=1, label=f"axis {j + 1}")
         a.set_ylabel(label)
         a.grid(alpha=0.3)
     ax[0].legend(fontsize=8, **BESIDE)
@@ -171,13 +202,15 @@ def joint_kinematics_figure(plan, joint_names, limits, title: str = ""):
     return fig
 
 
-def save_run_figures(result, out: Path, title: str) -> list[str]:
-    """Write tcp.png and joints.png of a run into the folder `out`; returns their names."""
-    names = []
-    for name, make in (("tcp.png", tcp_figure), ("joints.png", joints_figure)):
-        save_figure(make(result, title), Path(out) / name)
-        names.append(name)
-    return names
+RUN_FIGURES = (("tcp.png", tcp_figure), ("joints.png", joints_figure))
+
+
+def save_run_figures(lines, out: Path, title: str) -> list[str]:
+    """Write tcp.png and joints.png of a run's lines (run_lines) into the folder `out`, each
+    atomically; returns their names."""
+    for name, make in RUN_FIGURES:
+        save_figure(make(lines, title), Path(out) / name)
+    return [name for name, _ in RUN_FIGURES]
 
 
 def frequency_map_figure(first, second, frequency, names: tuple[str, str], title: str):

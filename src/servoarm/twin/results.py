@@ -398,7 +398,7 @@ def csv_stride(log_interval: Optional[float], position_period: float, rate: str)
 
 
 def write_results(
-    result: RunResult, out, title: str = "", extra_sections=(), summary_name: str = SUMMARY_FILE
+    result: RunResult, out, title: str = "", extra_sections=(), summary_name: str = SUMMARY_FILE, figures=None
 ) -> list[str]:
     """Write a run's files into `out`, each atomically, and return their names.
 
@@ -418,6 +418,9 @@ def write_results(
         (heading, already escaped HTML) placed before the run in the report.
     summary_name : str
         The summary's file name (``servoarm paper`` writes the run's as run-summary.json).
+    figures : servoarm.io.figure_worker.FigureWorker, optional
+        A worker started before the run, which draws the PNG figures while the other files are
+        written (default: they are drawn here, first).
 
     Returns
     -------
@@ -432,6 +435,14 @@ def write_results(
     spare_inputs(out, RESULT_FILES + (summary_name,), job.input_files())
     remove_files(out, RESULT_FILES + (summary_name,))
     written = []
+    title = title or job.name
+    if spec.plots:
+        from ..io.figures import run_lines, save_run_figures
+
+        if figures is not None:
+            figures.submit(run_lines(result), out, title)  # it draws while the files below are written
+        else:
+            written += save_run_figures(run_lines(result), out, title)
     columns = timeseries_columns(result.sim, result.tracks, job.angle_set)
     stride = csv_stride(
         result.summary.log_interval_s, job.robot.require_dynamics().sample_times.position, spec.csv_rate
@@ -444,15 +455,13 @@ def write_results(
         if "csv" in paths:
             write_table({k: v[::every] for k, v in cols.items()}, csv_path=paths["csv"])
         written += [p.name for p in paths.values()]
-    if spec.plots:
-        from ..io.figures import save_run_figures
-
-        written += save_run_figures(result, out, title or job.name)
     if spec.report:
         from ..io.report import write_run_report
 
-        write_run_report(result, out / REPORT_FILE, title or job.name, extra_sections)
+        write_run_report(result, out / REPORT_FILE, title, extra_sections)
         written.append(REPORT_FILE)
+    if spec.plots and figures is not None:
+        written += figures.finish()
     write_text_atomically(out / summary_name, json_text(result.summary.to_dict()))
     return written + [summary_name]
 

@@ -1,0 +1,60 @@
+"""The PNG figures drawn in a process of their own (servoarm.io.figure_worker), as `servoarm run`
+does: the very files the in-process drawing writes, one message when they cannot be written, and
+no process left behind."""
+
+import numpy as np
+import pytest
+
+from servoarm.io.errors import ServoarmError
+from servoarm.io.figure_worker import FigureWorker
+from servoarm.twin.job import job_from_dict, run_job
+from servoarm.twin.results import write_results
+
+JOB = {
+    "format": "servoarm-job/1",
+    "name": "worker",
+    "robot": "comau-nj130",
+    "task": {
+        "units": {"length": "mm", "angle": "deg"},
+        "angle_set": "paper",
+        "start": {"pose": [1397.5, 0, 1346.9, 0, 90, 0], "config": [-1, -1, 1]},
+        "limits": {"path_speed": 500},
+        "moves": [{"type": "lin", "to": [1397.5, 100, 1346.9, 0, 90, 0]}],
+    },
+    "simulation": {"settle_time": 0.1},
+    "output": {"formats": ["parquet"], "report": False},
+}
+
+
+@pytest.fixture(scope="module")
+def result():
+    return run_job(job_from_dict(JOB, "the test's job"))
+
+
+def test_the_worker_writes_the_figures_drawn_in_process(result, tmp_path):
+    here = write_results(result, tmp_path / "here")
+    with FigureWorker.started() as worker:
+        there = write_results(result, tmp_path / "there", figures=worker)
+    assert sorted(here) == sorted(there) and there[-1] == "summary.json"
+    for name in ("tcp.png", "joints.png"):
+        drawn_here = (tmp_path / "here" / name).read_bytes()
+        assert drawn_here[:8] == b"\x89PNG\r\n\x1a\n" and len(drawn_here) > 20_000
+        assert (tmp_path / "there" / name).read_bytes() == drawn_here, name
+
+
+def test_figures_that_cannot_be_written_give_one_message(tmp_path):
+    t = np.linspace(0.0, 1.0, 11)
+    lines = {f"{kind} {name}": (t, t) for kind in ("target", "actual", "deviation") for name in "xyz"}
+    with FigureWorker.started() as worker:
+        worker.submit(lines, tmp_path / "no such folder", "t")
+        with pytest.raises(ServoarmError) as error:
+            worker.finish()
+    message = str(error.value)
+    assert "\n" not in message
+    assert message.startswith(f"{tmp_path / 'no such folder' / 'tcp.png'}: cannot write")
+
+
+def test_a_worker_given_no_run_is_stopped_and_reaped():
+    with FigureWorker.started() as worker:
+        pass  # the run failed before its figures: the worker is stopped on the way out
+    assert worker._process.returncode is not None
