@@ -122,8 +122,6 @@ def constraints(field) -> str:
 
 def schema_tables(model: type) -> list[str]:
     """One table per model reachable from ``model``: field, type, required or default, constraints."""
-    from pydantic_core import PydanticUndefined
-
     seen, order, queue = set(), [], [model]
     while queue:
         m = queue.pop(0)
@@ -142,11 +140,7 @@ def schema_tables(model: type) -> list[str]:
         lines += ["| field | type | default | allowed |", "|---|---|---|---|"]
         for name, field in m.model_fields.items():
             key = field.alias or name
-            default = (
-                "required"
-                if field.is_required()
-                else ("" if field.default is PydanticUndefined else f"`{field.default!r}`")
-            )
+            default = "required" if field.is_required() else f"`{field.get_default(call_default_factory=True)!r}`"
             lines.append(f"| `{key}` | {type_name(field.annotation)} | {default} | {constraints(field)} |")
         lines.append("")
     return lines

@@ -175,9 +175,9 @@ class ColumnMapSpec(Strict):
     format: Literal["servoarm-columns/1"]
     name: Annotated[str, Field(min_length=1)]
     description: str = ""
-    units: UnitsSpec = UnitsSpec()
+    units: UnitsSpec = Field(default_factory=UnitsSpec)
     time: Optional[Col] = None  # None: the rows are separate samples (poses), not a time series
-    to_dh: ToDHSpec = ToDHSpec()
+    to_dh: ToDHSpec = Field(default_factory=ToDHSpec)
     axes: Annotated[list[AxisSpec], Field(max_length=6)] = Field(default_factory=list)
     poses: list[PoseSpec] = Field(default_factory=list)
     extra: list[ColumnName] = Field(default_factory=list)  # kept as they are, by column name

@@ -36,7 +36,7 @@ Text = Annotated[str, AfterValidator(_without_control_characters)]  # a name or 
 class Strict(BaseModel):
     """The base of every file schema: unknown fields refused, values frozen, magnitudes bounded."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
     @field_validator("*", mode="after")
     @classmethod

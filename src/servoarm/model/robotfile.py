@@ -182,7 +182,7 @@ class BodySpec(Strict):
 
     mass: NonNegative
     com: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
-    inertia: InertiaTensorSpec = InertiaTensorSpec(ixx=0, iyy=0, izz=0)
+    inertia: InertiaTensorSpec = Field(default_factory=lambda: InertiaTensorSpec(ixx=0, iyy=0, izz=0))
 
 
 class FrictionSpec(Strict):
@@ -225,7 +225,7 @@ class DriveSpec(Strict):
     max_current: Positive
     max_torque: Positive
     max_speed: Positive
-    friction: FrictionSpec = FrictionSpec()
+    friction: FrictionSpec = Field(default_factory=FrictionSpec)
     circuit: Optional[MotorCircuitSpec] = None
     elasticity: Optional[ElasticitySpec] = None  # None: a rigid joint
     feedback: Literal["motor", "link"] = "motor"  # the encoder that closes the position loop
@@ -342,17 +342,17 @@ class DynamicsSpec(Strict):
     payload: Optional[BodySpec] = None
     drives: Annotated[list[DriveSpec], Field(min_length=6, max_length=6)]
     balancer: Optional[BalancerSpec] = None
-    sample_times: SampleTimesSpec = SampleTimesSpec()
+    sample_times: SampleTimesSpec = Field(default_factory=SampleTimesSpec)
 
 
 class RobotSpec(Strict):
     format: Literal["servoarm-robot/1"]
     name: Annotated[Text, Field(min_length=1)]
     description: Text = ""
-    units: UnitsSpec = UnitsSpec()
+    units: UnitsSpec = Field(default_factory=UnitsSpec)
     kinematics: KinematicsSpec
-    base: FrameSpec = FrameSpec()
-    tool: FrameSpec = FrameSpec()
+    base: FrameSpec = Field(default_factory=FrameSpec)
+    tool: FrameSpec = Field(default_factory=FrameSpec)
     controller_joints: Optional[ControllerJointsSpec] = None
     joints: Annotated[list[JointSpec], Field(min_length=6, max_length=6)]
     dynamics: Optional[DynamicsSpec] = None

@@ -97,10 +97,10 @@ class TaskBody(Strict):
     """A task's fields; a task file adds 'format', a job may hold the body inline."""
 
     robot: Optional[str] = None
-    units: UnitsSpec = UnitsSpec()
+    units: UnitsSpec = Field(default_factory=UnitsSpec)
     angle_set: Literal["paper", "kuka", "zyz"]
     start: StartSpec
-    limits: LimitsSpec = LimitsSpec()
+    limits: LimitsSpec = Field(default_factory=LimitsSpec)
     profile: Literal["ruckig", "trapezoid", "quintic"] = "ruckig"
     on_joint_limit: Literal["slow", "refuse"] = "slow"
     moves: Annotated[list[MoveSpec], Field(min_length=1)]

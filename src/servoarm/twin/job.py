@@ -98,10 +98,10 @@ class JobSpec(Strict):
     task: Optional[TaskBody] = None
     task_file: Optional[str] = None
     payload: Optional[BodySpec] = None
-    controller: ControllerSpec = ControllerSpec()
-    simulation: SimulationSpec = SimulationSpec()
-    analysis: AnalysisSpec = AnalysisSpec()
-    output: OutputSpec = OutputSpec()
+    controller: ControllerSpec = Field(default_factory=ControllerSpec)
+    simulation: SimulationSpec = Field(default_factory=SimulationSpec)
+    analysis: AnalysisSpec = Field(default_factory=AnalysisSpec)
+    output: OutputSpec = Field(default_factory=OutputSpec)
 
     @model_validator(mode="after")
     def _one_task(self):
