@@ -353,8 +353,8 @@ private:
 
 /// The log's per-axis channels of doubles that every run fills.
 std::array<LogChannel<double>*, 10> rigid_channels(SimulationLog& log) {
-    return {&log.q,       &log.v,         &log.a,          &log.q_ref,       &log.following_error,
-            &log.motor_torque, &log.current, &log.speed_ref, &log.motor_speed, &log.torque_command};
+    return {&log.q,       &log.v,         &log.a,           &log.q_ref,         &log.following_error, &log.motor_torque,
+            &log.current, &log.speed_ref, &log.motor_speed, &log.torque_command};
 }
 
 /// Those only runs with elastic joints fill (empty otherwise).

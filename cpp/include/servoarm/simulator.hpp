@@ -86,17 +86,17 @@ struct SimulationLog {
     LogChannel<double> following_error;  // q_ref - q [rad]
     LogChannel<double> motor_torque;     // K_m i [Nm]
     LogChannel<double> current;          // [A]
-    LogChannel<double> speed_ref;       // motor speed setpoint from the position controller, before the filter [rad/s]
-    LogChannel<double> motor_speed;     // measured motor speed (encoder difference) [rad/s]
-    LogChannel<double> torque_command;  // the speed controller's output, feedforward included [Nm]
+    LogChannel<double> speed_ref;        // motor speed setpoint from the position controller, before the filter [rad/s]
+    LogChannel<double> motor_speed;      // measured motor speed (encoder difference) [rad/s]
+    LogChannel<double> torque_command;   // the speed controller's output, feedforward included [Nm]
     // Only with elastic joints (else empty): the motor side over the gear ratio, and tau_s.
     LogChannel<double> motor_angle;       // theta [rad]; = q on rigid axes
     LogChannel<double> motor_velocity;    // theta' [rad/s]; = v on rigid axes
     LogChannel<double> spring_torque;     // tau_s [Nm]; 0 on rigid axes
-    int substeps = 1;                      // the integration steps per T_Ai that were taken
+    int substeps = 1;                     // the integration steps per T_Ai that were taken
     LogChannel<std::uint8_t> saturation;  // Saturation bits
-    std::string error;                     // empty, or why the run stopped early (the log goes up to then)
-    bool interrupted = false;              // stopped by the caller's progress function, not by a fault
+    std::string error;                    // empty, or why the run stopped early (the log goes up to then)
+    bool interrupted = false;             // stopped by the caller's progress function, not by a fault
 };
 
 /// Called with the simulated time [s] every kProgressEvery position-controller samples; the
