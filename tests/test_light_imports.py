@@ -4,6 +4,7 @@ command and lists the top-level packages it imported. No timing is asserted here
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -40,3 +41,37 @@ def test_commands_that_draw_nothing_import_no_plotting(command):
     assert not imported & HEAVY, sorted(imported & HEAVY)
     if command[0] in KINEMATICS_ONLY:
         assert "scipy" not in imported
+
+
+LIN_CIRC_JOB = Path(__file__).resolve().parent.parent / "examples" / "jobs" / "lin-circ.yaml"
+PLAN_SCRIPT = """
+import json, sys
+from servoarm.motion.moves import Circ, Lin
+from servoarm.twin.job import read_job
+job = read_job(sys.argv[1])
+assert {type(m) for m in job.task.moves} == {Lin, Circ}, job.task.moves
+plan = job.plan()
+assert len(plan.t) > 1000 and plan.t[-1] > 1.0, (len(plan.t), plan.t[-1])
+print(json.dumps(sorted({name.split(".")[0] for name in sys.modules})))
+"""
+
+
+def test_planning_lin_and_circ_imports_no_scipy():
+    # The SLERP and the rotation conversions are servoarm's own (servoarm.kinematics.poses).
+    proc = subprocess.run(
+        [sys.executable, "-c", PLAN_SCRIPT, str(LIN_CIRC_JOB)], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    imported = set(json.loads(proc.stdout.splitlines()[-1]))
+    assert "servoarm" in imported and "scipy" not in imported
+
+
+def test_running_the_lin_circ_job_imports_no_scipy(tmp_path):
+    # The whole `run` (plan, closed loop, analysis, files, figures and report) of a LIN and a CIRC.
+    command = ["run", str(LIN_CIRC_JOB), "--out", str(tmp_path / "run"), "--quiet"]
+    proc = subprocess.run(
+        [sys.executable, "-c", SCRIPT, json.dumps(command)], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "scipy" not in set(json.loads(proc.stdout.splitlines()[-1]))
+    assert (tmp_path / "run" / "summary.json").is_file()

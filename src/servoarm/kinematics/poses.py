@@ -16,6 +16,7 @@ Quaternions are (w, x, y, z), with w >= 0.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -94,20 +95,117 @@ def _quaternions_from_euler(seq: str, angles: np.ndarray) -> np.ndarray:
         half = angles[:, k] / 2
         q[:, "XYZ".index(axis)] = np.sin(half)
         q[:, 3] = np.cos(half)
-        if result is None:
-            result = q
-            continue
-        p, out = result, np.empty_like(q)
-        out[:, 3] = p[:, 3] * q[:, 3] - (p[:, 0] * q[:, 0] + p[:, 1] * q[:, 1] + p[:, 2] * q[:, 2])
-        cross = (
-            p[:, 1] * q[:, 2] - p[:, 2] * q[:, 1],
-            p[:, 2] * q[:, 0] - p[:, 0] * q[:, 2],
-            p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0],
-        )
-        for i in range(3):
-            out[:, i] = p[:, 3] * q[:, i] + q[:, 3] * p[:, i] + cross[i]
-        result = out
+        result = q if result is None else _quaternion_product(result, q)
     return result
+
+
+def _quaternion_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """The products p q (N, 4) of quaternions p and q (N, 4) or (1, 4) as (x, y, z, w): the
+    rotation q followed by p, in the operations of scipy's composition (not normalised)."""
+    out = np.empty(np.broadcast_shapes(p.shape, q.shape))
+    out[:, 3] = p[:, 3] * q[:, 3] - p[:, 0] * q[:, 0] - p[:, 1] * q[:, 1] - p[:, 2] * q[:, 2]
+    cross = (
+        p[:, 1] * q[:, 2] - p[:, 2] * q[:, 1],
+        p[:, 2] * q[:, 0] - p[:, 0] * q[:, 2],
+        p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0],
+    )
+    for i in range(3):
+        out[:, i] = p[:, 3] * q[:, i] + q[:, 3] * p[:, i] + cross[i]
+    return out
+
+
+def _normalized(xyzw: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) divided by their lengths (the squares summed in scipy's order, x, y, z, w)."""
+    x, y, z, w = xyzw.T
+    return xyzw / np.sqrt(x * x + y * y + z * z + w * w)[:, None]
+
+
+def _canonical(xyzw: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) as (x, y, z, w) turned to scipy's canonical sign (of q and -q, the one
+    whose first non-zero entry of w, x, y, z is positive)."""
+    x, y, z, w = xyzw.T
+    flip = (w < 0) | ((w == 0) & ((x < 0) | ((x == 0) & ((y < 0) | ((y == 0) & (z < 0))))))
+    return np.where(flip[:, None], -xyzw, xyzw)
+
+
+def _orthogonalized(matrices: np.ndarray) -> np.ndarray:
+    """Matrices (N, 3, 3) as scipy's Rotation.from_matrix takes them: those whose Gram matrix
+    is not the identity (np.isclose with atol 1e-12) replaced by the nearest orthogonal one,
+    U V^T of their SVD; the others as they are."""
+    gram = matrices @ np.swapaxes(matrices, 1, 2)
+    bad = ~np.all(np.isclose(gram, _EYE3, atol=1e-12), axis=(1, 2))
+    if not np.any(bad):
+        return matrices
+    fixed = matrices.copy()
+    u, _, vt = np.linalg.svd(matrices[bad])
+    fixed[bad] = u @ vt
+    return fixed
+
+
+def _quaternions_from_matrices(matrices: np.ndarray) -> np.ndarray:
+    """Unit quaternions (N, 4) as (x, y, z, w) of rotation matrices (N, 3, 3) (determinant > 0),
+    by scipy's Rotation.from_matrix (its orthogonalisation, then the largest of the diagonal
+    and the trace picks the formula), in its operations and with its signs (not canonical)."""
+    m = _orthogonalized(matrices)
+    trace = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    choice = np.argmax(np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2], trace], axis=1), axis=1)
+    q = np.empty((len(m), 4))
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        rows = choice == i
+        n = m[rows]
+        q[rows, i] = 1 - trace[rows] + 2 * n[:, i, i]
+        q[rows, j] = n[:, j, i] + n[:, i, j]
+        q[rows, k] = n[:, k, i] + n[:, i, k]
+        q[rows, 3] = n[:, k, j] - n[:, j, k]
+    rows = choice == 3
+    n = m[rows]
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        q[rows, i] = n[:, k, j] - n[:, j, k]
+    q[rows, 3] = 1 + trace[rows]
+    return _normalized(q)
+
+
+def _atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """atan2 (N,) [rad] of arrays (N,) by the C library, as scipy's Cython calls it: numpy's
+    own np.arctan2 is a SIMD approximation on AVX-512 processors that differs from it in the
+    last bit now and then. Used on the few key rotations only."""
+    return np.fromiter(map(math.atan2, y.tolist(), x.tolist()), float, len(y))
+
+
+def _quaternion_angles(xyzw: np.ndarray) -> np.ndarray:
+    """Rotation angles (N,) [rad] in [0, pi] of unit quaternions (N, 4) as (x, y, z, w), as
+    scipy's Rotation.magnitude."""
+    x, y, z, w = xyzw.T
+    return 2 * _atan2(np.sqrt(x * x + y * y + z * z), np.abs(w))
+
+
+def _rotation_vectors(xyzw: np.ndarray) -> np.ndarray:
+    """Rotation vectors (N, 3) [rad] (axis times angle, angle in [0, pi]) of unit quaternions
+    (N, 4) as (x, y, z, w), as scipy's Rotation.as_rotvec (a series below 1e-3 rad)."""
+    q = _canonical(xyzw)
+    x, y, z, w = q.T
+    angle = 2 * _atan2(np.sqrt(x * x + y * y + z * z), w)
+    small = angle <= 1e-3
+    angle2 = angle * angle
+    with np.errstate(divide="ignore", invalid="ignore"):  # 0 / sin(0): the series is taken there
+        scale = np.where(small, 2 + angle2 / 12 + 7 * angle2 * angle2 / 2880, angle / np.sin(angle / 2))
+    return scale[:, None] * q[:, :3]
+
+
+def _quaternions_from_rotation_vectors(vectors: np.ndarray) -> np.ndarray:
+    """Unit quaternions (N, 4) as (x, y, z, w) of rotation vectors (N, 3) [rad], as scipy's
+    Rotation.from_rotvec (a series below 1e-3 rad)."""
+    x, y, z = vectors.T
+    angle = np.sqrt(x * x + y * y + z * z)
+    angle2 = angle * angle
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(angle <= 1e-3, 0.5 - angle2 / 48 + angle2 * angle2 / 3840, np.sin(angle / 2) / angle)
+    q = np.empty((len(vectors), 4))
+    q[:, :3] = scale[:, None] * vectors
+    q[:, 3] = np.cos(angle / 2)
+    return q
 
 
 def _matrices_from_quaternions(xyzw: np.ndarray) -> np.ndarray:
@@ -165,11 +263,10 @@ def angles_from_rotation(rotation, angle_set: AngleSet) -> np.ndarray:
 
 
 def quaternion_from_rotation(rotation) -> np.ndarray:
-    """Unit quaternions (..., 4) as (w, x, y, z) with w >= 0."""
-    from scipy.spatial.transform import Rotation  # here: scipy.spatial takes about 0.3 s to import
-
+    """Unit quaternions (..., 4) as (w, x, y, z) with w >= 0 (scipy's canonical form) of
+    rotation matrices (..., 3, 3)."""
     r = check_rotation(rotation)
-    xyzw = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat(canonical=True)
+    xyzw = _canonical(_quaternions_from_matrices(r.reshape(-1, 3, 3)))
     return np.roll(xyzw, 1, axis=-1).reshape(r.shape[:-2] + (4,))
 
 
@@ -179,10 +276,67 @@ def rotation_from_quaternion(quaternion) -> np.ndarray:
     norm = np.linalg.norm(q, axis=-1)
     if np.any(norm < 1e-12):
         raise ServoarmError("quaternion: has zero length")
-    from scipy.spatial.transform import Rotation
-
     xyzw = np.roll(q.reshape(-1, 4), -1, axis=-1)
-    return Rotation.from_quat(xyzw).as_matrix().reshape(q.shape[:-1] + (3, 3))
+    return _matrices_from_quaternions(_normalized(xyzw)).reshape(q.shape[:-1] + (3, 3))
+
+
+class RotationSlerp:
+    """Spherical linear interpolation between key rotations at key times, as scipy's Slerp
+    (the same operations, so its results to rounding; tests/test_slerp.py), without importing
+    scipy.spatial: between keys i and i+1 the rotation R_i exp(alpha log(R_i^T R_(i+1))),
+    alpha the fraction of the way from t_i to t_(i+1), a turn about one axis at a constant rate
+    by the shorter way (the relative rotation's angle in [0, pi]).
+
+    Parameters
+    ----------
+    times : array_like (K,)
+        The key times (any unit, e.g. s or a path length [m]), strictly increasing, K >= 2.
+    rotations : array_like (K, 3, 3)
+        The key rotation matrices (proper rotations).
+
+    Attributes
+    ----------
+    step_angles : numpy.ndarray (K - 1,)
+        The angle [rad] of each step's relative rotation R_i^T R_(i+1), in [0, pi].
+    """
+
+    def __init__(self, times, rotations):
+        self.times = np.asarray(times, dtype=float)
+        if self.times.ndim != 1 or len(self.times) < 2 or np.any(np.diff(self.times) <= 0):
+            raise ServoarmError(f"SLERP: key times {self.times.tolist()} must be at least 2 and strictly increasing")
+        q = _quaternions_from_matrices(check_rotation(rotations, "SLERP key rotations").reshape(-1, 3, 3))
+        if len(q) != len(self.times):
+            raise ServoarmError(f"SLERP: {len(q)} key rotations for {len(self.times)} key times")
+        self._starts, self._durations = q[:-1], np.diff(self.times)
+        inverse = q[:-1] * [-1.0, -1.0, -1.0, 1.0]  # of a unit quaternion: its conjugate
+        relative = _normalized(_quaternion_product(inverse, q[1:]))
+        self.step_angles = _quaternion_angles(relative)
+        self._steps = _rotation_vectors(relative)
+
+    def __call__(self, times) -> np.ndarray:
+        """The interpolated rotations.
+
+        Parameters
+        ----------
+        times : array_like (N,)
+            Where to interpolate, within [times[0], times[-1]] (both included).
+
+        Returns
+        -------
+        numpy.ndarray (N, 3, 3)
+            The rotation matrices.
+        """
+        t = np.atleast_1d(np.asarray(times, dtype=float))
+        outside = t[~((t >= self.times[0]) & (t <= self.times[-1]))]  # NaN too
+        if len(outside):
+            raise ServoarmError(
+                f"SLERP: time {outside[0]:g} is outside the key times [{self.times[0]:g}, {self.times[-1]:g}]"
+            )
+        index = np.searchsorted(self.times, t) - 1
+        index[t == self.times[0]] = 0
+        alpha = (t - self.times[index]) / self._durations[index]
+        turn = _quaternions_from_rotation_vectors(self._steps[index] * alpha[:, None])
+        return _matrices_from_quaternions(_normalized(_quaternion_product(self._starts[index], turn)))
 
 
 def rotation_angle(r_a, r_b) -> np.ndarray:

@@ -8,16 +8,16 @@ from __future__ import annotations
 from typing import Optional
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from ..io.errors import ServoarmError
 from ..io.signals import interpolate_columns
-from ..kinematics.poses import Pose, rotation_angle
+from ..kinematics.poses import Pose, RotationSlerp, rotation_angle
 from .moves import CartesianLimits
 
 
 def _slerp(r0: np.ndarray, r1: np.ndarray, fraction: np.ndarray) -> np.ndarray:
-    return Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([r0, r1])))(np.clip(fraction, 0, 1)).as_matrix()
+    """Rotations (N, 3, 3) a fraction (N,) of the way from r0 to r1 (3, 3) (clipped to [0, 1])."""
+    return RotationSlerp([0.0, 1.0], np.stack([r0, r1]))(np.clip(fraction, 0, 1))
 
 
 def _transforms(positions: np.ndarray, rotations: np.ndarray) -> np.ndarray:
@@ -189,18 +189,16 @@ class BlendedPath(CartesianPath):
 class PolylinePath(CartesianPath):
     def __init__(self, poses: np.ndarray):
         self.positions = poses[:, :3, 3]
-        self.rotations = Rotation.from_matrix(poses[:, :3, :3])
         steps = np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
         if np.any(steps <= 1e-12):
             raise ServoarmError("path: two successive poses at the same position; each step must move the TCP")
         self.s_points = np.concatenate([[0.0], np.cumsum(steps)])
         self.length = float(self.s_points[-1])
-        angles = (self.rotations[:-1].inv() * self.rotations[1:]).magnitude()
-        self.angle_rate = float(np.max(angles / steps)) if len(steps) else 0.0  # rad per m, the largest
+        self.slerp = RotationSlerp(self.s_points, poses[:, :3, :3])
+        self.angle_rate = float(np.max(self.slerp.step_angles / steps)) if len(steps) else 0.0  # rad/m, the largest
         self.angle = self.angle_rate * self.length
-        self.slerp = Slerp(self.s_points, self.rotations)
 
     def poses(self, s):
         s = np.clip(s, 0, self.length)
         p = interpolate_columns(s, self.s_points, self.positions)
-        return _transforms(p, self.slerp(s).as_matrix())
+        return _transforms(p, self.slerp(s))
