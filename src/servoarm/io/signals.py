@@ -60,6 +60,31 @@ def interpolate_columns(t_new, t, values: np.ndarray) -> np.ndarray:
     return np.stack([np.interp(t_new, t, values[:, j]) for j in range(values.shape[1])], axis=1)
 
 
+def _edge_padded(x: np.ndarray, width: int) -> np.ndarray:
+    """x (n,) with width // 2 copies of its first and last values before and after it."""
+    if width < 1 or width % 2 == 0:
+        raise ServoarmError(f"moving window: width {width} must be an odd number of samples >= 1")
+    return np.pad(x, width // 2, mode="edge")
+
+
+def moving_maximum(x: np.ndarray, width: int) -> np.ndarray:
+    """The largest value (n,) of x (n,) over a centred window of `width` samples (odd), the
+    window's part beyond an end filled with the end value: scipy.ndimage.maximum_filter1d's
+    mode "nearest", exactly, without importing scipy.ndimage (about 0.3 s)."""
+    return np.lib.stride_tricks.sliding_window_view(_edge_padded(x, width), width).max(axis=1)
+
+
+def moving_mean(x: np.ndarray, width: int) -> np.ndarray:
+    """The mean (n,) of x (n,) over a centred window of `width` samples (odd), the window's
+    part beyond an end filled with the end value: scipy.ndimage.uniform_filter1d's mode
+    "nearest" in its operations (a running sum: the first window added up in order, then per
+    step the entering sample minus the leaving one; np.cumsum adds in order), so its bits."""
+    padded = _edge_padded(np.asarray(x, dtype=float), width)
+    first = np.cumsum(padded[:width])[-1]
+    sums = np.cumsum(np.concatenate([[first], padded[width:] - padded[:-width]]))
+    return sums / width
+
+
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
     """Zero-phase 4th-order Butterworth low-pass of `x` (n, ...) along axis 0, sampled every
     `dt` [s], cut-off `cutoff_hz` [Hz] (limited to 0.4 of the Nyquist frequency)."""

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..io.signals import moving_maximum, moving_mean
 from .limits import limit_ratios
 from .plan import MAX_SAMPLES
 from .profiles import WarpedProfile
@@ -30,8 +31,6 @@ def slow_where_needed(planner: Planner, segment: Segment, piece: dict, k0: float
     (segment, piece), or None if a few rounds do not keep the limits (then the caller slows
     the whole move). k0: the index of the move's first sample on the grid of T_Ax; last: the
     plan's last move (its grid ends at or after its end)."""
-    from scipy.ndimage import maximum_filter1d, uniform_filter1d
-
     if segment.path is None or isinstance(segment.profile, WarpedProfile):
         return None
     base = segment.profile
@@ -47,8 +46,8 @@ def slow_where_needed(planner: Planner, segment: Segment, piece: dict, k0: float
         # add a margin: the change of k itself adds a little acceleration.
         need_tau = np.interp(tau, piece["tau"], need) if "tau" in piece else need
         margin = 1.001 if round_ == 0 else 1.01
-        envelope = maximum_filter1d(k * np.where(need_tau > 1.0, need_tau * margin, 1.0), size=width, mode="nearest")
-        k = np.maximum(uniform_filter1d(envelope, size=width, mode="nearest"), 1.0)
+        envelope = moving_maximum(k * np.where(need_tau > 1.0, need_tau * margin, 1.0), width)
+        k = np.maximum(moving_mean(envelope, width), 1.0)
         warped_profile = WarpedProfile(base, tau, k)
         warped = Segment(
             segment.index, warped_profile, segment.t_start, segment.dwell, segment.q_start, path=segment.path
