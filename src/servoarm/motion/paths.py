@@ -195,7 +195,7 @@ class PolylinePath(CartesianPath):
         self.s_points = np.concatenate([[0.0], np.cumsum(steps)])
         self.length = float(self.s_points[-1])
         self.slerp = RotationSlerp(self.s_points, poses[:, :3, :3])
-        self.angle_rate = float(np.max(self.slerp.step_angles / steps)) if len(steps) else 0.0  # rad/m, the largest
+        self.angle_rate = float(np.max(self.slerp.step_angles / steps))  # rad per m, the largest
         self.angle = self.angle_rate * self.length
 
     def poses(self, s):
