@@ -20,6 +20,7 @@ import pickle
 import signal
 import subprocess
 import sys
+import threading
 
 from .errors import ServoarmError
 
@@ -101,14 +102,19 @@ class FigureWorker:
 def main() -> int:
     """The worker's side: import matplotlib, read one run's lines from stdin, write the figures."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # The lines are read as they come, beside the import: the pipe holds only 64 KiB, and the
+    # parent would wait for the rest of its write until the import were done.
+    received = []
+    reader = threading.Thread(target=lambda: received.append(sys.stdin.buffer.read()))
+    reader.start()
     from matplotlib.figure import Figure  # noqa: F401  (the slow import, while the parent simulates)
 
     from .figures import save_run_figures
 
-    try:
-        lines, out, title = pickle.load(sys.stdin.buffer)
-    except EOFError:
+    reader.join()
+    if not received[0]:
         return 0  # the parent stopped before its run was done
+    lines, out, title = pickle.loads(received[0])
     try:
         save_run_figures(lines, out, title)
     except ServoarmError as exc:
