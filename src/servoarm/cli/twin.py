@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import sys
-from contextlib import nullcontext
 
 import numpy as np
 
@@ -82,32 +81,45 @@ def cmd_paper(args) -> int:
     return 0
 
 
-def cmd_run(args) -> int:
-    from ..io.figure_worker import FigureWorker
-    from ..io.files import spare_inputs
+def _run_and_write(job, out, figures, quiet: bool):
+    """Run `job` with a progress bar (unless `quiet`) and write its files into `out`, the
+    figures by the worker `figures` (None: no figures, or drawn here)."""
     from ..io.progress import ProgressBar
-    from ..twin.job import read_job, run_job
-    from ..twin.results import RESULT_FILES, write_results
+    from ..twin.job import run_job
+    from ..twin.results import write_results
 
-    job = read_job(args.job)
-    out = output_folder(args.out)
-    spare_inputs(out, RESULT_FILES, job.input_files())  # before a long simulation
     bar = None
 
     def progress(stage, done, total):
         nonlocal bar
-        bar = bar or ProgressBar(total, job.name, "s simulated", enabled=not args.quiet)
+        bar = bar or ProgressBar(total, job.name, "s simulated", enabled=not quiet)
         bar.update(done, stage)
 
     try:
-        # The PNG figures' process imports matplotlib while the job is planned and simulated.
-        with FigureWorker.started() if job.spec.output.plots else nullcontext() as figures:
-            result = run_job(job, progress)
-            bar.update(bar.total, "writing the files")
-            written = write_results(result, out, figures=figures)
+        result = run_job(job, progress)
+        bar.update(bar.total, "writing the files")
+        return result, write_results(result, out, figures=figures)
     finally:
         if bar is not None:
             bar.close()
+
+
+def cmd_run(args) -> int:
+    from ..io.figure_worker import FigureWorker
+
+    # The PNG figures' process starts first: matplotlib's import, the longest part of drawing them,
+    # runs while the job is read, planned and simulated. A job without plots stops it at once.
+    with FigureWorker.started() as worker:
+        from ..io.files import spare_inputs
+        from ..twin.job import read_job
+        from ..twin.results import RESULT_FILES
+
+        job = read_job(args.job)
+        out = output_folder(args.out)
+        spare_inputs(out, RESULT_FILES, job.input_files())  # before a long simulation
+        if not job.spec.output.plots:
+            worker.stop()
+        result, written = _run_and_write(job, out, worker if job.spec.output.plots else None, args.quiet)
     if result.error:
         raise ServoarmError(f"{result.error}; the log up to then is in {out}/")
     s = result.summary

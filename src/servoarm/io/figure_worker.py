@@ -88,15 +88,19 @@ class FigureWorker:
             raise ServoarmError(message[-1] if message else f"the figure worker ended with {self._process.returncode}")
         return self._names
 
-    def __enter__(self) -> FigureWorker:
-        return self
-
-    def __exit__(self, *exc) -> None:
+    def stop(self) -> None:
+        """End the worker (if it still runs) and reap it; what it has not written it never will."""
         if self._process.poll() is None:
             self._process.kill()
         self._process.wait()
         for pipe in (self._process.stdin, self._process.stderr):
             pipe.close()
+
+    def __enter__(self) -> FigureWorker:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
 
 
 def main() -> int:
