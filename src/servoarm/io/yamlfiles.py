@@ -33,12 +33,29 @@ class _Refused(yaml.YAMLError):
         self.problem, self.problem_mark = problem, mark
 
 
-class _Loader(yaml.SafeLoader):
+try:
+    from yaml._yaml import CParser as _Parser  # libyaml's scanner and parser: four times faster
+except ImportError:  # a PyYAML built without libyaml
+
+    class _Parser(yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser):
+        def __init__(self, stream):
+            yaml.reader.Reader.__init__(self, stream)
+            yaml.scanner.Scanner.__init__(self)
+            yaml.parser.Parser.__init__(self)
+
+
+class _Loader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConstructor, yaml.resolver.Resolver):
     """Safe YAML without implicit booleans (so `yes` or `true` is no number), without
-    duplicate keys (which YAML would let the last one win), and within the bounds above."""
+    duplicate keys (which YAML would let the last one win), and within the bounds above.
+    PyYAML's composer (in Python, first in the order of bases) builds the nodes from the
+    parser's events, so that it checks the bounds as it goes, before a deep or aliased document
+    costs memory or stack."""
 
     def __init__(self, stream):
-        super().__init__(stream)
+        _Parser.__init__(self, stream)
+        yaml.composer.Composer.__init__(self)
+        yaml.constructor.SafeConstructor.__init__(self)
+        yaml.resolver.Resolver.__init__(self)
         self._depth = 0
         self._aliases = 0
 
@@ -102,7 +119,10 @@ def _expanded_size(root) -> int:
 def _not_valid(exc: yaml.YAMLError, source: str) -> ServoarmError:
     mark = getattr(exc, "problem_mark", None)
     where = f"{source}:{mark.line + 1}" if mark else source
-    return ServoarmError(f"{where}: not valid YAML ({getattr(exc, 'problem', None) or exc})")
+    problem = getattr(exc, "problem", None) or exc
+    if problem == "exceeded maximum nesting depth":  # libyaml's bound, which its look-ahead can meet before ours
+        problem = f"nested deeper than {MAX_DEPTH} levels"
+    return ServoarmError(f"{where}: not valid YAML ({problem})")
 
 
 def _compose(text: str, source: str):
