@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from servoarm.io.figures import thinned
-from servoarm.io.report import MAX_POINTS, time_figure
+from servoarm.io.report import MAX_POINTS, SPAN_FRACTION, plot_values, time_figure
 
 
 def oscillation(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -47,5 +47,38 @@ def test_the_reports_time_plots_carry_the_thinned_lines():
     figure = time_figure(t, [("y", y, "solid")], "y [1]", "an oscillation")
     trace = figure["data"][0]
     assert len(trace["x"]) <= MAX_POINTS
-    assert max(trace["y"]) == y.max() and min(trace["y"]) == y.min()
-    assert trace["x"][0] == t[0] and trace["x"][-1] == t[-1]
+    # The page holds them as float32 (plot_values: within 1e-4 of the span), the samples rounded.
+    assert trace["x"].dtype == trace["y"].dtype == np.float32
+    assert trace["y"].max() == np.float32(y.max()) and trace["y"].min() == np.float32(y.min())
+    assert trace["x"][0] == np.float32(t[0]) and trace["x"][-1] == np.float32(t[-1])
+
+
+def test_plot_values_are_float32_only_where_the_plot_looks_the_same():
+    t, y = oscillation(1000)
+    assert plot_values(y).dtype == np.float32
+    assert np.abs(plot_values(y) - y).max() <= SPAN_FRACTION * np.ptp(y)
+    # Micrometres on a line at 1.4 m (a TCP z that hardly moves): float32's steps (0.1 um) would
+    # show as stairs, so the values stay exact.
+    flat = 1.4 + 1e-6 * np.sin(t)
+    assert plot_values(flat).dtype == np.float64 and np.array_equal(plot_values(flat), flat)
+    assert plot_values(np.full(5, 0.5)).dtype == np.float32  # a constant float32 holds exactly
+    assert plot_values(np.full(5, 0.1)).dtype == np.float64  # one it does not
+
+
+def test_the_page_carries_the_plots_as_typed_arrays_and_refuses_nan(tmp_path):
+    import base64
+    import json
+
+    from servoarm.io.report import write_report
+
+    t, y = oscillation(5000)
+    write_report(tmp_path / "r.html", "typed", [], {"p": time_figure(t, [("y", y, "solid")], "y [1]", "y")})
+    page = (tmp_path / "r.html").read_text()
+    figures = json.loads(page[page.index("const figures = ") + 16 :].split(";\n", 1)[0])
+    trace = figures["p"]["data"][0]
+    assert trace["y"]["dtype"] == "f4" and "shape" not in trace["y"]
+    drawn = np.frombuffer(base64.b64decode(trace["y"]["bdata"]), "<f4")
+    assert np.array_equal(drawn, time_figure(t, [("y", y, "solid")], "y [1]", "y")["data"][0]["y"])
+    y[100] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        write_report(tmp_path / "nan.html", "typed", [], {"p": time_figure(t, [("y", y, "solid")], "y [1]", "y")})

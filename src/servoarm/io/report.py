@@ -2,11 +2,13 @@
 summary, interactive plots and a 3D animation of the robot along its trajectory.
 
 User text (job names, titles, messages) is HTML-escaped; figure data is embedded as JSON with
-'<' escaped, so nothing from an input file can become markup or script.
+'<' escaped, so nothing from an input file can become markup or script. The plots' numbers go in
+as plotly.js typed arrays (plot_values), the tables' as decimal text.
 """
 
 from __future__ import annotations
 
+import base64
 import html
 import json
 from pathlib import Path
@@ -19,6 +21,15 @@ from .tables import cell
 
 MAX_POINTS = 3000  # per trace; longer series are thinned (the files hold every sample)
 
+# The plots' arrays go into the page as plotly.js typed arrays ({"dtype", "bdata": base64}, read
+# since plotly.js 2.28), in float32 where that moves no value by more than this fraction of the
+# values' span: a tenth of a pixel on a plot 1000 pixels high, whose axis spans at least that.
+# Float32 keeps 7 significant digits, so this holds unless a line is nearly flat far from zero;
+# such a line stays float64. The plots take a third of the room of decimal text in the page and
+# json.dumps is about ten times faster; what the user reads as numbers (the tables) stays decimal.
+SPAN_FRACTION = 1e-4
+_TYPED_ARRAY = {np.dtype(np.float32): "f4", np.dtype(np.float64): "f8", np.dtype(np.int32): "i4"}
+
 
 def html_table(header: list[str], rows: list[list]) -> str:
     """An HTML table of escaped cells; floats shown with 5 significant digits, None as a dash."""
@@ -29,6 +40,40 @@ def html_table(header: list[str], rows: list[list]) -> str:
 
 def _stride(n: int) -> int:
     return max(1, int(np.ceil(n / MAX_POINTS)))
+
+
+def plot_values(values) -> np.ndarray:
+    """Values for a plot: float32 where every value stays within SPAN_FRACTION of their span
+    (the plot looks the same), else float64 as they are.
+
+    Parameters
+    ----------
+    values : array_like of float
+        What a plot draws, e.g. a line's y [any unit].
+
+    Returns
+    -------
+    numpy.ndarray
+        The values as float32 or float64, same shape.
+    """
+    exact = np.asarray(values, dtype=np.float64)
+    single = exact.astype(np.float32)
+    span = np.ptp(exact) if exact.size else 0.0
+    return single if np.all(np.abs(single - exact) <= SPAN_FRACTION * span) else exact
+
+
+def _typed_array(value) -> dict:
+    """json.dumps' hook for the figures: a numpy array as a plotly.js typed array (little-endian,
+    as the browsers' are); NaN and infinities refused, as JSON refuses them."""
+    if not isinstance(value, np.ndarray) or value.dtype not in _TYPED_ARRAY:
+        raise TypeError(f"{type(value).__name__} {getattr(value, 'dtype', '')} cannot go into a plot")
+    if value.dtype.kind == "f" and not np.all(np.isfinite(value)):
+        raise ValueError("a plot's values hold NaN or infinity")
+    data = np.ascontiguousarray(value, dtype=value.dtype.newbyteorder("<"))
+    spec = {"dtype": _TYPED_ARRAY[value.dtype], "bdata": base64.b64encode(data).decode("ascii")}
+    if value.ndim > 1:
+        spec["shape"] = ",".join(map(str, value.shape))
+    return spec
 
 
 def time_figure(t, series: list[tuple[str, np.ndarray, str]], ylabel: str, title: str) -> dict:
@@ -43,8 +88,8 @@ def time_figure(t, series: list[tuple[str, np.ndarray, str]], ylabel: str, title
                 "type": "scatter",
                 "mode": "lines",
                 "name": name,
-                "x": x.tolist(),
-                "y": y.tolist(),
+                "x": plot_values(x),
+                "y": plot_values(y),
                 "line": {"dash": dash, "width": 1.5},
             }
         )
@@ -61,8 +106,9 @@ def time_figure(t, series: list[tuple[str, np.ndarray, str]], ylabel: str, title
 
 
 def _box_mesh(points: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (8 m, 3) and triangles (12 m, 3) of square boxes of half-width `width` [m] along
-    the m segments between consecutive `points` (m + 1, 3): the links as simple solids."""
+    """Vertices (..., 8 m, 3) and triangles (12 m, 3) of square boxes of half-width `width` [m]
+    along the m segments between consecutive `points` (..., m + 1, 3): the links as simple
+    solids, for any number of poses at once (the leading dimensions)."""
     box = np.array(
         [
             [0, 1, 2],
@@ -77,20 +123,21 @@ def _box_mesh(points: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]
             [2, 6, 4],
             [1, 5, 3],
             [3, 5, 7],
-        ]
+        ],
+        dtype=np.int32,
     )
-    p0, p1 = points[:-1], points[1:]
+    p0, p1 = points[..., :-1, :], points[..., 1:, :]
     d = p1 - p0
-    length = np.linalg.norm(d, axis=1, keepdims=True)
+    length = np.linalg.norm(d, axis=-1, keepdims=True)
     axis = np.where(length > 1e-9, d / np.maximum(length, 1e-300), [0.0, 0.0, 1.0])
-    helper = np.eye(3)[np.argmin(np.abs(axis), axis=1)]
+    helper = np.eye(3)[np.argmin(np.abs(axis), axis=-1)]
     u = np.cross(axis, helper)
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    u /= np.linalg.norm(u, axis=-1, keepdims=True)
     v = np.cross(axis, u)
     # Corner order per box: (end p0, p1) x (su -1, 1) x (sv -1, 1), as the triangles number them.
     corners = [end + width * (su * u + sv * v) for end in (p0, p1) for su in (-1, 1) for sv in (-1, 1)]
-    vertices = np.stack(corners, axis=1).reshape(-1, 3)
-    triangles = (box[None] + 8 * np.arange(len(d))[:, None, None]).reshape(-1, 3)
+    vertices = np.stack(corners, axis=-2).reshape(*points.shape[:-2], -1, 3)
+    triangles = (box[None] + 8 * np.arange(d.shape[-2], dtype=np.int32)[:, None, None]).reshape(-1, 3)
     return vertices, triangles
 
 
@@ -99,16 +146,16 @@ def robot_animation(result, frames: int) -> dict:
     target and actual TCP paths, and the TCP moving along them."""
     robot, sim, tr = result.job.robot, result.sim, result.tracks
     picks = np.unique(np.linspace(0, len(sim.t) - 1, frames).round().astype(int))
-    origins = [robot.frames(sim.q[i])[:, :3, 3] for i in picks]
-    reach = float(max(np.linalg.norm(o - o[0], axis=1).max() for o in origins))
+    origins = np.stack([robot.frames(sim.q[i])[:, :3, 3] for i in picks])  # (frames, 8, 3)
+    reach = float(np.linalg.norm(origins - origins[:, :1], axis=2).max())
     width = 0.025 * reach
-    vertices, triangles = _box_mesh(origins[0], width)
+    vertices, triangles = _box_mesh(origins, width)
+    x, y, z = (plot_values(vertices[..., n]) for n in range(3))  # (frames, 8 m) each, one scene
     k = _stride(len(sim.t))
     target, actual = tr.target[::k, :3, 3], tr.actual[::k, :3, 3]
 
-    def mesh(o):
-        v = _box_mesh(o, width)[0]
-        return {"type": "mesh3d", "x": v[:, 0].tolist(), "y": v[:, 1].tolist(), "z": v[:, 2].tolist()}
+    def mesh(f):
+        return {"type": "mesh3d", "x": x[f], "y": y[f], "z": z[f]}
 
     def tcp(i):
         p = tr.actual[i, :3, 3]
@@ -116,10 +163,10 @@ def robot_animation(result, frames: int) -> dict:
 
     data = [
         dict(
-            mesh(origins[0]),
-            i=triangles[:, 0].tolist(),
-            j=triangles[:, 1].tolist(),
-            k=triangles[:, 2].tolist(),
+            mesh(0),
+            i=triangles[:, 0],
+            j=triangles[:, 1],
+            k=triangles[:, 2],
             color="#f0a030",
             opacity=1.0,
             flatshading=True,
@@ -129,26 +176,28 @@ def robot_animation(result, frames: int) -> dict:
             "type": "scatter3d",
             "mode": "lines",
             "name": "target TCP",
-            "x": target[:, 0].tolist(),
-            "y": target[:, 1].tolist(),
-            "z": target[:, 2].tolist(),
+            "x": plot_values(target[:, 0]),
+            "y": plot_values(target[:, 1]),
+            "z": plot_values(target[:, 2]),
             "line": {"width": 4, "color": "#1f77b4"},
         },
         {
             "type": "scatter3d",
             "mode": "lines",
             "name": "actual TCP",
-            "x": actual[:, 0].tolist(),
-            "y": actual[:, 1].tolist(),
-            "z": actual[:, 2].tolist(),
+            "x": plot_values(actual[:, 0]),
+            "y": plot_values(actual[:, 1]),
+            "z": plot_values(actual[:, 2]),
             "line": {"width": 3, "color": "#d62728", "dash": "dash"},
         },
         dict(tcp(picks[0]), mode="markers", name="TCP", marker={"size": 5, "color": "#000"}),
     ]
-    all_points = np.concatenate([np.concatenate(origins), target, actual])
+    all_points = np.concatenate([origins.reshape(-1, 3), target, actual])
     low, high = all_points.min(axis=0) - width, all_points.max(axis=0) + width
     names = [str(n) for n in range(len(picks))]  # by index: times may round alike
-    frame_list = [{"name": n, "data": [mesh(o), tcp(i)], "traces": [0, 3]} for n, o, i in zip(names, origins, picks)]
+    frame_list = [
+        {"name": n, "data": [mesh(f), tcp(i)], "traces": [0, 3]} for f, (n, i) in enumerate(zip(names, picks))
+    ]
     step = {"mode": "immediate", "frame": {"duration": 0, "redraw": True}, "transition": {"duration": 0}}
     layout = {
         "title": {"text": "robot along the trajectory (links as boxes between the DH frames)"},
@@ -352,12 +401,13 @@ for (const [id, fig] of Object.entries(figures)) {{
 
 def write_report(path, title: str, sections: list[tuple[str, str]], figures: dict[str, dict]) -> None:
     """Write a self-contained page: `sections` (heading, HTML already escaped) and then the
-    `figures` (plotly figure dicts by element id)."""
+    `figures` (plotly figure dicts by element id; their numpy arrays, float32, float64 or int32,
+    go in as typed arrays, see plot_values)."""
     from plotly.offline import get_plotlyjs
 
     body = [f"<h2>{html.escape(heading)}</h2>\n{content}" for heading, content in sections]
     body.append("<h2>Plots</h2>" + "".join(f'<div class="plot" id="{html.escape(i)}"></div>' for i in figures))
-    data = json.dumps(figures, separators=(",", ":"), allow_nan=False).replace("<", "\\u003c")
+    data = json.dumps(figures, separators=(",", ":"), allow_nan=False, default=_typed_array).replace("<", "\\u003c")
     page = PAGE.format(title=html.escape(title), plotly=get_plotlyjs(), body="\n".join(body), figures=data)
     write_text_atomically(Path(path), page)
 
