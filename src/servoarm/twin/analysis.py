@@ -8,6 +8,7 @@ orientation in degrees where the key says so, as engineers read path accuracy).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -49,15 +50,21 @@ class Tracks:
     qddd_target: np.ndarray
     jerk: np.ndarray
 
-    @property
+    # Computed once (the summary, the files, the figures and the report all read them), read-only.
+    @cached_property
     def deviation(self) -> np.ndarray:
         """Actual minus target TCP position (n, 3) [m], at equal times."""
-        return self.actual[:, :3, 3] - self.target[:, :3, 3]
+        return _read_only(self.actual[:, :3, 3] - self.target[:, :3, 3])
 
-    @property
+    @cached_property
     def orientation_deviation(self) -> np.ndarray:
         """Angle between target and actual TCP orientation (n,) [rad]."""
-        return rotation_angle(self.target[:, :3, :3], self.actual[:, :3, :3])
+        return _read_only(rotation_angle(self.target[:, :3, :3], self.actual[:, :3, :3]))
+
+
+def _read_only(values: np.ndarray) -> np.ndarray:
+    values.flags.writeable = False
+    return values
 
 
 def tracks(robot, plan, sim) -> Tracks:
