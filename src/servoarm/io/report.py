@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .figures import thinned
-from .files import write_text_atomically
+from .files import replace_from_temporary
 from .tables import cell
 
 MAX_POINTS = 3000  # per trace; longer series are thinned (the files hold every sample)
@@ -408,8 +408,15 @@ def write_report(path, title: str, sections: list[tuple[str, str]], figures: dic
     body = [f"<h2>{html.escape(heading)}</h2>\n{content}" for heading, content in sections]
     body.append("<h2>Plots</h2>" + "".join(f'<div class="plot" id="{html.escape(i)}"></div>' for i in figures))
     data = json.dumps(figures, separators=(",", ":"), allow_nan=False, default=_typed_array).replace("<", "\\u003c")
-    page = PAGE.format(title=html.escape(title), plotly=get_plotlyjs(), body="\n".join(body), figures=data)
-    write_text_atomically(Path(path), page)
+    fields = {"title": html.escape(title), "body": "\n".join(body), "figures": data}
+    head, tail = PAGE.split("{plotly}")
+    parts = (head.format(**fields), get_plotlyjs(), tail.format(**fields))
+
+    def write(tmp):  # in parts: joining them first copies the 5 MB of plotly.js once more
+        with open(tmp, "w", encoding="utf-8") as file:
+            file.writelines(parts)
+
+    replace_from_temporary(Path(path), write)
 
 
 def write_run_report(result, path, title: str, extra_sections=()) -> None:
