@@ -7,8 +7,14 @@ usable solution exits 1."""
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
+
+# pydantic looks for plugins (observability hooks) in the entry points of every installed
+# distribution when it builds its first validator: 20-60 ms of a short command, for plugins no
+# command of servoarm uses. Set it to an empty value to have them looked for after all.
+os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
 import numpy as np
 

@@ -65,15 +65,37 @@ def check_rotation(rotation, name: str = "rotation") -> np.ndarray:
     largest = float(np.abs(r).max(initial=0.0))
     if largest > 1.0 + ORTHONORMAL_TOLERANCE:  # no rotation (and its square could overflow)
         raise ServoarmError(
-            f"{name}: not a rotation matrix (an entry of magnitude {largest:.3g}; a rotation's are at most 1)"
+            f"{name}: not a rotation matrix (an entry of magnitude {largest:.7g}; a rotation's are at most 1)"
         )
-    err = np.abs(np.swapaxes(r, -1, -2) @ r - _EYE3).max(initial=0.0)
-    if err > ORTHONORMAL_TOLERANCE or np.any(np.linalg.det(r) <= 0):
+    err = _orthonormality_error(r)
+    if err > ORTHONORMAL_TOLERANCE or np.any(_determinants(r) <= 0):
         raise ServoarmError(
             f"{name}: not a rotation matrix (orthonormality error {err:.2e}, "
             f"allowed {ORTHONORMAL_TOLERANCE:g}, determinant must be +1)"
         )
     return r
+
+
+def _orthonormality_error(r: np.ndarray) -> float:
+    """max |R^T R - I| over matrices (..., 3, 3): the six distinct entries of R^T R as sums of
+    column products (four times faster than a batched matmul of many 3x3 matrices)."""
+    c = [r[..., :, j] for j in range(3)]
+    err = 0.0
+    for i in range(3):
+        for j in range(i, 3):
+            entry = c[i][..., 0] * c[j][..., 0] + c[i][..., 1] * c[j][..., 1] + c[i][..., 2] * c[j][..., 2]
+            err = max(err, float(np.abs(entry - (i == j)).max(initial=0.0)))
+    return err
+
+
+def _determinants(r: np.ndarray) -> np.ndarray:
+    """Determinants (...) of matrices (..., 3, 3) by the rule of Sarrus (np.linalg.det calls
+    LAPACK once per matrix)."""
+    return (
+        r[..., 0, 0] * (r[..., 1, 1] * r[..., 2, 2] - r[..., 1, 2] * r[..., 2, 1])
+        - r[..., 0, 1] * (r[..., 1, 0] * r[..., 2, 2] - r[..., 1, 2] * r[..., 2, 0])
+        + r[..., 0, 2] * (r[..., 1, 0] * r[..., 2, 1] - r[..., 1, 1] * r[..., 2, 0])
+    )
 
 
 def rotation_from_angles(angles, angle_set: AngleSet) -> np.ndarray:
