@@ -30,15 +30,22 @@ from speed import write_section  # noqa: E402
 
 MARK_BEGIN, MARK_END = "<!-- wall.py: begin -->", "<!-- wall.py: end -->"
 SERVOARM = Path(sys.executable).with_name("servoarm")
-# (what, arguments after `servoarm`, aim [s]); {out} is a fresh folder per run.
+# (what, the command line, aim [s] or None); {out} is a fresh folder per run.
 COMMANDS = (
-    ("`servoarm fk comau-nj130 0 0 0 0 0 0`", ["fk", "comau-nj130", "0", "0", "0", "0", "0", "0"], 0.3),
+    ("`servoarm fk comau-nj130 0 0 0 0 0 0`", [SERVOARM, "fk", "comau-nj130", "0", "0", "0", "0", "0", "0"], 0.3),
     (
         "`servoarm run examples/jobs/lin-circ.yaml --out DIR`",
-        ["run", str(ROOT / "examples" / "jobs" / "lin-circ.yaml"), "--out", "{out}", "--quiet"],
+        [SERVOARM, "run", str(ROOT / "examples" / "jobs" / "lin-circ.yaml"), "--out", "{out}", "--quiet"],
         1.5,
     ),
-    ("`servoarm paper --out DIR`", ["paper", "--out", "{out}"], 10.0),
+    ("`servoarm paper --out DIR`", [SERVOARM, "paper", "--out", "{out}"], 10.0),
+    # The peer of fk in the same rounds: the interpreter importing only the libraries that any
+    # command reading a robot file needs (numpy, pydantic's models, PyYAML), and doing nothing.
+    (
+        "peer: `python -c 'import numpy, yaml; from pydantic import BaseModel, Field'`",
+        [sys.executable, "-c", "import numpy, yaml; from pydantic import BaseModel, Field"],
+        None,
+    ),
 )
 
 
@@ -58,9 +65,7 @@ def wall_times(rounds: int) -> tuple[dict[str, list[float]], dict[str, list[floa
             for k, (name, args, _) in enumerate(COMMANDS):
                 out = Path(scratch) / f"{k}-{r}"
                 start, start_cpu = time.perf_counter(), cpu_of_children()
-                subprocess.run(
-                    [str(SERVOARM), *(a.format(out=out) for a in args)], check=True, stdout=subprocess.DEVNULL, cwd=ROOT
-                )
+                subprocess.run([str(a).format(out=out) for a in args], check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
                 times[name].append(time.perf_counter() - start)
                 cpu[name].append(cpu_of_children() - start_cpu)
             loads.append(os.getloadavg()[0])
@@ -80,16 +85,19 @@ def section(times: dict[str, list[float]], cpu: dict[str, list[float]], loads: l
         "",
         f"Each command a fresh process of the installed console script, end to end (interpreter, imports, work, "
         f"files); {rounds} rounds, one run of each command per round; median [min, max]. CPU: user and system "
-        "time of the process (less stretched by the other agents than the wall time, which waits for a core).",
+        "time of the process and its children (`run` draws its figures in a second process). The peer, in the "
+        "same rounds: the interpreter importing only numpy, PyYAML and pydantic's models, the floor under any "
+        "command that reads a robot file (the machine's speed drifts through the day; this row says by how much).",
         "",
         "| command | wall [s] | CPU [s] | aim, wall [s] | median wall within the aim |",
         "|---|---|---|---|---|",
     ]
     for name, _, aim in COMMANDS:
         t = times[name]
+        verdict = "" if aim is None else ("yes" if statistics.median(t) <= aim else "no")
         lines.append(
-            f"| {name} | {span(t, digits=2)} | {span(cpu[name], digits=2)} | {aim:g} | "
-            f"{'yes' if statistics.median(t) <= aim else 'no'} |"
+            f"| {name} | {span(t, digits=2)} | {span(cpu[name], digits=2)} | {'' if aim is None else f'{aim:g}'} | "
+            f"{verdict} |"
         )
     lines.append(MARK_END)
     return lines
