@@ -3,10 +3,15 @@
 // 11 channels of 6 doubles every T_An), and every fresh 4 KiB page costs a page fault: in a VM
 // about a microsecond each, some 0.4 us per control step. Channels of a megabyte or more are
 // therefore kept in blocks aligned to 2 MiB and advised as transparent huge pages (Linux's
-// default THP mode "madvise" gives them only to memory that asks), 512 times fewer faults.
+// default THP mode "madvise" gives them only to memory that asks), 512 times fewer faults, and
+// a freed block is kept for the next run's log (up to LogBlocks::kKeptBytes): a process that runs
+// many jobs (a sweep's worker, a loop in Python) then writes into pages it already has, which the
+// kernel need neither fault in nor zero.
 
+#include <array>
 #include <cstddef>
 #include <cstdlib>
+#include <mutex>
 #include <new>
 #include <utility>
 #include <vector>
@@ -16,6 +21,47 @@
 #endif
 
 namespace servoarm {
+
+/// The large blocks that runs' logs have freed, for the next runs to take (by exact size).
+class LogBlocks {
+public:
+    static constexpr std::size_t kKeptBytes = std::size_t(64) << 20;  // about three paper jobs' logs
+
+    /// A kept block of `bytes`, or nullptr.
+    static void* take(std::size_t bytes) noexcept {
+        std::lock_guard<std::mutex> lock(mutex_);
+        for (Block& b : kept_)
+            if (b.bytes == bytes) {
+                void* p = b.pointer;
+                b = Block{nullptr, 0};
+                kept_bytes_ -= bytes;
+                return p;
+            }
+        return nullptr;
+    }
+
+    /// Keep the block if there is room; false: the caller frees it.
+    static bool keep(void* p, std::size_t bytes) noexcept {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (kept_bytes_ + bytes > kKeptBytes) return false;
+        for (Block& b : kept_)
+            if (b.pointer == nullptr) {
+                b = Block{p, bytes};
+                kept_bytes_ += bytes;
+                return true;
+            }
+        return false;
+    }
+
+private:
+    struct Block {
+        void* pointer;
+        std::size_t bytes;
+    };
+    static inline std::mutex mutex_;
+    static inline std::array<Block, 32> kept_{};  // value-initialised: all empty
+    static inline std::size_t kept_bytes_ = 0;
+};
 
 /// A std::allocator for log channels: large blocks on huge pages where the system gives them,
 /// and elements left uninitialised by resize() (the run writes every row it keeps, and the log
@@ -34,7 +80,8 @@ struct LogAllocator {
         if (n > std::size_t(-1) / sizeof(T)) throw std::bad_array_new_length();
         const std::size_t bytes = n * sizeof(T);
         if (bytes < kHugeFrom) return static_cast<T*>(::operator new(bytes));
-        const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+        const std::size_t rounded = round_up(bytes);
+        if (void* kept = LogBlocks::take(rounded)) return static_cast<T*>(kept);
         void* p = std::aligned_alloc(kHugePage, rounded);
         if (p == nullptr) throw std::bad_alloc();
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
@@ -46,9 +93,11 @@ struct LogAllocator {
     void deallocate(T* p, std::size_t n) noexcept {
         if (n * sizeof(T) < kHugeFrom)
             ::operator delete(p);
-        else
+        else if (!LogBlocks::keep(p, round_up(n * sizeof(T))))
             std::free(p);
     }
+
+    static std::size_t round_up(std::size_t bytes) noexcept { return (bytes + kHugePage - 1) / kHugePage * kHugePage; }
 
     /// resize() default-initialises (leaves doubles unwritten) instead of zeroing.
     template <class U>
