@@ -76,9 +76,14 @@ def check_rotation(rotation, name: str = "rotation") -> np.ndarray:
     return r
 
 
+_FEW_MATRICES = 64  # up to here numpy's matmul and det are quicker (per call) than the column arithmetic
+
+
 def _orthonormality_error(r: np.ndarray) -> float:
-    """max |R^T R - I| over matrices (..., 3, 3): the six distinct entries of R^T R as sums of
-    column products (four times faster than a batched matmul of many 3x3 matrices)."""
+    """max |R^T R - I| over matrices (..., 3, 3). For many matrices, the six distinct entries of
+    R^T R as sums of column products: four times faster than a batched matmul of 3x3 matrices."""
+    if r.size <= 9 * _FEW_MATRICES:
+        return float(np.abs(np.swapaxes(r, -1, -2) @ r - _EYE3).max(initial=0.0))
     c = [r[..., :, j] for j in range(3)]
     err = 0.0
     for i in range(3):
@@ -89,8 +94,10 @@ def _orthonormality_error(r: np.ndarray) -> float:
 
 
 def _determinants(r: np.ndarray) -> np.ndarray:
-    """Determinants (...) of matrices (..., 3, 3) by the rule of Sarrus (np.linalg.det calls
-    LAPACK once per matrix)."""
+    """Determinants (...) of matrices (..., 3, 3); for many, by the rule of Sarrus (np.linalg.det
+    calls LAPACK once per matrix)."""
+    if r.size <= 9 * _FEW_MATRICES:
+        return np.linalg.det(r)
     return (
         r[..., 0, 0] * (r[..., 1, 1] * r[..., 2, 2] - r[..., 1, 2] * r[..., 2, 1])
         - r[..., 0, 1] * (r[..., 1, 0] * r[..., 2, 2] - r[..., 1, 2] * r[..., 2, 0])
