@@ -2,6 +2,8 @@
 does: the very files the in-process drawing writes, one message when they cannot be written, and
 no process left behind."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -58,3 +60,58 @@ def test_a_worker_given_no_run_is_stopped_and_reaped():
     with FigureWorker.started() as worker:
         pass  # the run failed before its figures: the worker is stopped on the way out
     assert worker._process.returncode is not None
+
+
+def test_a_worker_that_died_is_reported_and_left_without_a_traceback(tmp_path):
+    t = np.linspace(0.0, 1.0, 100_000)  # more than the pipe holds: the write meets the closed pipe
+    with FigureWorker.started() as worker:
+        worker._process.kill()
+        worker._process.wait()
+        worker.submit({"target x": (t, t)}, tmp_path, "t")
+        with pytest.raises(RuntimeError, match="the process drawing the figures ended with exit code -9"):
+            worker.finish()
+
+
+def test_a_worker_stopped_while_drawing_removes_its_temporary_file(tmp_path):
+    import time
+
+    # Lines of two million points take the worker seconds to draw: long enough to stop it there.
+    t = np.linspace(0.0, 1.0, 2_000_000)
+    lines = {f"{kind} {name}": (t, np.sin(t * 1e4)) for kind in ("target", "actual", "deviation") for name in "xyz"}
+    with FigureWorker.started() as worker:
+        worker.submit(lines, tmp_path, "t")
+        deadline = time.monotonic() + 60
+        while not list(tmp_path.glob(".tcp.png.*.tmp")) and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert list(tmp_path.glob(".tcp.png.*.tmp")), "the worker never began writing tcp.png"
+        worker.stop()
+        assert worker._process.returncode == 1  # it ended on SIGTERM by itself, not killed
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_job_without_plots_writes_no_figures_and_leaves_no_process(tmp_path):
+    import yaml
+    from conftest import servoarm_cli
+
+    job = tmp_path / "job.yaml"
+    job.write_text(yaml.safe_dump({**JOB, "output": {"formats": ["parquet"], "report": False, "plots": False}}))
+    proc = servoarm_cli("run", job, "--out", tmp_path / "out", "--quiet")
+    assert proc.returncode == 0 and proc.stderr == ""
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "setpoints.parquet",
+        "summary.json",
+        "timeseries.parquet",
+    ]
+    assert not workers_running()  # none outlived the command
+
+
+def workers_running() -> list[str]:
+    """The processes whose command line runs servoarm.io.figure_worker (Linux's /proc)."""
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if b"servoarm.io.figure_worker" in cmdline.read_bytes():
+                found.append(cmdline.parent.name)
+        except OSError:  # it ended while we looked
+            continue
+    return found

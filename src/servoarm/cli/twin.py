@@ -117,9 +117,10 @@ def cmd_run(args) -> int:
         job = read_job(args.job)
         out = output_folder(args.out)
         spare_inputs(out, RESULT_FILES, job.input_files())  # before a long simulation
-        if not job.spec.output.plots:
+        figures = worker if job.spec.output.plots else None
+        if figures is None:
             worker.stop()
-        result, written = _run_and_write(job, out, worker if job.spec.output.plots else None, args.quiet)
+        result, written = _run_and_write(job, out, figures, args.quiet)
     if result.error:
         raise ServoarmError(f"{result.error}; the log up to then is in {out}/")
     s = result.summary

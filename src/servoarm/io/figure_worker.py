@@ -1,6 +1,6 @@
-"""A run's PNG figures, drawn in a process of their own: matplotlib's import (about 0.8 s here)
-and the drawing (about 0.5 s per figure) are most of what ``servoarm run`` costs beside the
-simulation. The worker starts before the run, imports matplotlib while the run is planned and
+"""A run's PNG figures, drawn in a process of their own: matplotlib's import (about 0.5 s here)
+and the drawing (about 0.25 s per figure) would be the largest part of ``servoarm run`` beside
+the simulation. The worker starts before the run, imports matplotlib while the run is planned and
 simulated on the other core, and draws while the caller writes the other files.
 
     with FigureWorker.started() as worker:   # before the run
@@ -10,12 +10,15 @@ simulated on the other core, and draws while the caller writes the other files.
         names = worker.finish()              # the figures are written
 
 The figures are the very ones :func:`servoarm.io.figures.save_run_figures` draws in-process (the
-worker calls it). The worker ignores Ctrl-C: its parent stops it, and it ends by itself when the
-parent's end of the pipe closes.
+worker calls it), and it reports on its stdout whether it wrote them or why not. The worker
+ignores Ctrl-C: its parent stops it (SIGTERM, so that the worker's temporary files go too), and it
+ends by itself when the parent's end of the pipe closes before a run was handed over.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import pickle
 import signal
 import subprocess
@@ -41,8 +44,10 @@ class FigureWorker:
         FigureWorker
             To be used as a context manager, which stops it if it was not finished.
         """
+        # -P: not the working directory first on sys.path (a numpy.py there would be imported).
+        # Its stderr is the caller's: warnings and the traceback of a crash reach the user.
         process = subprocess.Popen(
-            [sys.executable, "-m", __name__], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+            [sys.executable, "-P", "-m", __name__], stdin=subprocess.PIPE, stdout=subprocess.PIPE
         )
         return cls(process)
 
@@ -61,11 +66,9 @@ class FigureWorker:
         """
         from .figures import RUN_FIGURES
 
-        try:
+        with contextlib.suppress(BrokenPipeError):  # the worker has ended: finish() says why
             pickle.dump((lines, str(out), title), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-            self._process.stdin.close()
-        except BrokenPipeError:
-            pass  # the worker has ended: finish() says why
+        self._close_input()
         self._names = [name for name, _ in RUN_FIGURES]
 
     def finish(self) -> list[str]:
@@ -79,22 +82,40 @@ class FigureWorker:
         Raises
         ------
         ServoarmError
-            With the worker's message, if it could not write them.
+            With the worker's message, if it could not write them (a folder it cannot write to).
+        RuntimeError
+            If the worker ended without a word (it crashed: its traceback is on stderr), or if no
+            run was submitted.
         """
-        errors = self._process.stderr.read()
+        if self._names is None:
+            raise RuntimeError("FigureWorker.finish() before submit()")
+        report = self._process.stdout.read()
         self._process.wait()
-        if self._process.returncode != 0 or self._names is None:
-            message = errors.decode(errors="replace").strip().splitlines()
-            raise ServoarmError(message[-1] if message else f"the figure worker ended with {self._process.returncode}")
-        return self._names
+        outcome, message = pickle.loads(report) if report else ("crashed", None)
+        if outcome == "written" and self._process.returncode == 0:
+            return self._names
+        if outcome == "refused":
+            raise ServoarmError(message)
+        raise RuntimeError(f"the process drawing the figures ended with exit code {self._process.returncode}")
 
     def stop(self) -> None:
-        """End the worker (if it still runs) and reap it; what it has not written it never will."""
+        """End the worker (if it still runs) and reap it; what it has not written it never will.
+        It is asked first (SIGTERM: its temporary files and matplotlib's lock files are removed
+        on the way out), and killed only if it has not ended within 2 s."""
+        self._close_input()  # its reader thread sees the end of the input
         if self._process.poll() is None:
-            self._process.kill()
+            self._process.terminate()
+            try:
+                self._process.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                self._process.kill()
         self._process.wait()
-        for pipe in (self._process.stdin, self._process.stderr):
-            pipe.close()
+        self._close_input()
+        self._process.stdout.close()
+
+    def _close_input(self) -> None:
+        with contextlib.suppress(BrokenPipeError):  # what the worker did not read is lost with it
+            self._process.stdin.close()
 
     def __enter__(self) -> FigureWorker:
         return self
@@ -103,13 +124,20 @@ class FigureWorker:
         self.stop()
 
 
+def _report(outcome: str, message: str | None = None) -> None:
+    """Tell the parent how it went: "written", or "refused" with the message of a ServoarmError."""
+    pickle.dump((outcome, message), sys.stdout.buffer)
+    sys.stdout.buffer.flush()
+
+
 def main() -> int:
     """The worker's side: import matplotlib, read one run's lines from stdin, write the figures."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the parent, which stops us
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # so that `finally` and `with` clean up
     # The lines are read as they come, beside the import: the pipe holds only 64 KiB, and the
     # parent would wait for the rest of its write until the import were done.
     received = []
-    reader = threading.Thread(target=lambda: received.append(sys.stdin.buffer.read()))
+    reader = threading.Thread(target=lambda: received.append(sys.stdin.buffer.read()), daemon=True)
     reader.start()
     from matplotlib.figure import Figure  # noqa: F401  (the slow import, while the parent simulates)
 
@@ -122,10 +150,19 @@ def main() -> int:
     try:
         save_run_figures(lines, out, title)
     except ServoarmError as exc:
-        print(exc, file=sys.stderr)
+        _report("refused", str(exc))
         return 2
+    _report("written")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = 1
+    try:
+        code = main()
+    finally:
+        # Not the interpreter's own shutdown: the reader thread may still wait on stdin, whose lock
+        # would then stop the shutdown with a fatal error. What had to be cleaned up was (finally).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
