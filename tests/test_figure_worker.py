@@ -75,8 +75,9 @@ def test_a_worker_that_died_is_reported_and_left_without_a_traceback(tmp_path):
 def test_a_worker_stopped_while_drawing_removes_its_temporary_file(tmp_path):
     import time
 
-    # Lines of two million points take the worker seconds to draw: long enough to stop it there.
-    t = np.linspace(0.0, 1.0, 2_000_000)
+    # Lines of 300,000 points take the worker a second or more to draw: long enough to stop it
+    # there, while each single drawing call (in C, where no signal handler runs) stays short.
+    t = np.linspace(0.0, 1.0, 300_000)
     lines = {f"{kind} {name}": (t, np.sin(t * 1e4)) for kind in ("target", "actual", "deviation") for name in "xyz"}
     with FigureWorker.started() as worker:
         worker.submit(lines, tmp_path, "t")

@@ -66,12 +66,15 @@ def test_matrices_of_quaternions_normalise_as_scipy():
 
 
 def test_slightly_skew_matrices_are_orthogonalised_as_scipy():
-    # scipy replaces a matrix whose Gram matrix is off the identity by more than 1e-12 by the
-    # nearest rotation (SVD); check_rotation lets through up to 1e-6.
+    # A matrix whose Gram matrix is off the identity by more than 1e-12 stands for the nearest
+    # rotation, U V^T of its SVD, as in scipy's from_matrix since 1.14 (check_rotation lets
+    # through up to 1e-6); compared with scipy on that nearest rotation, so that the test does
+    # not depend on scipy's version.
     rng = np.random.default_rng(4)
     m = random_rotations(2000, 5).as_matrix() + rng.uniform(-1, 1, (2000, 3, 3)) * 3e-7
-    ours = quaternion_from_rotation(m)
-    assert np.abs(ours - Rotation.from_matrix(m).as_quat(canonical=True, scalar_first=True)).max() <= TOL
+    u, _, vt = np.linalg.svd(m)
+    nearest = Rotation.from_matrix(u @ vt).as_quat(canonical=True, scalar_first=True)
+    assert np.abs(quaternion_from_rotation(m) - nearest).max() <= TOL
 
 
 def near_half_turn_pairs(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -138,6 +141,7 @@ def test_slerp_over_key_times_is_scipys():
     [
         ([0.0], [0.0], "at least 2"),
         ([0.0, 0.0], [0.0], "strictly increasing"),
+        ([0.0, np.nan, 2.0], [0.0], "strictly increasing"),
         ([0.0, 1.0], [1.5], "time 1.5 is outside"),
         ([0.0, 1.0], [np.nan], "time nan is outside"),
     ],

@@ -574,7 +574,7 @@ NB_MODULE(_core, m) {
         log_class.def_prop_ro(
             name,
             [member](SimulationLog& log) -> std::optional<Channel> {
-                if ((log.*member).empty()) return std::nullopt;
+                if (!log.elastic) return std::nullopt;
                 const std::size_t shape[2] = {log.samples, std::size_t(kJoints)};
                 return Channel((log.*member).data(), 2, shape, nb::handle());
             },

@@ -372,11 +372,11 @@ void make_room(SimulationLog& log, std::size_t rows, bool elastic) {
 }
 
 /// The log cut to the `rows` rows written: the rest of its room holds no values.
-void cut_to(SimulationLog& log, std::size_t rows) {
+void cut_to(SimulationLog& log, std::size_t rows, bool elastic) {
     log.samples = rows;
     for (LogChannel<double>* channel : rigid_channels(log)) channel->resize(rows * kJoints);
-    for (LogChannel<double>* channel : elastic_channels(log))
-        if (!channel->empty()) channel->resize(rows * kJoints);
+    if (elastic)
+        for (LogChannel<double>* channel : elastic_channels(log)) channel->resize(rows * kJoints);
     log.t.resize(rows);
     log.saturation.resize(rows * kJoints);
 }
@@ -478,6 +478,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
 
     SimulationLog log;
     log.substeps = substeps;
+    log.elastic = elastic;
     make_room(log, speed_ticks / opt_.log_every + 1, elastic);
 
     ClosedLoop loop(dyn_, axes_, times_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets},
@@ -494,7 +495,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                     msg << "the simulation was stopped at t = " << t << " s";
                     log.error = msg.str();
                     log.interrupted = true;
-                    cut_to(log, row);
+                    cut_to(log, row, elastic);
                     return log;
                 }
                 loop.position_step(std::min(k / ticks_per_position, n_targets - 1));
@@ -504,7 +505,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                 loop.log_row(log, row++, t, double(k) / double(ticks_per_position), speed_ref);
             if (std::string why = loop.divergence(t); !why.empty()) {
                 log.error = std::move(why);
-                cut_to(log, row);
+                cut_to(log, row, elastic);
                 return log;
             }
             loop.speed_step(speed_ref, double(k) / double(ticks_per_position));
@@ -513,7 +514,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
         loop.current_step();
         loop.integrate(double(k) / double(ticks_per_position));
     }
-    cut_to(log, row);
+    cut_to(log, row, elastic);
     return log;
 }
 

@@ -11,8 +11,10 @@
 // copied by hand below: SI units, the file's degrees in radians. The controller gains are those
 // of servoarm.drives.tuning's `consistent` preset for it (servoarm.drives.simulate.axis_cascades).
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -1104,6 +1106,45 @@ std::array<Drive, kJoints> elastic_nj130_drives(double stiffness_scale) {
     return drives;
 }
 
+void test_log_storage() {
+    // A channel of a megabyte or more sits on 2 MiB blocks; a later run of the same size takes
+    // the blocks the earlier one freed (LogBlocks) and writes the same values into them.
+    const DynamicsModel model = make_nj130_model();
+    Dynamics dyn(model);
+    const std::size_t n = 2;
+    const std::vector<double> targets = ramp(kHoldPose, kHoldPose, n);
+    SimulationOptions opt;
+    opt.settle_time = 3.0;  // 24,033 rows: 1.15 MB per channel
+    Simulator sim(dyn, nj130_cascades(), SampleTimes{}, opt, nj130_limits());
+    std::vector<double> first_q, first_current;
+    const double* first_block = nullptr;
+    {
+        const SimulationLog log = sim.run(targets.data(), nullptr, nullptr, n);
+        CHECK(log.samples == 24033 && !log.elastic, "log storage: " << log.samples << " rows");
+        CHECK(reinterpret_cast<std::uintptr_t>(log.q.data()) % (std::size_t(1) << 21) == 0,
+              "log storage: q is not on a 2 MiB boundary");
+        first_q.assign(log.q.begin(), log.q.end());
+        first_current.assign(log.current.begin(), log.current.end());
+        first_block = log.q.data();
+    }
+    const SimulationLog again = sim.run(targets.data(), nullptr, nullptr, n);
+    const std::array<const double*, 10> blocks = {again.q.data(),
+                                                  again.v.data(),
+                                                  again.a.data(),
+                                                  again.q_ref.data(),
+                                                  again.following_error.data(),
+                                                  again.motor_torque.data(),
+                                                  again.current.data(),
+                                                  again.speed_ref.data(),
+                                                  again.motor_speed.data(),
+                                                  again.torque_command.data()};
+    CHECK(std::find(blocks.begin(), blocks.end(), first_block) != blocks.end(),
+          "log storage: the second run did not take the first run's freed block");
+    CHECK(std::equal(first_q.begin(), first_q.end(), again.q.begin(), again.q.end()) &&
+              std::equal(first_current.begin(), first_current.end(), again.current.begin(), again.current.end()),
+          "log storage: the second run's values differ");
+}
+
 void test_elastic_simulator() {
     const JointLimits limits = nj130_limits();
     const std::size_t n = 201;  // 0.8 s
@@ -1116,6 +1157,12 @@ void test_elastic_simulator() {
         const SimulationLog log = sim.run(targets.data(), nullptr, nullptr, n);
         CHECK(log.error.empty() && log.samples == 6401,
               "elastic hold: " << log.error << ", " << log.samples << " rows");
+        CHECK(log.elastic && log.motor_angle.size() == log.samples * kJoints &&
+                  log.spring_torque.size() == log.samples * kJoints,
+              "elastic hold: the motor-side channels hold every row");
+        const SimulationLog stopped = sim.run(targets.data(), nullptr, nullptr, n, [](double) { return false; });
+        CHECK(stopped.interrupted && stopped.samples == 0 && stopped.elastic && stopped.motor_angle.empty(),
+              "elastic hold stopped at t = 0: " << stopped.samples << " rows, elastic " << stopped.elastic);
         const std::size_t last = (log.samples - 1) * kJoints;
         const Vector6d theta = Eigen::Map<const Vector6d>(log.motor_angle.data() + last);
         const Vector6d q = Eigen::Map<const Vector6d>(log.q.data() + last);
@@ -1187,6 +1234,7 @@ int main() {
         {"simulator divergence", test_simulator_divergence},
         {"simulator errors", test_simulator_errors},
         {"dead zone", test_dead_zone},
+        {"log storage", test_log_storage},
         {"elastic simulator", test_elastic_simulator},
     };
     for (const Test& t : tests) {

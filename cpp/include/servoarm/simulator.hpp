@@ -93,6 +93,7 @@ struct SimulationLog {
     LogChannel<double> motor_angle;       // theta [rad]; = q on rigid axes
     LogChannel<double> motor_velocity;    // theta' [rad/s]; = v on rigid axes
     LogChannel<double> spring_torque;     // tau_s [Nm]; 0 on rigid axes
+    bool elastic = false;                 // the robot has elastic joints: the three channels above are filled
     int substeps = 1;                     // the integration steps per T_Ai that were taken
     LogChannel<std::uint8_t> saturation;  // Saturation bits
     std::string error;                    // empty, or why the run stopped early (the log goes up to then)

@@ -199,7 +199,8 @@ def _quaternions_from_matrices(matrices: np.ndarray) -> np.ndarray:
 def _atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
     """atan2 (N,) [rad] of arrays (N,) by the C library, as scipy's Cython calls it: numpy's
     own np.arctan2 is a SIMD approximation on AVX-512 processors that differs from it in the
-    last bit now and then. Used on the few key rotations only."""
+    last bit now and then. Used on key rotations only (a path's poses, not every sample), where
+    a Python loop over them costs little beside the rest of the planning."""
     return np.fromiter(map(math.atan2, y.tolist(), x.tolist()), float, len(y))
 
 
@@ -331,7 +332,7 @@ class RotationSlerp:
 
     def __init__(self, times, rotations):
         self.times = np.asarray(times, dtype=float)
-        if self.times.ndim != 1 or len(self.times) < 2 or np.any(np.diff(self.times) <= 0):
+        if self.times.ndim != 1 or len(self.times) < 2 or not np.all(np.diff(self.times) > 0):  # NaN too
             raise ServoarmError(f"SLERP: key times {self.times.tolist()} must be at least 2 and strictly increasing")
         q = _quaternions_from_matrices(check_rotation(rotations, "SLERP key rotations").reshape(-1, 3, 3))
         if len(q) != len(self.times):
