@@ -63,6 +63,47 @@ def test_a_value_that_holds_itself_is_refused(tmp_path, capsys):
     assert "holds itself" in one_error(capsys, "show", file)
 
 
+YAML_BOUNDS_SCRIPT = """
+import sys
+if sys.argv[1] == "python":
+    sys.modules["yaml._yaml"] = None  # as if PyYAML had been built without libyaml
+from servoarm.io import yamlfiles
+from servoarm.io.errors import ServoarmError
+print(yamlfiles._Parser.__module__)
+texts = ["[" * 100_000, "a: &a [1]\\nb: [*a" + ", *a" * 20_000 + "]", "a: 1\\nb: 2\\na: 3", "x: yes\\ny: [1, {z: 2}]"]
+for text in texts:
+    try:
+        print("value", yamlfiles.load_yaml(text, "f.yaml"))
+    except ServoarmError as e:
+        print("refused", e)
+"""
+
+
+def test_yaml_without_libyaml_keeps_the_same_bounds_and_messages():
+    """The loader's parser is libyaml's where PyYAML has it, PyYAML's own otherwise: both refuse
+    the same documents with the same messages (the bounds are checked by the composer)."""
+    import subprocess
+    import sys
+
+    outputs = {
+        parser: subprocess.run(
+            [sys.executable, "-c", YAML_BOUNDS_SCRIPT, parser], capture_output=True, text=True, check=True
+        ).stdout.splitlines()
+        for parser in ("libyaml", "python")
+    }
+    assert outputs["libyaml"][0] == "yaml._yaml" and outputs["python"][0] == "servoarm.io.yamlfiles"
+    assert (
+        outputs["libyaml"][1:]
+        == outputs["python"][1:]
+        == [
+            "refused f.yaml:1: not valid YAML (nested deeper than 64 levels)",
+            "refused f.yaml:2: not valid YAML (more than 10000 aliases)",
+            "refused f.yaml:3: not valid YAML (duplicate key 'a')",
+            "value {'x': 'yes', 'y': [1, {'z': 2}]}",
+        ]
+    )
+
+
 def test_deep_nesting_is_refused_without_a_recursion_error(tmp_path, capsys):
     file = tmp_path / "deep.yaml"
     file.write_text("[" * 100_000)

@@ -144,3 +144,18 @@ def test_bad_input_gives_a_clear_error(call, needle):
     with pytest.raises(ServoarmError) as info:
         call()
     assert needle in str(info.value)
+
+
+@pytest.mark.parametrize("count", [1, 64, 65, 5000])  # both sides of the switch to column arithmetic
+def test_a_batch_with_one_reflection_or_skewed_matrix_is_refused(count):
+    from servoarm.kinematics.poses import check_rotation, rotation_from_angles
+
+    good = rotation_from_angles(np.random.default_rng(count).uniform(-3, 3, (count, 3)), "paper")
+    assert check_rotation(good) is not None
+    reflected, skewed = good.copy(), good.copy()
+    reflected[count // 2] = reflected[count // 2] @ np.diag([1.0, 1.0, -1.0])
+    skewed[-1, 0, 1] += 2e-6  # beyond the tolerance of 1e-6
+    with pytest.raises(ServoarmError, match=r"orthonormality error (0\.00e\+00|\d\.\d\de-1[5-7]), .*determinant"):
+        check_rotation(reflected)  # orthonormal: refused for its determinant, -1
+    with pytest.raises(ServoarmError, match=r"orthonormality error [1-9]\.\d\de-06, allowed 1e-06"):
+        check_rotation(skewed)

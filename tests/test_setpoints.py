@@ -241,6 +241,15 @@ def test_time_stamped_path_is_followed_as_stamped(nj130, tmp_path):
         assert plan.pose[k, 1, 3] == pytest.approx(ys[k], abs=1e-12)
 
 
+def test_a_path_of_one_pose_gets_one_message_naming_the_move(nj130):
+    start = start_at_p1(nj130)
+    here = nj130.fk(start).matrix[None]
+    with pytest.raises(ServoarmError, match=r"^move 1: the path's only pose is where the TCP already is"):
+        Planner(nj130).plan([PathMove(here)], start)
+    with pytest.raises(ServoarmError, match=r"^move 1: a path with times needs at least 2 poses, it has 1$"):
+        Planner(nj130).plan([PathMove(here, np.array([0.0]))], start)
+
+
 @pytest.mark.parametrize(
     "edit,needle",
     [

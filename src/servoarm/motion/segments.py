@@ -115,6 +115,8 @@ def build_segment(planner: Planner, index: int, move, t0: float, q_start: np.nda
     if isinstance(move, PathMove):
         poses = planner.robot.checked_poses(move.poses)
         if move.times is not None:
+            if len(poses) < 2:
+                raise ServoarmError(f"move {index + 1}: a path with times needs at least 2 poses, it has {len(poses)}")
             return Segment(
                 index,
                 _stamped_profile(index, poses, move.times, start, slow),
@@ -126,6 +128,8 @@ def build_segment(planner: Planner, index: int, move, t0: float, q_start: np.nda
         gap = start.distance(Pose.from_matrix(poses[0]))
         if gap[0] <= 1e-9:  # the path begins at the TCP: do not count its first pose twice
             poses = poses[1:]
+        if len(poses) == 0:
+            raise ServoarmError(f"move {index + 1}: the path's only pose is where the TCP already is; nothing to move")
         path = PolylinePath(np.concatenate([start.matrix[None], poses]))
     elif isinstance(move, BlendedLins):
         path = BlendedPath(start, [m.to for m in move.lins], [m.blend for m in move.lins])
