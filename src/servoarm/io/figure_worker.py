@@ -110,7 +110,6 @@ class FigureWorker:
             except subprocess.TimeoutExpired:
                 self._process.kill()
         self._process.wait()
-        self._close_input()
         self._process.stdout.close()
 
     def _close_input(self) -> None:
