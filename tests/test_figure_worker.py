@@ -72,13 +72,17 @@ def test_a_worker_that_died_is_reported_and_left_without_a_traceback(tmp_path):
             worker.finish()
 
 
-def test_a_worker_stopped_while_drawing_removes_its_temporary_file(tmp_path):
+def test_a_worker_stopped_while_drawing_finishes_its_figures_and_leaves_no_temporary_file(tmp_path):
     import time
 
+    from servoarm.io.figures import JOINT_PANELS
+
     # Lines of 300,000 points take the worker a second or more to draw: long enough to stop it
-    # there, while each single drawing call (in C, where no signal handler runs) stays short.
+    # while it writes tcp.png (a Ctrl-C of the parent does that).
     t = np.linspace(0.0, 1.0, 300_000)
-    lines = {f"{kind} {name}": (t, np.sin(t * 1e4)) for kind in ("target", "actual", "deviation") for name in "xyz"}
+    names = [f"{kind} {axis}" for kind in ("target", "actual", "deviation") for axis in "xyz"]
+    names += [f"{panel} {j}" for panel, _, _ in JOINT_PANELS for j in range(1, 7)]
+    lines = {name: (t, np.sin(t * 1e4)) for name in names}
     with FigureWorker.started() as worker:
         worker.submit(lines, tmp_path, "t")
         deadline = time.monotonic() + 60
@@ -86,8 +90,8 @@ def test_a_worker_stopped_while_drawing_removes_its_temporary_file(tmp_path):
             time.sleep(0.005)
         assert list(tmp_path.glob(".tcp.png.*.tmp")), "the worker never began writing tcp.png"
         worker.stop()
-        assert worker._process.returncode == 1  # it ended on SIGTERM by itself, not killed
-    assert list(tmp_path.iterdir()) == []
+        assert worker._process.returncode == 0  # it ended by itself, not killed
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["joints.png", "tcp.png"]
 
 
 def test_a_job_without_plots_writes_no_figures_and_leaves_no_process(tmp_path):

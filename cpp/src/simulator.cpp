@@ -362,8 +362,9 @@ std::array<LogChannel<double>*, 3> elastic_channels(SimulationLog& log) {
     return {&log.motor_angle, &log.motor_velocity, &log.spring_torque};
 }
 
-/// Room for `rows` rows in every channel the run fills, not yet written.
-void make_room(SimulationLog& log, std::size_t rows, bool elastic) {
+/// Every channel the run fills sized to `rows` rows: before the run its room (not yet written),
+/// after it the rows written (the log's allocator neither writes nor moves on the way).
+void size_channels(SimulationLog& log, std::size_t rows, bool elastic) {
     for (LogChannel<double>* channel : rigid_channels(log)) channel->resize(rows * kJoints);
     if (elastic)
         for (LogChannel<double>* channel : elastic_channels(log)) channel->resize(rows * kJoints);
@@ -371,14 +372,10 @@ void make_room(SimulationLog& log, std::size_t rows, bool elastic) {
     log.saturation.resize(rows * kJoints);
 }
 
-/// The log cut to the `rows` rows written: the rest of its room holds no values.
+/// The log cut to the `rows` rows written.
 void cut_to(SimulationLog& log, std::size_t rows, bool elastic) {
     log.samples = rows;
-    for (LogChannel<double>* channel : rigid_channels(log)) channel->resize(rows * kJoints);
-    if (elastic)
-        for (LogChannel<double>* channel : elastic_channels(log)) channel->resize(rows * kJoints);
-    log.t.resize(rows);
-    log.saturation.resize(rows * kJoints);
+    size_channels(log, rows, elastic);
 }
 
 }  // namespace
@@ -479,7 +476,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
     SimulationLog log;
     log.substeps = substeps;
     log.elastic = elastic;
-    make_room(log, speed_ticks / opt_.log_every + 1, elastic);
+    size_channels(log, speed_ticks / opt_.log_every + 1, elastic);
 
     ClosedLoop loop(dyn_, axes_, times_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets},
                     inputs, substeps);

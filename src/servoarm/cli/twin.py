@@ -108,7 +108,7 @@ def cmd_run(args) -> int:
     from ..io.figure_worker import FigureWorker
 
     # The PNG figures' process starts first: matplotlib's import, the longest part of drawing them,
-    # runs while the job is read, planned and simulated. A job without plots stops it at once.
+    # runs while the job is read, planned and simulated. A job without plots dismisses it.
     with FigureWorker.started() as worker:
         from ..io.files import spare_inputs
         from ..twin.job import read_job
@@ -119,7 +119,7 @@ def cmd_run(args) -> int:
         spare_inputs(out, RESULT_FILES, job.input_files())  # before a long simulation
         figures = worker if job.spec.output.plots else None
         if figures is None:
-            worker.stop()
+            worker.dismiss()
         result, written = _run_and_write(job, out, figures, args.quiet)
     if result.error:
         raise ServoarmError(f"{result.error}; the log up to then is in {out}/")

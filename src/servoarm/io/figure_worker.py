@@ -10,9 +10,12 @@ simulated on the other core, and draws while the caller writes the other files.
         names = worker.finish()              # the figures are written
 
 The figures are the very ones :func:`servoarm.io.figures.save_run_figures` draws in-process (the
-worker calls it), and it reports on its stdout whether it wrote them or why not. The worker
-ignores Ctrl-C: its parent stops it (SIGTERM, so that the worker's temporary files go too), and it
-ends by itself when the parent's end of the pipe closes before a run was handed over.
+worker calls it), and it reports on its stdout whether it wrote them or why not. The worker is
+never interrupted (it ignores Ctrl-C, and is not sent signals that would stop it inside
+matplotlib's import with its font-cache lock held or between a temporary file and its rename):
+it ends by itself, once its import is done, when the parent's end of the pipe closes without a
+run, and after its figures when it was given one. Only a worker that has not ended within
+STOP_TIMEOUT is killed.
 """
 
 from __future__ import annotations
@@ -24,8 +27,11 @@ import signal
 import subprocess
 import sys
 import threading
+import traceback
 
 from .errors import ServoarmError
+
+STOP_TIMEOUT = 10.0  # s: a worker still running this long after the parent is done is killed
 
 
 class FigureWorker:
@@ -33,7 +39,7 @@ class FigureWorker:
 
     def __init__(self, process: subprocess.Popen):
         self._process = process
-        self._names: list[str] | None = None
+        self._submitted = False
 
     @classmethod
     def started(cls) -> FigureWorker:
@@ -42,7 +48,7 @@ class FigureWorker:
         Returns
         -------
         FigureWorker
-            To be used as a context manager, which stops it if it was not finished.
+            To be used as a context manager, which reaps it on the way out (stop).
         """
         # -P: not the working directory first on sys.path (a numpy.py there would be imported).
         # Its stderr is the caller's: warnings and the traceback of a crash reach the user.
@@ -64,12 +70,10 @@ class FigureWorker:
         title : str
             The figures' title.
         """
-        from .figures import RUN_FIGURES
-
         with contextlib.suppress(BrokenPipeError):  # the worker has ended: finish() says why
             pickle.dump((lines, str(out), title), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
         self._close_input()
-        self._names = [name for name, _ in RUN_FIGURES]
+        self._submitted = True
 
     def finish(self) -> list[str]:
         """Wait until the figures are written.
@@ -87,29 +91,31 @@ class FigureWorker:
             If the worker ended without a word (it crashed: its traceback is on stderr), or if no
             run was submitted.
         """
-        if self._names is None:
+        if not self._submitted:
             raise RuntimeError("FigureWorker.finish() before submit()")
         report = self._process.stdout.read()
         self._process.wait()
-        outcome, message = pickle.loads(report) if report else ("crashed", None)
+        outcome, detail = pickle.loads(report) if report else ("crashed", None)
         if outcome == "written" and self._process.returncode == 0:
-            return self._names
+            return detail
         if outcome == "refused":
-            raise ServoarmError(message)
+            raise ServoarmError(detail)
         raise RuntimeError(f"the process drawing the figures ended with exit code {self._process.returncode}")
 
+    def dismiss(self) -> None:
+        """Tell the worker that no run will come (a job without plots): it ends by itself once its
+        import is done, beside the caller's work; leaving the `with` block reaps it."""
+        self._close_input()
+
     def stop(self) -> None:
-        """End the worker (if it still runs) and reap it; what it has not written it never will.
-        It is asked first (SIGTERM: its temporary files and matplotlib's lock files are removed
-        on the way out), and killed only if it has not ended within 2 s."""
-        self._close_input()  # its reader thread sees the end of the input
-        if self._process.poll() is None:
-            self._process.terminate()
-            try:
-                self._process.wait(timeout=2.0)
-            except subprocess.TimeoutExpired:
-                self._process.kill()
-        self._process.wait()
+        """Let the worker end by itself and reap it: without a run at once after its import, with
+        one after its figures (a Ctrl-C of the parent waits for them). Killed after STOP_TIMEOUT."""
+        self._close_input()
+        try:
+            self._process.wait(timeout=STOP_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            self._process.kill()
+            self._process.wait()
         self._process.stdout.close()
 
     def _close_input(self) -> None:
@@ -123,16 +129,16 @@ class FigureWorker:
         self.stop()
 
 
-def _report(outcome: str, message: str | None = None) -> None:
-    """Tell the parent how it went: "written", or "refused" with the message of a ServoarmError."""
-    pickle.dump((outcome, message), sys.stdout.buffer)
+def _report(outcome: str, detail) -> None:
+    """Tell the parent how it went: "written" with the files' names, or "refused" with the
+    message of a ServoarmError."""
+    pickle.dump((outcome, detail), sys.stdout.buffer)
     sys.stdout.buffer.flush()
 
 
 def main() -> int:
     """The worker's side: import matplotlib, read one run's lines from stdin, write the figures."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the parent, which stops us
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # so that `finally` and `with` clean up
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the parent, which waits for us
     # The lines are read as they come, beside the import: the pipe holds only 64 KiB, and the
     # parent would wait for the rest of its write until the import were done.
     received = []
@@ -144,24 +150,25 @@ def main() -> int:
 
     reader.join()
     if not received[0]:
-        return 0  # the parent stopped before its run was done
+        return 0  # no run came: a job without plots, or the parent stopped before its run was done
     lines, out, title = pickle.loads(received[0])
     try:
-        save_run_figures(lines, out, title)
+        names = save_run_figures(lines, out, title)
     except ServoarmError as exc:
         _report("refused", str(exc))
         return 2
-    _report("written")
+    _report("written", names)
     return 0
 
 
 if __name__ == "__main__":
-    code = 1
     try:
         code = main()
-    finally:
-        # Not the interpreter's own shutdown: the reader thread may still wait on stdin, whose lock
-        # would then stop the shutdown with a fatal error. What had to be cleaned up was (finally).
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
+    except BaseException:  # a crash: its traceback for the user, and no word to the parent
+        traceback.print_exc()
+        code = 1
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # Not the interpreter's own shutdown: after a crash in matplotlib's import the reader thread
+    # still waits on stdin, whose lock would stop the shutdown with a fatal error.
+    os._exit(code)
