@@ -3,39 +3,23 @@
 // glibc's atan2 cost about 40 % of an 8-branch IK (20 calls, each a library call with
 // data-dependent branches through the quadrants). This one reduces |y|/|x| (or |x|/|y|) to
 // |r| <= tan(pi/8) with one division, evaluates atan(r) = r + r^3 P(r^2) with a polynomial of
-// degree 10, and puts the octant back by selects; both lanes of a GCC/Clang vector run in one
-// SSE2 register (part of the x86-64 baseline: no -m flags, see CMakeLists.txt).
+// degree 10, and puts the octant back by selects, on both lanes of a Pair (pair.hpp) at once.
 //
 // Accuracy: within 2 units in the last place of std::atan2 for finite arguments (most results
 // are equal to it; cpp/tests/test_core.cpp checks 1.6 million pairs). P was fitted to
 // (atan(r) - r) / r^3 on [0, tan(pi/8)^2] by Lawson's iteratively weighted least squares in
-// 60-digit arithmetic (cpp/tools/atan2_coefficients.py): its relative error in atan is 1.3e-18,
+// 60-digit arithmetic (cpp/tools/polynomial_coefficients.py): its relative error in atan is 1.3e-18,
 // far below the rounding of the double arithmetic around it. atan2(+-0, +-0) gives the C
 // library's signed zeros and +-pi; infinities and NaN are not handled (the IK never passes them).
 #pragma once
 
-#include <cstdint>
-#include <cstring>
+#include "pair.hpp"
 
 namespace servoarm {
 
-using Pair = double __attribute__((vector_size(16)));
-using PairBits = std::int64_t __attribute__((vector_size(16)));
-
-inline PairBits bits_of(Pair v) {
-    PairBits b;
-    std::memcpy(&b, &v, sizeof b);
-    return b;
-}
-inline Pair pair_of(PairBits b) {
-    Pair v;
-    std::memcpy(&v, &b, sizeof v);
-    return v;
-}
-
 /// atan2(y[i], x[i]) for both lanes [rad], in [-pi, pi].
 inline Pair atan2_pair(Pair y, Pair x) {
-    // P(s) from the lowest power up (cpp/tools/atan2_coefficients.py).
+    // P(s) from the lowest power up (cpp/tools/polynomial_coefficients.py).
     constexpr double c[11] = {-0.333333333333332,   0.19999999999953239,  -0.14285714280165734, 0.11111110782116784,
                               -0.09090897724220984, 0.07692059700060816,  -0.06663099015360718, 0.058478579578665243,
                               -0.05039184713797536, 0.038061999542875466, -0.017904890421965972};
@@ -47,7 +31,6 @@ inline Pair atan2_pair(Pair y, Pair x) {
     const Pair zero = {0.0, 0.0}, one = {1.0, 1.0};
     const PairBits sign = bits_of(Pair{-0.0, -0.0});
     const Pair ax = pair_of(bits_of(x) & ~sign), ay = pair_of(bits_of(y) & ~sign);
-    // Comparisons of vectors give masks of all ones or zeros per lane; ?: on them selects.
     const PairBits steep = ay > ax;
     const Pair hi = steep ? ay : ax, lo = steep ? ax : ay;
     // r = tan(atan(lo / hi) - pi/4) for lo / hi above tan(pi/8), else lo / hi (0 for 0 / 0).

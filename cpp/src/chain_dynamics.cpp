@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "sincos_pair.hpp"
+
 namespace servoarm {
 namespace {
 
@@ -67,12 +69,13 @@ Vector6d ChainDynamics::forward_dynamics(const Vector6d& q, const Vector6d& v, c
     // accelerations, each body's own inertia and bias force v x* (I v).
     Matrix3d turn = Matrix3d::Identity();  // the parent's frame in the world
     Vector3d w = Vector3d::Zero(), lin = Vector3d::Zero();
+    std::array<double, kJoints> sq, cq;
+    sincos_each<kJoints>(q.data(), sq.data(), cq.data());
     for (int i = 0; i < kJoints; ++i) {
         d[i] = turn * joints_[i].translation;
         const Matrix3d fixed = turn * joints_[i].rotation;
-        const double cq = std::cos(q[i]), sq = std::sin(q[i]);
-        turn.col(0) = cq * fixed.col(0) + sq * fixed.col(1);  // fixed * Rz(q)
-        turn.col(1) = cq * fixed.col(1) - sq * fixed.col(0);
+        turn.col(0) = cq[i] * fixed.col(0) + sq[i] * fixed.col(1);  // fixed * Rz(q)
+        turn.col(1) = cq[i] * fixed.col(1) - sq[i] * fixed.col(0);
         turn.col(2) = fixed.col(2);
         z[i] = fixed.col(2);
         lin += w.cross(d[i]);

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "sincos_pair.hpp"
+
 namespace servoarm {
 
 namespace {
@@ -15,12 +17,11 @@ Eigen::Isometry3d dh_transform(const DHRow& row, double theta, double ca, double
     return t;
 }
 
-// Frame T (rotation rot, origin p) times the DH link of `row` at joint angle theta, in place:
-// R Rz(theta) Rx(alpha) acts on columns only, and the origin moves by R (a cos, a sin, d).
-// About half the arithmetic of a general product of two transforms.
-void append_link(Eigen::Matrix3d& rot, Eigen::Vector3d& p, const DHRow& row, double theta, double ca, double sa) {
-    const double ct = std::cos(theta + row.theta_offset);
-    const double st = std::sin(theta + row.theta_offset);
+// Frame T (rotation rot, origin p) times the DH link of `row` at a joint whose DH angle has the
+// cosine ct and sine st, in place: R Rz(theta) Rx(alpha) acts on columns only, and the origin moves
+// by R (a cos, a sin, d). About half the arithmetic of a general product of two transforms.
+void append_link(Eigen::Matrix3d& rot, Eigen::Vector3d& p, const DHRow& row, double ct, double st, double ca,
+                 double sa) {
     const Eigen::Vector3d x = ct * rot.col(0) + st * rot.col(1);
     const Eigen::Vector3d y = ct * rot.col(1) - st * rot.col(0);
     p += row.a * x + row.d * rot.col(2);
@@ -43,10 +44,19 @@ Eigen::Isometry3d DHChain::link(int i, double theta) const {
     return dh_transform(rows_[i], theta, cos_alpha_[i], sin_alpha_[i]);
 }
 
+DHChain::Turns DHChain::turns(const Vector6d& q) const {
+    std::array<double, kJoints> theta;
+    for (int i = 0; i < kJoints; ++i) theta[i] = q[i] + rows_[i].theta_offset;
+    Turns t;
+    sincos_each<kJoints>(theta.data(), t.sin.data(), t.cos.data());
+    return t;
+}
+
 Eigen::Isometry3d DHChain::tcp(const Vector6d& q) const {
+    const Turns t = turns(q);
     Eigen::Matrix3d rot = base_.linear();
     Eigen::Vector3d p = base_.translation();
-    for (int i = 0; i < kJoints; ++i) append_link(rot, p, rows_[i], q[i], cos_alpha_[i], sin_alpha_[i]);
+    for (int i = 0; i < kJoints; ++i) append_link(rot, p, rows_[i], t.cos[i], t.sin[i], cos_alpha_[i], sin_alpha_[i]);
     Eigen::Isometry3d flange;
     flange.linear() = rot;
     flange.translation() = p;
@@ -55,12 +65,13 @@ Eigen::Isometry3d DHChain::tcp(const Vector6d& q) const {
 }
 
 std::array<Eigen::Isometry3d, kJoints + 2> DHChain::frames(const Vector6d& q) const {
+    const Turns t = turns(q);
     std::array<Eigen::Isometry3d, kJoints + 2> out;
     out[0] = base_;
     Eigen::Matrix3d rot = base_.linear();
     Eigen::Vector3d p = base_.translation();
     for (int i = 0; i < kJoints; ++i) {
-        append_link(rot, p, rows_[i], q[i], cos_alpha_[i], sin_alpha_[i]);
+        append_link(rot, p, rows_[i], t.cos[i], t.sin[i], cos_alpha_[i], sin_alpha_[i]);
         out[i + 1].linear() = rot;
         out[i + 1].translation() = p;
         out[i + 1].makeAffine();

@@ -29,6 +29,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "../src/atan2_pair.hpp"
+#include "../src/sincos_pair.hpp"
 #include "servoarm/chain_dynamics.hpp"
 #include "servoarm/dynamics.hpp"
 #include "servoarm/ik.hpp"
@@ -404,6 +405,43 @@ void test_atan2_pair() {
     for (double y : zeros)
         for (double x : zeros) check_pair(y, x, x, y);
     CHECK(worst <= 2, "atan2_pair(" << worst_y << ", " << worst_x << ") is " << worst << " ulp off std::atan2");
+}
+
+void test_sincos_pair() {
+    // The FK's sin and cos against the C library's (correctly rounded but for rare cases): at
+    // most 1 unit in the last place apart for random angles, for the 128 doubles around every
+    // multiple of pi/2 up to the limit (where x - n pi/2 cancels most), for zeros and tiny
+    // angles, and beyond the limit (where the C library's own are used).
+    std::mt19937_64 rng(12);
+    std::uniform_real_distribution<double> wide(-kSinCosPairLimit, kSinCosPairLimit), turn(-7.0, 7.0);
+    long long worst = 0;
+    double worst_x = 0.0;
+    auto check_pair = [&](double x0, double x1) {
+        Pair s, c;
+        sincos_pair(Pair{x0, x1}, s, c);
+        const double x[2] = {x0, x1};
+        for (int i = 0; i < 2; ++i) {
+            const long long d = std::max(ulps_apart(s[i], std::sin(x[i])), ulps_apart(c[i], std::cos(x[i])));
+            if (d > worst) worst = d, worst_x = x[i];
+        }
+    };
+    for (int k = 0; k < 400000; ++k) check_pair(wide(rng), turn(rng));
+    const long long multiples = static_cast<long long>(kSinCosPairLimit / (kPi / 2));
+    for (long long k = 0; k <= multiples; ++k) {
+        double up = k * (kPi / 2), down = up;
+        for (int j = 0; j < 64; ++j, up = std::nextafter(up, 2e3), down = std::nextafter(down, -2e3))
+            check_pair(up, -down);
+    }
+    const double special[] = {0.0, -0.0, 1e-300, -1e-310, kPi / 4, -kPi / 4, kSinCosPairLimit, 2e3, -1e6};
+    for (double x : special) check_pair(x, -x);
+    CHECK(worst <= 1, "sincos_pair(" << worst_x << ") is " << worst << " ulp off std::sin or std::cos");
+    Pair s, c;
+    sincos_pair(Pair{-0.0, 0.0}, s, c);
+    CHECK(std::signbit(s[0]) && !std::signbit(s[1]) && c[0] == 1.0 && c[1] == 1.0,
+          "sincos_pair(-0, 0) gave sin " << s[0] << ", " << s[1] << " and cos " << c[0] << ", " << c[1]);
+    sincos_pair(Pair{std::nan(""), std::numeric_limits<double>::infinity()}, s, c);
+    CHECK(std::isnan(s[0]) && std::isnan(s[1]) && std::isnan(c[0]) && std::isnan(c[1]),
+          "sincos_pair(NaN, inf) gave sin " << s[0] << ", " << s[1] << " and cos " << c[0] << ", " << c[1]);
 }
 
 /// The TCP pose whose wrist centre is at wc, with TCP orientation r.
@@ -1219,6 +1257,7 @@ int main() {
         {"forward kinematics", test_forward_kinematics},
         {"jacobian", test_jacobian},
         {"atan2 of the ik", test_atan2_pair},
+        {"sincos of the fk", test_sincos_pair},
         {"ik round trips", test_ik_round_trips},
         {"ik singular and unreachable poses", test_ik_singular_poses},
         {"ik track", test_ik_track},

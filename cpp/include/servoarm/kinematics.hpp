@@ -47,6 +47,12 @@ public:
     Eigen::Isometry3d link(int i, double theta) const;
 
 private:
+    /// sin and cos of every row's DH angle q_i + theta_offset_i.
+    struct Turns {
+        std::array<double, kJoints> sin, cos;
+    };
+    Turns turns(const Vector6d& q) const;
+
     std::array<DHRow, kJoints> rows_;
     std::array<double, kJoints> cos_alpha_, sin_alpha_;
     Eigen::Isometry3d base_;
