@@ -34,14 +34,15 @@ foreach(lib servoarm_kinematics servoarm_dynamics)
   set_target_properties(${lib} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   target_compile_options(${lib} PRIVATE -Wall -Wextra)
 endforeach()
-# No -march/-mavx flags: the wheel must run on any x86-64 (its SSE2 baseline; the IK's atan2_pair
-# uses SSE2 pairs), and Eigen's alignment must match the prebuilt libpinocchio (built without
-# them: mixing crashes, see DESIGN.md). With -march=native, GCC 12 stored a 256-bit register in
+# No -march/-mavx flags: the wheel must run on any x86-64 (its SSE2 baseline; atan2_pair and
+# sincos_pair use SSE2 pairs), and Eigen's alignment must match the prebuilt libpinocchio (built
+# without them: mixing crashes, see DESIGN.md). With -march=native, GCC 12 stored a 256-bit register in
 # the IK's `solve` and called glibc's atan2 without a `vzeroupper` in between (an AVX-SSE
 # transition on every call): the IK of 0.1.0 became 6 to 13 times slower here. The IK's common
-# path now calls no libm function (atan2_pair is inline), so the trap is gone there, but whoever
-# adds vector flags must check the disassembly of the kinematics for ymm use before libm calls
-# and measure bench/bench_kinematics.cpp before and after.
+# path now calls no libm function, nor the FK and the chain's forward dynamics sin or cos
+# (atan2_pair and sincos_pair are inline), so the trap is gone there, but whoever adds vector
+# flags must check the disassembly of the kinematics for ymm use before libm calls and measure
+# bench/bench_kinematics.cpp before and after.
 
 nanobind_add_module(_core NB_STATIC cpp/bindings/module.cpp cpp/bindings/single_calls.cpp)
 target_link_libraries(_core PRIVATE servoarm_dynamics pinocchio::pinocchio)

@@ -1,8 +1,8 @@
 // sin and cos of two angles at once, inline and without branches on the common path, for the
-// forward kinematics.
+// forward kinematics and the chain's forward dynamics.
 //
 // glibc's sincos was most of an FK (six library calls per pose, each branching on the size of
-// its argument). This one rounds n = x 2/pi to an integer, reduces r = x - n pi/2 to a
+// its argument) and a tenth of the simulator's forward dynamics. This one rounds n = x 2/pi to an integer, reduces r = x - n pi/2 to a
 // double-double hi + lo with |hi| <= pi/4 (pi/2 in three pieces: n p1 and n p2 are exact for
 // |n| <= 2^20, x - n p1 by Sterbenz's lemma, the rest by two-sums), evaluates sin and cos of hi
 // by polynomials of degree 5 in hi^2 plus lo to first order, and puts the quadrant n mod 4 back
