@@ -70,7 +70,8 @@ if sys.argv[1] == "python":
 from servoarm.io import yamlfiles
 from servoarm.io.errors import ServoarmError
 print(yamlfiles._Parser.__module__)
-texts = ["[" * 100_000, "a: &a [1]\\nb: [*a" + ", *a" * 20_000 + "]", "a: 1\\nb: 2\\na: 3", "x: yes\\ny: [1, {z: 2}]"]
+texts = ["[" * 100_000, "a: &a [1]\\nb: [*a" + ", *a" * 20_000 + "]", "a: 1\\nb: 2\\na: 3", "x: yes\\ny: [1, {z: 2}]",
+         "a: \\u00e9\\nb: x\\u0001y"]
 for text in texts:
     try:
         print("value", yamlfiles.load_yaml(text, "f.yaml"))
@@ -100,6 +101,7 @@ def test_yaml_without_libyaml_keeps_the_same_bounds_and_messages():
             "refused f.yaml:2: not valid YAML (more than 10000 aliases)",
             "refused f.yaml:3: not valid YAML (duplicate key 'a')",
             "value {'x': 'yes', 'y': [1, {'z': 2}]}",
+            "refused f.yaml:2: not valid YAML (character U+0001, which YAML does not allow)",
         ]
     )
 
@@ -199,6 +201,13 @@ def test_names_with_control_characters_are_refused_and_echoed_escaped(tmp_path, 
     job = tmp_path / "job.yaml"
     job.write_text('format: servoarm-job/1\nname: "x\\u001b[2J"\nrobot: comau-nj130\ntask_file: t.yaml\n')
     assert "control character" in one_error(capsys, "run", job, "--out", tmp_path / "out")
+
+
+def test_a_raw_control_character_in_a_file_gets_one_line_naming_its_line(tmp_path, capsys):
+    file = tmp_path / "r.yaml"
+    file.write_text("format: servoarm-robot/1\nname: a\x1b[2Jb\n")
+    err = one_error(capsys, "show", file)
+    assert f"{file}:2: not valid YAML (character U+001B" in err and "\x1b" not in err
 
 
 # -- 3: --out '' and --out /, and outputs that would replace the job's inputs --------------------

@@ -116,7 +116,12 @@ def _expanded_size(root) -> int:
     return size(root)
 
 
-def _not_valid(exc: yaml.YAMLError, source: str) -> ServoarmError:
+def _not_valid(exc: yaml.YAMLError, source: str, text: str) -> ServoarmError:
+    if isinstance(exc, yaml.reader.ReaderError):  # a character position in text, no line
+        line = text.count("\n", 0, exc.position) + 1
+        return ServoarmError(
+            f"{source}:{line}: not valid YAML (character U+{exc.character:04X}, which YAML does not allow)"
+        )
     mark = getattr(exc, "problem_mark", None)
     where = f"{source}:{mark.line + 1}" if mark else source
     problem = getattr(exc, "problem", None) or exc
@@ -130,7 +135,7 @@ def _compose(text: str, source: str):
     try:
         loader = _Loader(text)  # its reader refuses control characters at once
     except yaml.YAMLError as exc:
-        raise _not_valid(exc, source) from None
+        raise _not_valid(exc, source, text) from None
     try:
         root = loader.get_single_node()
         if root is not None and _expanded_size(root) > MAX_VALUES:
@@ -138,7 +143,7 @@ def _compose(text: str, source: str):
         return root, loader
     except yaml.YAMLError as exc:
         loader.dispose()
-        raise _not_valid(exc, source) from None
+        raise _not_valid(exc, source, text) from None
 
 
 def load_yaml(text: str, source: str):
@@ -147,7 +152,7 @@ def load_yaml(text: str, source: str):
     try:
         return None if root is None else loader.construct_document(root)
     except yaml.YAMLError as exc:
-        raise _not_valid(exc, source) from None
+        raise _not_valid(exc, source, text) from None
     finally:
         loader.dispose()
 
