@@ -41,6 +41,12 @@ def single_calls(robot, rounds: int = ROUNDS, calls_per_round: int = CALLS) -> d
     pose = robot.fk(q)
     matrix = np.ascontiguousarray(pose.matrix)
     position, rotation = pose.position.copy(), pose.rotation.copy()
+    q_list, matrix_list, position_list, rotation_list = (
+        q.tolist(),
+        matrix.tolist(),
+        position.tolist(),
+        rotation.tolist(),
+    )
     calls = {
         "py-opw-kinematics `Robot.inverse(4x4)` (bare, all branches)": lambda: peer.inverse(matrix),
         "`Robot.fk(q)`": lambda: robot.fk(q),
@@ -50,6 +56,9 @@ def single_calls(robot, rounds: int = ROUNDS, calls_per_round: int = CALLS) -> d
         "`Robot.ik(4x4 array).select(-1, -1, 1).nearest()`": lambda: robot.ik(matrix).select(-1, -1, 1).nearest(),
         "`Robot.jacobian(q)`": lambda: robot.jacobian(q),
         "`Pose(position, rotation)`": lambda: Pose(position, rotation),
+        "`Robot.fk(list)`": lambda: robot.fk(q_list),
+        "`Robot.ik(4x4 nested list)`": lambda: robot.ik(matrix_list),
+        "`Pose(list, nested list)`": lambda: Pose(position_list, rotation_list),
     }
     times = {name: [] for name in calls}
     for _ in range(rounds):
@@ -97,8 +106,8 @@ def section(calls: dict, kin: dict, load: tuple[float, float]) -> list[str]:
         "",
         f"Single calls from Python, comau-nj130, one joint vector / its TCP pose ({calls['usable']} usable IK "
         f"solutions), {calls['rounds']} rounds of {calls['calls']:,} calls each; median [min, max]. Aim: at most the peer's bare "
-        "call (ratio <= 1), with servoarm's checks of every input (done in C++ for plain float64 arrays, "
-        "tests/test_single_calls.py); `Robot.ik` makes its IKSolution objects when `solutions` is first read (`select` and `nearest` work on the arrays and make only the one returned).",
+        "call (ratio <= 1), with servoarm's checks of every input (done in C++ for plain float64 arrays, and for lists "
+        "after their conversion to such arrays; tests/test_single_calls.py); `Robot.ik` makes its IKSolution objects when `solutions` is first read (`select` and `nearest` work on the arrays and make only the one returned).",
         "",
         "| call | per call [us] | / the peer's call, same round |",
         "|---|---|---|",

@@ -1,6 +1,8 @@
 """Robot.fk, Robot.jacobian, Robot.ik and Pose take one C++ call for plain float64 arrays
-(servoarm._core's fk_single, jacobian_single, SingleIK, pose_parts_are_proper) and their
-general Python path for anything else: both must give identical results and the same errors."""
+(servoarm._core's fk_single, jacobian_single, SingleIK, pose_parts_are_proper); Robot.fk,
+Robot.jacobian and Pose convert anything else (lists, other dtypes, views) to such arrays for the
+same call, Robot.ik takes its general Python path; what fails the C++ checks is refused by the
+Python checks with the reason. All must give identical results and the same errors."""
 
 import numpy as np
 import pytest
@@ -36,9 +38,15 @@ def same_solutions(a, b):
 def test_fk_and_jacobian_of_arrays_equal_the_general_path(robots, name):
     robot = robots[name]
     for q in random_joints(robot, 200, 1):
-        pose, general = robot.fk(q), robot.fk(q.tolist())  # a list takes the general path
-        assert np.array_equal(pose.position, general.position) and np.array_equal(pose.rotation, general.rotation)
-        assert np.array_equal(robot.jacobian(q), robot.jacobian(q.tolist()))
+        pose, general = robot.fk(q), robot.chain.tcp(q)  # the chain's own FK, without the single call
+        assert np.array_equal(pose.position, general[:3, 3]) and np.array_equal(pose.rotation, general[:3, :3])
+        for converted in (q.tolist(), tuple(q)):
+            other = robot.fk(converted)
+            assert np.array_equal(pose.position, other.position) and np.array_equal(pose.rotation, other.rotation)
+            assert np.array_equal(robot.jacobian(q), robot.jacobian(converted))
+        assert np.array_equal(robot.jacobian(q), robot.chain.jacobian(q))
+    q32 = random_joints(robot, 1, 4)[0].astype(np.float32)
+    assert np.array_equal(robot.fk(q32).rotation, robot.fk(q32.astype(np.float64)).rotation)
     strided = np.repeat(random_joints(robot, 1, 2), 2, axis=0).T.ravel()[::2]  # a (6,) view with stride 16 bytes
     assert np.array_equal(robot.fk(strided).rotation, robot.fk(strided.copy()).rotation)
 
@@ -49,11 +57,15 @@ def test_ik_of_poses_and_arrays_equals_the_general_path(robots, name):
     for k, qk in enumerate(q):
         pose = robot.fk(qk)
         reference = None if k % 2 else q[(k + 1) % len(q)]
-        general = robot.ik(
-            pose.matrix.tolist(), None if reference is None else reference.tolist(), include_unusable=k % 3 == 0
+        converted = robot.ik(
+            pose.matrix.tolist(), None if reference is None else tuple(reference), include_unusable=k % 3 == 0
         )
-        same_solutions(robot.ik(pose, reference, include_unusable=k % 3 == 0), general)
-        same_solutions(robot.ik(pose.matrix, reference, include_unusable=k % 3 == 0), general)
+        same_solutions(robot.ik(pose, reference, include_unusable=k % 3 == 0), converted)
+        same_solutions(robot.ik(pose.matrix, reference, include_unusable=k % 3 == 0), converted)
+        # The single call against the solver's batch form, branch by branch.
+        batch_q, batch_status, _ = robot._ik.solve_batch(pose.matrix[None], np.zeros((1, 6)))
+        every = robot.ik(pose.matrix, include_unusable=True).solutions
+        assert all(np.array_equal(s.joints, batch_q[0][b]) for b, s in enumerate(every))
     unreachable = Pose(np.array([9.0, 0.0, 0.0]), np.eye(3))
     same_solutions(robot.ik(unreachable), robot.ik(unreachable.matrix.tolist()))
     assert robot.ik(unreachable).reach == "beyond_reach"
@@ -81,6 +93,19 @@ def test_bad_single_inputs_get_the_general_paths_errors(robots):
         Pose(np.zeros(3), -np.eye(3))  # determinant -1
     with pytest.raises(ServoarmError, match="position: has a non-finite value"):
         Pose(np.array([0.0, np.inf, 0.0]), np.eye(3))
+    # The same inputs as lists, which are converted first, and what converts to no array.
+    with pytest.raises(ServoarmError, match="q: has a non-finite value"):
+        robot.fk([0.0, np.nan, 0, 0, 0, 0])
+    with pytest.raises(ServoarmError, match="beyond"):
+        robot.jacobian([0.0, 2e4, 0, 0, 0, 0])
+    with pytest.raises(ServoarmError, match=r"shape \(5,\)"):
+        robot.jacobian([0.0] * 5)
+    with pytest.raises(ServoarmError, match="is not a vector of 6 joint angles"):
+        robot.fk([0.0, "x", 0, 0, 0, 0])
+    with pytest.raises(ServoarmError, match="not a rotation matrix"):
+        Pose([0, 0, 0], (-np.eye(3)).tolist())
+    with pytest.raises(ServoarmError, match="rotation: shape"):
+        Pose([0, 0, 0], [[1, 0], [0, 1]])
 
 
 def test_pose_checks_agree_at_the_tolerance():

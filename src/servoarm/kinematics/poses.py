@@ -44,6 +44,16 @@ def _sequence(angle_set: str) -> tuple[str, bool]:
         raise ServoarmError(f"angle set {angle_set!r} is unknown; allowed: {', '.join(ANGLE_SETS)}") from None
 
 
+def as_plain_float64(values):
+    """`values` as a C-contiguous float64 array, as the single calls of _core take them (values
+    itself if it is one), or unchanged if numpy can make no such array of it (the Python checks
+    then say why)."""
+    try:
+        return np.ascontiguousarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        return values
+
+
 def _finite(values, name: str, last_shape: tuple[int, ...]) -> np.ndarray:
     try:
         arr = np.asarray(values, dtype=float)
@@ -418,11 +428,16 @@ class Pose:
 
     def __post_init__(self):
         # Float64 arrays of shapes (3,) and (3, 3) that pass the checks are kept as given (one
-        # call into C++); anything else is converted and checked here, or refused with the reason.
+        # call into C++); other array_likes (lists, other dtypes) are converted and checked in
+        # C++ the same way; what still fails is checked here, and refused with the reason.
         if _core.pose_parts_are_proper(self.position, self.rotation, ORTHONORMAL_TOLERANCE):
             return
-        object.__setattr__(self, "position", _finite(self.position, "position", (3,)).reshape(3))
-        object.__setattr__(self, "rotation", check_rotation(self.rotation).reshape(3, 3))
+        position, rotation = as_plain_float64(self.position), as_plain_float64(self.rotation)
+        if not _core.pose_parts_are_proper(position, rotation, ORTHONORMAL_TOLERANCE):
+            position = _finite(self.position, "position", (3,)).reshape(3)
+            rotation = check_rotation(self.rotation).reshape(3, 3)
+        object.__setattr__(self, "position", position)
+        object.__setattr__(self, "rotation", rotation)
 
     @classmethod
     def _unchecked(cls, position: np.ndarray, rotation: np.ndarray) -> Pose:

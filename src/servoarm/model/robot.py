@@ -21,6 +21,7 @@ from ..io.errors import ServoarmError
 from ..kinematics.poses import (
     ORTHONORMAL_TOLERANCE,
     Pose,
+    as_plain_float64,
     check_rotation,
     rotation_from_angles,
     rotation_from_quaternion,
@@ -597,11 +598,7 @@ class Robot:
         Pose
             The TCP pose (base, DH chain and tool) in the world frame.
         """
-        parts = _core.fk_single(self.chain, q, MAX_JOINT_ANGLE)  # None unless q is a plain valid array
-        if parts is not None:
-            return Pose._unchecked(*parts)
-        t = self.chain.tcp(self.checked_joints(q, single=True))
-        return Pose(t[:3, 3], t[:3, :3])
+        return Pose._unchecked(*self._single_call(_core.fk_single, q))
 
     def fk_batch(self, q) -> np.ndarray:
         """Forward kinematics of many joint vectors.
@@ -649,8 +646,17 @@ class Robot:
             [m/s], rows 3-5 its angular velocity [rad/s], per joint rate [rad/s] (one column per
             joint).
         """
-        j = _core.jacobian_single(self.chain, q, MAX_JOINT_ANGLE)  # None unless q is a plain valid array
-        return j if j is not None else self.chain.jacobian(self.checked_joints(q, single=True))
+        return self._single_call(_core.jacobian_single, q)
+
+    def _single_call(self, call, q):
+        """call(chain, q, MAX_JOINT_ANGLE), a single call of _core that checks q in C++ and gives
+        None unless q is a valid float64 array (6,): with q as given, else with q converted to
+        one (a list, another dtype, a view), else with q checked here, which refuses it with the
+        reason."""
+        out = call(self.chain, q, MAX_JOINT_ANGLE)
+        if out is None:
+            out = call(self.chain, as_plain_float64(q), MAX_JOINT_ANGLE)
+        return out if out is not None else call(self.chain, self.checked_joints(q, single=True), MAX_JOINT_ANGLE)
 
     # -- inverse kinematics -------------------------------------------------------------------
 
@@ -820,17 +826,14 @@ class Robot:
             is determined); status is the first of them or "ok". `nearest()` gives the usable
             solution nearest to the reference.
         """
-        single = None
-        if self._ik_single is not None:  # checks plain float64 arrays in C++; None for anything else
-            single = (
-                self._ik_single(pose.position, pose.rotation, reference)
-                if isinstance(pose, Pose)
-                else self._ik_single(None, pose, reference)
-            )
+        single, plain_reference = self._ik_single_call(pose, reference), reference
+        if single is None:  # lists, other dtypes, views: as plain float64 arrays where they make them
+            plain_reference = None if reference is None else as_plain_float64(reference)
+            single = self._ik_single_call(pose if isinstance(pose, Pose) else as_plain_float64(pose), plain_reference)
         if single is not None:
             q_all, status_all, reach_code = single
-            if reference is not None:  # the caller's array: the result keeps its own
-                reference = reference.copy()
+            if reference is not None:  # the caller's array or a conversion: the result keeps its own
+                reference = plain_reference.copy()
             if reach_code:
                 return IKResult(_REACH[reach_code], [], reference)
             return IKResult._of_branches(
@@ -856,6 +859,15 @@ class Robot:
             status_all,
             _ALL_BRANCHES if include_unusable else _usable_branches(status_all),
         )
+
+    def _ik_single_call(self, pose, reference):
+        """ik()'s one call into C++ (the pose and reference checked there), or None: for a pose
+        or reference that is no plain float64 array, or fails a check, or without a closed form."""
+        if self._ik_single is None:
+            return None
+        if isinstance(pose, Pose):
+            return self._ik_single(pose.position, pose.rotation, reference)
+        return self._ik_single(None, pose, reference)
 
     def ik_numeric(self, pose, q0, max_iterations: int = 200, tolerance: float = 1e-12):
         """Damped least squares IK from one start, for any DH chain; the joints are kept
