@@ -71,7 +71,7 @@ from servoarm.io import yamlfiles
 from servoarm.io.errors import ServoarmError
 print(yamlfiles._Parser.__module__)
 texts = ["[" * 100_000, "a: &a [1]\\nb: [*a" + ", *a" * 20_000 + "]", "a: 1\\nb: 2\\na: 3", "x: yes\\ny: [1, {z: 2}]",
-         "a: \\u00e9\\nb: x\\u0001y"]
+         "a: \\u00e9\\nb: x\\u0001y", "# \\u00b1170\\u00b0 \\u4e2d\\u4e2d\\r\\n\\na: \\u001b[2J" + "\\n" * 10]
 for text in texts:
     try:
         print("value", yamlfiles.load_yaml(text, "f.yaml"))
@@ -102,6 +102,7 @@ def test_yaml_without_libyaml_keeps_the_same_bounds_and_messages():
             "refused f.yaml:3: not valid YAML (duplicate key 'a')",
             "value {'x': 'yes', 'y': [1, {'z': 2}]}",
             "refused f.yaml:2: not valid YAML (character U+0001, which YAML does not allow)",
+            "refused f.yaml:3: not valid YAML (character U+001B, which YAML does not allow)",
         ]
     )
 

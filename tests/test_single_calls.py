@@ -1,8 +1,8 @@
-"""Robot.fk, Robot.jacobian, Robot.ik and Pose take one C++ call for plain float64 arrays
-(servoarm._core's fk_single, jacobian_single, SingleIK, pose_parts_are_proper); Robot.fk,
-Robot.jacobian and Pose convert anything else (lists, other dtypes, views) to such arrays for the
-same call, Robot.ik takes its general Python path; what fails the C++ checks is refused by the
-Python checks with the reason. All must give identical results and the same errors."""
+"""Robot.fk, Robot.jacobian, Robot.ik and Pose take one C++ call for float64 arrays (any strides;
+servoarm._core's fk_single, jacobian_single, SingleIK, pose_parts_are_proper) and convert
+anything else that numpy makes real numbers of (lists, other dtypes) to such arrays for the same
+call; what fails the C++ checks takes the general Python path, which refuses it with the reason
+(or, near a tolerance, takes it). All must give identical results and the same errors."""
 
 import numpy as np
 import pytest
@@ -62,10 +62,9 @@ def test_ik_of_poses_and_arrays_equals_the_general_path(robots, name):
         )
         same_solutions(robot.ik(pose, reference, include_unusable=k % 3 == 0), converted)
         same_solutions(robot.ik(pose.matrix, reference, include_unusable=k % 3 == 0), converted)
-        # The single call against the solver's batch form, branch by branch.
-        batch_q, batch_status, _ = robot._ik.solve_batch(pose.matrix[None], np.zeros((1, 6)))
-        every = robot.ik(pose.matrix, include_unusable=True).solutions
-        assert all(np.array_equal(s.joints, batch_q[0][b]) for b, s in enumerate(every))
+        # A (1, 4, 4) pose takes the general path; the single call must give what it gives.
+        general = robot.ik(pose.matrix[None], reference, include_unusable=k % 3 == 0)
+        same_solutions(robot.ik(pose.matrix, reference, include_unusable=k % 3 == 0), general)
     unreachable = Pose(np.array([9.0, 0.0, 0.0]), np.eye(3))
     same_solutions(robot.ik(unreachable), robot.ik(unreachable.matrix.tolist()))
     assert robot.ik(unreachable).reach == "beyond_reach"
@@ -106,6 +105,28 @@ def test_bad_single_inputs_get_the_general_paths_errors(robots):
         Pose([0, 0, 0], (-np.eye(3)).tolist())
     with pytest.raises(ServoarmError, match="rotation: shape"):
         Pose([0, 0, 0], [[1, 0], [0, 1]])
+
+
+@pytest.mark.parametrize(
+    "value",
+    [None, [10**400, 0, 0, 0, 0, 0], [1j, 0, 0, 0, 0, 0], ["0.5"] * 6, np.zeros(6, "m8[s]"), "abcdef"],
+    ids=["None", "too large", "complex", "strings", "timedelta", "a string"],
+)
+def test_what_is_no_real_numbers_is_refused_with_a_message(robots, value):
+    """Values that numpy would turn into floats only by dropping or inventing a part (the
+    imaginary part, a unit, the parsing of a string) or not at all are refused, naming the argument."""
+    robot = robots["comau-nj130"]
+    ik_reference = [] if value is None else [lambda v: robot.ik(robot.fk(np.zeros(6)), v)]  # None: no reference
+    for call in [robot.fk, robot.jacobian, *ik_reference]:
+        with pytest.raises(ServoarmError, match=r"^(q|reference): .*(not a vector of 6 joint angles|shape)"):
+            call(value)
+    with pytest.raises(ServoarmError, match=r"^position: .*(not an array of numbers|shape)"):
+        Pose(value if value is None or np.ndim(value) != 1 else np.asarray(value)[:3], np.eye(3))
+    deep = [0.0]
+    for _ in range(100_000):
+        deep = [deep]
+    with pytest.raises(ServoarmError, match="^q: "):
+        robot.fk(deep)
 
 
 def test_pose_checks_agree_at_the_tolerance():

@@ -1,8 +1,9 @@
 // Single calls from Python at the cost of the binding itself: FK, Jacobian and IK of one joint
 // vector or pose, and the check of a Pose's parts, each reading plain numpy float64 arrays (any
 // strides) and checking them here, in one call. Anything else (lists, other dtypes or shapes,
-// values that fail a check) gives None: the Python caller then takes its general path, which
-// converts what it can and otherwise raises the one clear error. So every check here must be
+// None, values that fail a check) gives None: the Python caller then calls again with what
+// numpy makes of it (servoarm.kinematics.poses.as_plain_float64), and otherwise takes its
+// general path, which raises the one clear error. So every check here must be
 // at least as strict as Python's (servoarm.model.robot.checked_joints and checked_poses,
 // servoarm.kinematics.poses.check_rotation); where a value is close to a tolerance, the
 // stricter check here only sends it down the general path.
@@ -174,7 +175,7 @@ void bind_single_calls(nb::module_& m) {
             const Eigen::Isometry3d t = chain.tcp(joints);
             return nb::make_tuple(vector3_of(t.translation()), matrix_of<3, 3>(t.linear()));
         },
-        "chain"_a, "q"_a, "max_angle"_a,
+        "chain"_a, "q"_a.none(), "max_angle"_a,
         "(position (3,) [m], rotation (3, 3)) of the TCP for DH angles q, a float64 array (6,) of\n"
         "finite angles of magnitude <= max_angle [rad]; None for any other q.");
     m.def(
@@ -184,7 +185,7 @@ void bind_single_calls(nb::module_& m) {
             if (!read_joints(q, max_angle, joints)) return nb::none();
             return nb::cast(matrix_of<6, 6>(chain.jacobian(joints)));
         },
-        "chain"_a, "q"_a, "max_angle"_a,
+        "chain"_a, "q"_a.none(), "max_angle"_a,
         "The TCP Jacobian (6, 6) as DHChain.jacobian for q as in fk_single; None for any other q.");
     m.def(
         "pose_parts_are_proper",
@@ -198,7 +199,7 @@ void bind_single_calls(nb::module_& m) {
                 if (!std::isfinite(pv(i))) return false;
             return proper_rotation(r.view(), tol, rot);
         },
-        "position"_a, "rotation"_a, "tol"_a,
+        "position"_a.none(), "rotation"_a.none(), "tol"_a,
         "True if position is a finite float64 array (3,) and rotation a float64 array (3, 3) that\n"
         "passes servoarm.kinematics.poses.check_rotation with the orthonormality tolerance tol.");
     nb::class_<SingleIK>(
@@ -211,7 +212,7 @@ void bind_single_calls(nb::module_& m) {
         "an argument is not a plain float64 array that passes the checks.")
         .def(nb::init<nb::object, double, double, const Joints&, const Joints&>(), "solver"_a, "tol"_a, "max_angle"_a,
              "sign"_a, "offset"_a)
-        .def("__call__", &SingleIK::operator(), "position"_a.none(), "rotation"_a, "reference"_a.none());
+        .def("__call__", &SingleIK::operator(), "position"_a.none(), "rotation"_a.none(), "reference"_a.none());
 }
 
 }  // namespace servoarm

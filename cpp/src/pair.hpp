@@ -3,6 +3,12 @@
 // lane, and ?: on a mask selects per lane. The inline atan2 and sincos of the kinematics use them.
 #pragma once
 
+// The inline atan2 and sincos rely on IEEE rounding of every operation (two-sums, exact
+// products, the rounding constant 1.5 * 2^52), which -ffast-math lets the compiler undo.
+#ifdef __FAST_MATH__
+#error "servoarm's kinematics need IEEE arithmetic: build without -ffast-math / -Ofast"
+#endif
+
 #include <cstdint>
 #include <cstring>
 

@@ -2,11 +2,12 @@
 // forward kinematics and the chain's forward dynamics.
 //
 // glibc's sincos was most of an FK (six library calls per pose, each branching on the size of
-// its argument) and a tenth of the simulator's forward dynamics. This one rounds n = x 2/pi to an integer, reduces r = x - n pi/2 to a
-// double-double hi + lo with |hi| <= pi/4 (pi/2 in three pieces: n p1 and n p2 are exact for
-// |n| <= 2^20, x - n p1 by Sterbenz's lemma, the rest by two-sums), evaluates sin and cos of hi
-// by polynomials of degree 5 in hi^2 plus lo to first order, and puts the quadrant n mod 4 back
-// by selects, on both lanes of a Pair (pair.hpp) at once.
+// its argument) and a tenth of the simulator's forward dynamics. This one rounds n = x 2/pi to
+// an integer, reduces r = x - n pi/2 to a double-double hi + lo with |hi| <= pi/4 (pi/2 in
+// three pieces: n p1 and n p2 are exact for |n| <= 2^20, x - n p1 by Sterbenz's lemma, the rest
+// by two-sums), evaluates sin and cos of hi by polynomials of degree 5 in hi^2 plus lo to first
+// order, and puts the quadrant n mod 4 back by selects, on both lanes of a Pair (pair.hpp) at
+// once.
 //
 // Accuracy: within 1 unit in the last place of std::sin and std::cos for |x| <= kSinCosPairLimit
 // (cpp/tests/test_core.cpp checks random angles and the doubles next to every multiple of pi/2

@@ -117,11 +117,10 @@ def _expanded_size(root) -> int:
 
 
 def _not_valid(exc: yaml.YAMLError, source: str, text: str) -> ServoarmError:
-    if isinstance(exc, yaml.reader.ReaderError):  # a character position in text, no line
-        line = text.count("\n", 0, exc.position) + 1
-        return ServoarmError(
-            f"{source}:{line}: not valid YAML (character U+{exc.character:04X}, which YAML does not allow)"
-        )
+    if isinstance(exc, yaml.reader.ReaderError):  # no line; its position counts bytes in libyaml
+        bad = text.find(chr(exc.character))  # both readers stop at the first character they refuse
+        where = f"{source}:{len((text[:bad] + '.').splitlines())}" if bad >= 0 else source
+        return ServoarmError(f"{where}: not valid YAML (character U+{exc.character:04X}, which YAML does not allow)")
     mark = getattr(exc, "problem_mark", None)
     where = f"{source}:{mark.line + 1}" if mark else source
     problem = getattr(exc, "problem", None) or exc

@@ -23,7 +23,7 @@ from typing import Literal
 import numpy as np
 
 from .. import _core
-from ..io.errors import ServoarmError
+from ..io.errors import ServoarmError, shown
 
 AngleSet = Literal["paper", "kuka", "zyz"]
 ANGLE_SETS: tuple[str, ...] = ("paper", "kuka", "zyz")
@@ -44,21 +44,29 @@ def _sequence(angle_set: str) -> tuple[str, bool]:
         raise ServoarmError(f"angle set {angle_set!r} is unknown; allowed: {', '.join(ANGLE_SETS)}") from None
 
 
+def real_array_or_none(values) -> np.ndarray | None:
+    """`values` as a float64 array if numpy makes an array of real numbers of it (booleans,
+    integers, floats, or objects that convert to float), else None: strings, complex numbers,
+    dates, ragged or too large values are no angles or lengths, and converting them would drop
+    or invent a part."""
+    try:
+        arr = np.asarray(values)
+        return arr.astype(np.float64, copy=False) if arr.dtype.kind in "biufO" else None
+    except (TypeError, ValueError, ArithmeticError):  # ArithmeticError: OverflowError and the like
+        return None
+
+
 def as_plain_float64(values):
     """`values` as a C-contiguous float64 array, as the single calls of _core take them (values
-    itself if it is one), or unchanged if numpy can make no such array of it (the Python checks
-    then say why)."""
-    try:
-        return np.ascontiguousarray(values, dtype=np.float64)
-    except (TypeError, ValueError):
-        return values
+    itself if it is one), or unchanged if it holds no real numbers (the Python checks then say why)."""
+    arr = real_array_or_none(values)
+    return values if arr is None else np.ascontiguousarray(arr)
 
 
 def _finite(values, name: str, last_shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        arr = np.asarray(values, dtype=float)
-    except (TypeError, ValueError):
-        raise ServoarmError(f"{name}: {values!r} is not an array of numbers") from None
+    arr = real_array_or_none(values)
+    if arr is None:
+        raise ServoarmError(f"{name}: {shown(values)} is not an array of numbers")
     if arr.shape[arr.ndim - len(last_shape) :] != last_shape or arr.ndim < len(last_shape):
         raise ServoarmError(f"{name}: shape {arr.shape} is not (..., {', '.join(map(str, last_shape))})")
     if not np.all(np.isfinite(arr)):

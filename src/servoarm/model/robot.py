@@ -17,12 +17,13 @@ import numpy as np
 
 from .. import _core
 from .dynamics import Dynamics
-from ..io.errors import ServoarmError
+from ..io.errors import ServoarmError, shown
 from ..kinematics.poses import (
     ORTHONORMAL_TOLERANCE,
     Pose,
     as_plain_float64,
     check_rotation,
+    real_array_or_none,
     rotation_from_angles,
     rotation_from_quaternion,
 )
@@ -569,10 +570,9 @@ class Robot:
             Naming `name`: not numbers, a wrong shape, a NaN or Inf, or an angle beyond
             +-MAX_JOINT_ANGLE.
         """
-        try:
-            arr = np.asarray(q, dtype=float)
-        except (TypeError, ValueError):
-            raise ServoarmError(f"{name}: {q!r} is not a vector of 6 joint angles") from None
+        arr = real_array_or_none(q)
+        if arr is None:
+            raise ServoarmError(f"{name}: {shown(q)} is not a vector of 6 joint angles")
         if single and arr.shape != (6,):
             raise ServoarmError(f"{name}: shape {arr.shape} is not (6,): one joint vector is expected")
         if arr.shape[-1:] != (6,):
@@ -598,7 +598,11 @@ class Robot:
         Pose
             The TCP pose (base, DH chain and tool) in the world frame.
         """
-        return Pose._unchecked(*self._single_call(_core.fk_single, q))
+        parts = self._single_call(_core.fk_single, q)
+        if parts is not None:
+            return Pose._unchecked(*parts)
+        t = self.chain.tcp(self.checked_joints(q, single=True))  # refuses q with the reason
+        return Pose(t[:3, 3].copy(), t[:3, :3].copy())
 
     def fk_batch(self, q) -> np.ndarray:
         """Forward kinematics of many joint vectors.
@@ -646,17 +650,15 @@ class Robot:
             [m/s], rows 3-5 its angular velocity [rad/s], per joint rate [rad/s] (one column per
             joint).
         """
-        return self._single_call(_core.jacobian_single, q)
+        j = self._single_call(_core.jacobian_single, q)
+        return j if j is not None else self.chain.jacobian(self.checked_joints(q, single=True))
 
     def _single_call(self, call, q):
         """call(chain, q, MAX_JOINT_ANGLE), a single call of _core that checks q in C++ and gives
-        None unless q is a valid float64 array (6,): with q as given, else with q converted to
-        one (a list, another dtype, a view), else with q checked here, which refuses it with the
-        reason."""
+        None unless q is a valid float64 array (6,): with q as given, else with what numpy makes
+        of it (a list, another dtype); None if that fails the checks too."""
         out = call(self.chain, q, MAX_JOINT_ANGLE)
-        if out is None:
-            out = call(self.chain, as_plain_float64(q), MAX_JOINT_ANGLE)
-        return out if out is not None else call(self.chain, self.checked_joints(q, single=True), MAX_JOINT_ANGLE)
+        return out if out is not None else call(self.chain, as_plain_float64(q), MAX_JOINT_ANGLE)
 
     # -- inverse kinematics -------------------------------------------------------------------
 
@@ -827,7 +829,7 @@ class Robot:
             solution nearest to the reference.
         """
         single, plain_reference = self._ik_single_call(pose, reference), reference
-        if single is None:  # lists, other dtypes, views: as plain float64 arrays where they make them
+        if single is None and self._ik_single is not None:  # lists, other dtypes: as float64 arrays
             plain_reference = None if reference is None else as_plain_float64(reference)
             single = self._ik_single_call(pose if isinstance(pose, Pose) else as_plain_float64(pose), plain_reference)
         if single is not None:
