@@ -44,6 +44,9 @@ def _sequence(angle_set: str) -> tuple[str, bool]:
         raise ServoarmError(f"angle set {angle_set!r} is unknown; allowed: {', '.join(ANGLE_SETS)}") from None
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
 def real_array_or_none(values) -> np.ndarray | None:
     """`values` as a float64 array if numpy makes an array of real numbers of it (booleans,
     integers, floats, or objects that convert to float), else None: strings, complex numbers,
@@ -51,16 +54,18 @@ def real_array_or_none(values) -> np.ndarray | None:
     or invent a part."""
     try:
         arr = np.asarray(values)
-        return arr.astype(np.float64, copy=False) if arr.dtype.kind in "biufO" else None
+        if arr.dtype is _FLOAT64:  # most lists of numbers: no second look
+            return arr
+        return arr.astype(_FLOAT64, copy=False) if arr.dtype.kind in "biufO" else None
     except (TypeError, ValueError, ArithmeticError):  # ArithmeticError: OverflowError and the like
         return None
 
 
 def as_plain_float64(values):
-    """`values` as a C-contiguous float64 array, as the single calls of _core take them (values
-    itself if it is one), or unchanged if it holds no real numbers (the Python checks then say why)."""
+    """`values` as a float64 array, as the single calls of _core take them (values itself if it
+    is one), or unchanged if it holds no real numbers (the Python checks then say why)."""
     arr = real_array_or_none(values)
-    return values if arr is None else np.ascontiguousarray(arr)
+    return values if arr is None else arr
 
 
 def _finite(values, name: str, last_shape: tuple[int, ...]) -> np.ndarray:
