@@ -362,20 +362,21 @@ std::array<LogChannel<double>*, 3> elastic_channels(SimulationLog& log) {
     return {&log.motor_angle, &log.motor_velocity, &log.spring_torque};
 }
 
-/// Every channel the run fills sized to `rows` rows: before the run its room (not yet written),
-/// after it the rows written (the log's allocator neither writes nor moves on the way).
-void size_channels(SimulationLog& log, std::size_t rows, bool elastic) {
+/// Every channel the run fills (the elastic ones if log.elastic) sized to `rows` rows: before the
+/// run its room (not yet written), after it the rows written (the log's allocator neither writes
+/// nor moves on the way).
+void size_channels(SimulationLog& log, std::size_t rows) {
     for (LogChannel<double>* channel : rigid_channels(log)) channel->resize(rows * kJoints);
-    if (elastic)
+    if (log.elastic)
         for (LogChannel<double>* channel : elastic_channels(log)) channel->resize(rows * kJoints);
     log.t.resize(rows);
     log.saturation.resize(rows * kJoints);
 }
 
 /// The log cut to the `rows` rows written.
-void cut_to(SimulationLog& log, std::size_t rows, bool elastic) {
+void cut_to(SimulationLog& log, std::size_t rows) {
     log.samples = rows;
-    size_channels(log, rows, elastic);
+    size_channels(log, rows);
 }
 
 }  // namespace
@@ -476,7 +477,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
     SimulationLog log;
     log.substeps = substeps;
     log.elastic = elastic;
-    size_channels(log, speed_ticks / opt_.log_every + 1, elastic);
+    size_channels(log, speed_ticks / opt_.log_every + 1);
 
     ClosedLoop loop(dyn_, axes_, times_, opt_, limits_, JointTargets{q_targets, v_targets, a_targets, n_targets},
                     inputs, substeps);
@@ -492,7 +493,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                     msg << "the simulation was stopped at t = " << t << " s";
                     log.error = msg.str();
                     log.interrupted = true;
-                    cut_to(log, row, elastic);
+                    cut_to(log, row);
                     return log;
                 }
                 loop.position_step(std::min(k / ticks_per_position, n_targets - 1));
@@ -502,7 +503,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
                 loop.log_row(log, row++, t, double(k) / double(ticks_per_position), speed_ref);
             if (std::string why = loop.divergence(t); !why.empty()) {
                 log.error = std::move(why);
-                cut_to(log, row, elastic);
+                cut_to(log, row);
                 return log;
             }
             loop.speed_step(speed_ref, double(k) / double(ticks_per_position));
@@ -511,7 +512,7 @@ SimulationLog Simulator::run(const double* q_targets, const double* v_targets, c
         loop.current_step();
         loop.integrate(double(k) / double(ticks_per_position));
     }
-    cut_to(log, row, elastic);
+    cut_to(log, row);
     return log;
 }
 
